@@ -1,0 +1,156 @@
+# segcast -- build, test, demo, bench.  `make help` lists the targets.
+#
+# Everything is built under build/.  Library code: C99, -Wall -Wextra
+# -Wpedantic -Werror.  The SIMD files (lib/simd/*_ISA.c) get their ISA flags
+# one file at a time; the library as a whole is never built with
+# -march=native.
+
+PREFIX  ?= /usr/local
+DESTDIR ?=
+LIBDIR  ?= $(PREFIX)/lib
+INCDIR  ?= $(PREFIX)/include
+BINDIR  ?= $(PREFIX)/bin
+MANDIR  ?= $(PREFIX)/share/man
+
+CC      ?= cc
+AR      ?= ar
+PYTHON  ?= python3
+B       := build
+VERSION := $(shell sed -n 's/^\#define SEGCAST_VERSION_STRING "\(.*\)"/\1/p' include/segcast.h)
+SOMAJOR := 0
+
+OPT      ?= -O2
+WARN     := -std=c99 -Wall -Wextra -Wpedantic -Werror
+CPPFLAGS += -D_POSIX_C_SOURCE=200809L -Iinclude -Ilib -I$(B)
+CFLAGS   += $(OPT) -g -fPIC -fvisibility=hidden $(WARN)
+LDLIBS_LIB := -lm -lpthread -ldl
+PNG_CFLAGS := $(shell pkg-config --cflags libpng 2>/dev/null)
+PNG_LIBS   := $(shell pkg-config --libs libpng 2>/dev/null || echo -lpng) -lz
+
+ISA_FLAGS_sse2   := -msse2
+ISA_FLAGS_avx2   := -mavx2 -mfma
+ISA_FLAGS_avx512 := -mavx512f -mavx512bw -mavx512dq -mavx512vl -mfma
+
+LIB_SRC  := $(sort $(wildcard lib/*.c))
+SIMD_SRC := $(sort $(wildcard lib/simd/*.c))
+CL_SRC   := $(sort $(wildcard cl/*.cl))
+LIB_OBJ  := $(LIB_SRC:%.c=$(B)/%.o) $(SIMD_SRC:%.c=$(B)/%.o) $(B)/lib/cl_embedded.o
+
+CLI_SRC  := $(sort $(wildcard tools/segcast/*.c))
+CLI_OBJ  := $(CLI_SRC:%.c=$(B)/%.o)
+
+CTEST_SRC := $(sort $(wildcard tests/c/test_*.c))
+CTEST_BIN := $(CTEST_SRC:tests/c/%.c=$(B)/tests/%)
+
+.PHONY: all lib cli tests check demo bench report fuzz check-sanitize install \
+        deps venv clean help
+all: lib cli
+
+help:
+	@echo "make            build build/libsegcast.so.0, .a, segcast.pc, build/segcast"
+	@echo "make demo       render the default scene to demo.png, print times and error"
+	@echo "make check      build and run every test (C, CLI, Python)"
+	@echo "make bench      the standard scenes: speed next to error (tools/bench)"
+	@echo "make report     docs/report.md: speed against error, plots"
+	@echo "make fuzz       each fuzz target for a minute"
+	@echo "make check-sanitize  the C and CLI tests under ASan+UBSan"
+	@echo "make install    PREFIX=$(PREFIX) DESTDIR=$(DESTDIR)"
+
+lib: $(B)/libsegcast.so.$(SOMAJOR) $(B)/libsegcast.so $(B)/libsegcast.a $(B)/segcast.pc
+cli: $(B)/segcast
+
+# --- library -------------------------------------------------------------
+
+$(B)/lib/%.o: lib/%.c include/segcast.h lib/internal.h lib/compose.h
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+# lib/simd/NAME_ISA.c: compiled with that ISA's flags only.
+$(B)/lib/simd/%.o: lib/simd/%.c include/segcast.h lib/internal.h lib/compose.h $(wildcard lib/simd/*.h)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) $(ISA_FLAGS_$(lastword $(subst _, ,$*))) -c $< -o $@
+
+# The OpenCL kernels are embedded as strings, so an installed library needs
+# no kernel files.
+$(B)/embed_cl: tools/embed_cl.c
+	@mkdir -p $(@D)
+	$(CC) -std=c99 -O1 -Wall -Wextra -Werror $< -o $@
+$(B)/lib/cl_embedded.c: $(B)/embed_cl $(CL_SRC)
+	@mkdir -p $(@D)
+	$(B)/embed_cl $@ $(CL_SRC)
+$(B)/lib/cl_embedded.o: $(B)/lib/cl_embedded.c
+	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+$(B)/libsegcast.so.$(SOMAJOR): $(LIB_OBJ) lib/segcast.map
+	$(CC) -shared -Wl,-soname,libsegcast.so.$(SOMAJOR) -Wl,--version-script=lib/segcast.map \
+	  -Wl,--no-undefined $(LIB_OBJ) -o $@ $(LDLIBS_LIB)
+$(B)/libsegcast.so: $(B)/libsegcast.so.$(SOMAJOR)
+	ln -sf libsegcast.so.$(SOMAJOR) $@
+$(B)/libsegcast.a: $(LIB_OBJ)
+	rm -f $@
+	$(AR) rcs $@ $(LIB_OBJ)
+$(B)/segcast.pc: tools/segcast.pc.in include/segcast.h
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' \
+	    -e 's|@INCDIR@|$(INCDIR)|g' -e 's|@VERSION@|$(VERSION)|g' $< > $@
+
+# --- command-line tool -----------------------------------------------------
+
+$(B)/tools/segcast/%.o: tools/segcast/%.c include/segcast.h $(wildcard tools/segcast/*.h)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -Itools/segcast $(PNG_CFLAGS) $(CFLAGS) -c $< -o $@
+$(B)/segcast: $(CLI_OBJ) $(B)/libsegcast.a
+	$(CC) $(CLI_OBJ) $(B)/libsegcast.a -o $@ $(PNG_LIBS) $(LDLIBS_LIB)
+
+# --- tests -----------------------------------------------------------------
+
+# C tests link the static library, so they may also test internals.
+$(B)/tests/%: tests/c/%.c tests/c/check.h $(B)/libsegcast.a
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -Itests/c $(CFLAGS) -Wno-unused-function $< $(B)/libsegcast.a -o $@ $(LDLIBS_LIB)
+tests: $(CTEST_BIN)
+
+# --- set-up: system packages, Python venv --------------------------------------
+
+$(B)/.deps-ok: tools/setup-deps.sh
+	@mkdir -p $(B)
+	sh tools/setup-deps.sh
+	@touch $@
+deps: $(B)/.deps-ok
+
+VENV := $(B)/venv
+$(VENV)/.ok: tools/setup-venv.sh bindings/python/pyproject.toml | $(B)/.deps-ok
+	sh tools/setup-venv.sh $(VENV) $(PYTHON)
+	@touch $@
+venv: $(VENV)/.ok
+
+# --- the two commands of the README --------------------------------------------
+
+check: $(B)/.deps-ok
+	$(MAKE) all tests
+	$(MAKE) $(VENV)/.ok
+	sh tests/run.sh
+
+demo: $(B)/.deps-ok
+	$(MAKE) all
+	$(B)/segcast demo -o demo.png
+
+# --- further targets (their recipes live beside their code) -------------------
+
+-include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk
+
+# --- install -------------------------------------------------------------------
+
+install: all
+	install -d $(DESTDIR)$(LIBDIR) $(DESTDIR)$(INCDIR) $(DESTDIR)$(BINDIR) \
+	  $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(MANDIR)/man1 $(DESTDIR)$(MANDIR)/man3
+	install -m 644 include/segcast.h $(DESTDIR)$(INCDIR)/
+	install -m 755 $(B)/libsegcast.so.$(SOMAJOR) $(DESTDIR)$(LIBDIR)/
+	ln -sf libsegcast.so.$(SOMAJOR) $(DESTDIR)$(LIBDIR)/libsegcast.so
+	install -m 644 $(B)/libsegcast.a $(DESTDIR)$(LIBDIR)/
+	install -m 644 $(B)/segcast.pc $(DESTDIR)$(LIBDIR)/pkgconfig/
+	install -m 755 $(B)/segcast $(DESTDIR)$(BINDIR)/
+	for f in man/*.1; do [ -e "$$f" ] && install -m 644 $$f $(DESTDIR)$(MANDIR)/man1/; done; true
+	for f in man/*.3; do [ -e "$$f" ] && install -m 644 $$f $(DESTDIR)$(MANDIR)/man3/; done; true
+
+clean:
+	rm -rf $(B)

@@ -1,0 +1,222 @@
+/*
+ * internal.h -- what the library's files share and nothing more.
+ *
+ * Object layouts of the public handles, the per-context error message, the
+ * per-render job that every backend (scalar, SIMD, OpenCL) consumes, and the
+ * one dispatch point for CPU tile renderers.  Never installed.
+ */
+#ifndef SEGCAST_INTERNAL_H
+#define SEGCAST_INTERNAL_H
+
+#ifndef SEGCAST_BUILDING
+#define SEGCAST_BUILDING 1
+#endif
+#include "segcast.h"
+
+#include <pthread.h>
+#include <stdarg.h>
+
+#if defined(__GNUC__)
+#define SC_PRINTF(a, b) __attribute__((format(printf, a, b)))
+#else
+#define SC_PRINTF(a, b)
+#endif
+
+/* --- Context and errors (context.c) --------------------------------------- */
+
+struct segcast_opencl; /* opencl.c: platform, device, queue, program cache */
+
+struct segcast_context {
+    char message[2048];             /* last error, "" after success */
+    struct segcast_opencl *opencl;  /* NULL until the OpenCL backend is used */
+};
+
+/* Records a formatted message in ctx (when ctx is not NULL) and returns
+ * status, so that call sites read `return sc_fail(ctx, ST, "...", ...);`.
+ * Messages name the function and argument: "segcast_render: width 0: must be
+ * in 1..65536". */
+segcast_status sc_fail(segcast_context *ctx, segcast_status status,
+                       const char *fmt, ...) SC_PRINTF(3, 4);
+/* Clears the message at the start of a successful call. */
+void sc_clear(segcast_context *ctx);
+
+/* Every allocation of the library goes through these (alloc.c), so that a
+ * test build can make the n-th allocation fail and check that each failure
+ * returns SEGCAST_ERROR_OUT_OF_MEMORY and leaks nothing.  sc_calloc and
+ * sc_malloc_array check count * size for overflow. */
+void *sc_malloc(size_t size);
+void *sc_calloc(size_t count, size_t size);
+void *sc_malloc_array(size_t count, size_t size);
+void sc_free(void *p);
+
+/* Monotonic wall clock in milliseconds. */
+double sc_now_ms(void);
+
+/* Reference counts (atomic, GCC/Clang builtins; fine under -std=c99). */
+static inline void sc_ref_inc(int *refs) { __atomic_add_fetch(refs, 1, __ATOMIC_RELAXED); }
+static inline int sc_ref_dec(int *refs) { return __atomic_sub_fetch(refs, 1, __ATOMIC_ACQ_REL); }
+
+/* A process-wide unique id for a new volume or TF, so that caches (OpenCL
+ * uploads, empty-space tables) can tell objects apart even when an address
+ * is reused.  Atomic counter; ids start at 1. */
+uint64_t sc_next_id(void);
+
+/* --- Handles -------------------------------------------------------------- */
+
+struct sc_accel; /* empty-space acceleration data of a volume (accel.c) */
+
+struct segcast_volume {
+    int refs;
+    uint64_t id;
+    segcast_dtype type;
+    size_t dims[3];
+    double spacing[3];
+    const void *data;   /* the voxels, borrowed or == owned */
+    void *owned;        /* NULL when borrowed */
+    double min_value, max_value;   /* NaNs ignored; 0, 0 if all NaN */
+    /* Built lazily, at most once, by the first render that needs it; the
+     * mutex makes that safe when contexts share the volume. */
+    pthread_mutex_t accel_lock;
+    struct sc_accel *accel;
+};
+
+struct segcast_tf {
+    int refs;
+    uint64_t id;
+    size_t entries;
+    float *rgba;        /* entries * 4: r, g, b, a (not premultiplied) */
+    double lo, hi, unit;
+};
+
+struct segcast_camera {
+    segcast_projection projection;
+    double eye[3], center[3], up_given[3];
+    double param;       /* view height or fov in degrees */
+    /* Orthonormal basis derived at creation: */
+    double dir[3];      /* unit, eye -> center */
+    double up[3];       /* unit, orthogonal to dir */
+    double right[3];    /* dir x up */
+};
+
+/* --- Classification (classify.c, inline lookup in compose.h) -------------- */
+
+/* The TF table of one render: entries opacity-corrected for the step,
+ * alpha_k = 1 - (1 - a_k)^(dt / unit); colour left non-premultiplied. */
+typedef struct sc_table {
+    uint32_t entries;   /* K >= 2 */
+    float lo;           /* domain start */
+    float scale;        /* (K - 1) / (hi - lo): position = (v - lo) * scale */
+    float last;         /* K - 1, as float */
+    float *rgba;        /* K * 4: r, g, b, alpha (corrected) */
+    double dt_over_unit;
+} sc_table;
+
+segcast_status sc_table_build(segcast_context *ctx, const segcast_tf *tf,
+                              double dt_over_unit, sc_table *out);
+void sc_table_free(sc_table *table);
+
+/* --- Composition (compose.h) ---------------------------------------------- */
+
+typedef struct sc_compose_params {
+    segcast_method method;
+    float similarity;        /* S */
+    uint32_t max_length;     /* M */
+    int use_gradient;        /* G >= 0 given */
+    float gradient_similarity; /* G */
+    uint32_t fixed_length;   /* n */
+    segcast_representative representative;
+    double early_stop;
+    float background[4];
+    const sc_table *table;
+} sc_compose_params;
+
+/* Work counters of one tile (or one call), summed in a fixed order so that
+ * statistics are deterministic. */
+typedef struct sc_counters {
+    uint64_t rays, samples, gradient_samples, skipped_samples;
+    uint64_t tf_lookups, composites, terminated_rays;
+} sc_counters;
+
+void sc_counters_add(sc_counters *into, const sc_counters *add);
+void sc_counters_to_stats(const sc_counters *k, segcast_stats *stats);
+
+/* Translates validated public settings into composer parameters. */
+void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
+                            const sc_table *table);
+/* Validates public settings (shared by render and composite); the caller
+ * name goes into the message. */
+segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
+                                 const segcast_settings *s);
+
+/* --- Rendering (render.c, camera.c, sample.c) ----------------------------- */
+
+/* One ray in voxel index coordinates (world / spacing): the sample of
+ * lattice index k is at pos = origin + (k * dt) * dir, for k0 <= k <= k1
+ * (no sample when k1 < k0).  dir is the world unit direction divided by the
+ * spacing, so t stays in world units. */
+typedef struct sc_ray_span {
+    double origin[3];
+    double dir[3];
+    int64_t k0, k1;
+} sc_ray_span;
+
+/* Everything a backend needs for one render, prepared once by
+ * segcast_render (render.c) after all validation. */
+typedef struct sc_render_job {
+    const segcast_volume *volume;
+    const segcast_tf *tf;
+    const segcast_camera *camera;
+    const segcast_settings *settings;
+    uint32_t width, height;
+    float *rgba;                 /* output, 4 * width * height */
+    double dt;                   /* world units */
+    sc_table table;
+    sc_compose_params params;    /* params.table == &table */
+    /* The sampled box in index coordinates, and whether each upper face is
+     * closed (the volume's last index) or half-open (an interior face). */
+    double box_lo[3], box_hi[3];
+    int hi_closed[3];
+    double view_height, view_width;
+    uint32_t tile_size;
+    uint32_t threads;            /* resolved (>= 1) */
+    const struct sc_accel *accel;/* NULL when empty-space skipping is off */
+} sc_render_job;
+
+/* The span of pixel (x, y): camera ray, box clipping with t >= 0 and the
+ * region's half-open faces.  Returns 1 when it has at least one sample. */
+int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y,
+               sc_ray_span *span);
+
+/* Trilinear sample at index coordinates (inside the closed box; positions
+ * are clamped to it).  Converts the voxel type to float. */
+float sc_sample_trilinear(const segcast_volume *v, double x, double y, double z);
+/* Gradient magnitude from central differences of the trilinear field one
+ * voxel apart along each axis (clamped to the box), in data units/voxel. */
+float sc_gradient_magnitude(const segcast_volume *v, double x, double y, double z);
+
+/* A CPU tile renderer: renders pixels [x0, x1) x [y0, y1) of the job into
+ * job->rgba and adds its work to *k.  One per ISA; the scalar one
+ * (render_scalar.c) is the reference the others are tested against. */
+typedef void (*sc_tile_fn)(const sc_render_job *job, uint32_t x0, uint32_t y0,
+                           uint32_t x1, uint32_t y1, sc_counters *k);
+
+void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
+                           uint32_t x1, uint32_t y1, sc_counters *k);
+
+/* The one dispatch point (dispatch.c): resolves AUTO (and $SEGCAST_ISA),
+ * checks support, and returns the tile function and the ISA used.
+ * SEGCAST_ERROR_UNSUPPORTED when the requested ISA cannot run here. */
+segcast_status sc_dispatch_tile_fn(segcast_context *ctx, segcast_isa requested,
+                                   sc_tile_fn *fn, segcast_isa *used);
+
+/* --- OpenCL (opencl.c) ---------------------------------------------------- */
+
+/* Renders the whole job on the context's OpenCL device and fills stats'
+ * counters, backend and device.  Called by segcast_render after
+ * validation. */
+segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
+                                segcast_stats *stats);
+/* Frees the context's OpenCL state (called by segcast_context_destroy). */
+void sc_opencl_context_free(struct segcast_opencl *cl);
+
+#endif /* SEGCAST_INTERNAL_H */
