@@ -359,8 +359,10 @@ typedef struct segcast_settings {
     segcast_backend backend;      /* default SEGCAST_BACKEND_CPU */
     segcast_isa isa;              /* CPU only; default SEGCAST_ISA_AUTO */
     int empty_space_skipping;     /* nonzero: skip lattice points in bricks
-                                     that the TF maps to zero opacity (an
-                                     exact optimisation); default 1 */
+                                     whose values the TF maps to zero
+                                     opacity; default 1.  Exact for TRC and
+                                     fixed SRC; in adaptive SRC a skipped
+                                     run also ends the open segment. */
     const char *opencl_device;    /* index ("0") or name substring; NULL =
                                      $SEGCAST_OPENCL_DEVICE, else the first
                                      GPU, else the first CPU device */

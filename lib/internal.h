@@ -63,7 +63,8 @@ uint64_t sc_next_id(void);
 
 /* --- Handles -------------------------------------------------------------- */
 
-struct sc_accel; /* empty-space acceleration data of a volume (accel.c) */
+struct sc_accel; /* empty-space data of a volume (accel.c) */
+void sc_accel_free(struct sc_accel *accel);
 
 struct segcast_volume {
     int refs;
@@ -179,7 +180,7 @@ typedef struct sc_render_job {
     double view_height, view_width;
     uint32_t tile_size;
     uint32_t threads;            /* resolved (>= 1) */
-    const struct sc_accel *accel;/* NULL when empty-space skipping is off */
+    const void *accel;           /* sc_accel_prepare; NULL: no skipping */
 } sc_render_job;
 
 /* The span of pixel (x, y): camera ray, box clipping with t >= 0 and the
@@ -208,6 +209,41 @@ void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
  * SEGCAST_ERROR_UNSUPPORTED when the requested ISA cannot run here. */
 segcast_status sc_dispatch_tile_fn(segcast_context *ctx, segcast_isa requested,
                                    sc_tile_fn *fn, segcast_isa *used);
+
+/* --- Empty-space skipping (accel.c) -------------------------------------- */
+
+/* Per render: sets job->accel to the data that sc_accel_next needs (a
+ * min/max brick grid of the volume, built once per volume under
+ * accel_lock, and which bricks the job's table maps to zero opacity), or
+ * leaves it NULL when skipping is off or cannot pay.  Adds its time to
+ * *setup_ms.  The per-render part is owned by the context (cached while the
+ * volume, TF and step stay the same) and freed with it. */
+segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
+                                double *setup_ms);
+/* The first lattice index >= k of this span whose sample may be visible,
+ * k1 + 1 when none is: every lattice point in [k, result) lies in a brick
+ * whose values all classify to alpha = 0.  Backends use it as follows:
+ *   TRC: jump to the result (exact: those samples composite nothing);
+ *   fixed SRC: jump to the first segment start >= the result (exact: the
+ *     skipped segments' single samples are transparent);
+ *   adaptive SRC: when the result is > k, close the open segment first,
+ *     then jump (a skipped run ends a segment, as a change of value would).
+ * The skipped lattice points are counted in skipped_samples. */
+int64_t sc_accel_next(const sc_render_job *job, const sc_ray_span *span,
+                      int64_t k);
+
+/* --- Sampling microbenchmark (per ISA, beside the tile renderers) ---------- */
+
+/* Takes exactly the samples TRC would take on these pixels (same rays,
+ * same lattice, no classification, no composition, no skipping, no early
+ * termination) and writes their sum per pixel to rgba[4 * pixel], so the
+ * work cannot be optimised away.  The machine's bound for `make bench`. */
+typedef void (*sc_sample_fn)(const sc_render_job *job, uint32_t x0, uint32_t y0,
+                             uint32_t x1, uint32_t y1, sc_counters *k);
+void sc_sample_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
+                           uint32_t x1, uint32_t y1, sc_counters *k);
+segcast_status sc_dispatch_sample_fn(segcast_context *ctx, segcast_isa requested,
+                                     sc_sample_fn *fn, segcast_isa *used);
 
 /* --- OpenCL (opencl.c) ---------------------------------------------------- */
 
