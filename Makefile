@@ -15,7 +15,7 @@ MANDIR  ?= $(PREFIX)/share/man
 CC      ?= cc
 AR      ?= ar
 PYTHON  ?= python3
-B       := build
+B       ?= build
 VERSION := $(shell sed -n 's/^\#define SEGCAST_VERSION_STRING "\(.*\)"/\1/p' include/segcast.h)
 SOMAJOR := 0
 
@@ -61,7 +61,7 @@ cli: $(B)/segcast
 
 # --- library -------------------------------------------------------------
 
-$(B)/lib/%.o: lib/%.c include/segcast.h lib/internal.h lib/compose.h
+$(B)/lib/%.o: lib/%.c include/segcast.h $(wildcard lib/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 
@@ -79,10 +79,10 @@ $(B)/lib/cl_embedded.c: $(B)/embed_cl $(CL_SRC)
 	@mkdir -p $(@D)
 	$(B)/embed_cl $@ $(CL_SRC)
 $(B)/lib/cl_embedded.o: $(B)/lib/cl_embedded.c
-	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+	$(CC) $(CPPFLAGS) $(CFLAGS) -Wno-overlength-strings -c $< -o $@
 
 $(B)/libsegcast.so.$(SOMAJOR): $(LIB_OBJ) lib/segcast.map
-	$(CC) -shared -Wl,-soname,libsegcast.so.$(SOMAJOR) -Wl,--version-script=lib/segcast.map \
+	$(CC) $(LDFLAGS) -shared -Wl,-soname,libsegcast.so.$(SOMAJOR) -Wl,--version-script=lib/segcast.map \
 	  -Wl,--no-undefined $(LIB_OBJ) -o $@ $(LDLIBS_LIB)
 $(B)/libsegcast.so: $(B)/libsegcast.so.$(SOMAJOR)
 	ln -sf libsegcast.so.$(SOMAJOR) $@
@@ -99,15 +99,17 @@ $(B)/tools/segcast/%.o: tools/segcast/%.c include/segcast.h $(wildcard tools/seg
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -Itools/segcast $(PNG_CFLAGS) $(CFLAGS) -c $< -o $@
 $(B)/segcast: $(CLI_OBJ) $(B)/libsegcast.a
-	$(CC) $(CLI_OBJ) $(B)/libsegcast.a -o $@ $(PNG_LIBS) $(LDLIBS_LIB)
+	$(CC) $(LDFLAGS) $(CLI_OBJ) $(B)/libsegcast.a -o $@ $(PNG_LIBS) $(LDLIBS_LIB)
 
 # --- tests -----------------------------------------------------------------
 
 # C tests link the static library, so they may also test internals.
 $(B)/tests/%: tests/c/%.c tests/c/check.h $(B)/libsegcast.a
 	@mkdir -p $(@D)
-	$(CC) $(CPPFLAGS) -Itests/c $(CFLAGS) -Wno-unused-function $< $(B)/libsegcast.a -o $@ $(LDLIBS_LIB)
+	$(CC) $(CPPFLAGS) -Itests/c $(CFLAGS) $(LDFLAGS) -Wno-unused-function $< $(B)/libsegcast.a -o $@ $(LDLIBS_LIB)
 tests: $(CTEST_BIN)
+# test_render reads ch2.nii.gz itself.
+$(B)/tests/test_render: LDLIBS_LIB += -lz
 
 # --- set-up: system packages, Python venv --------------------------------------
 
@@ -117,10 +119,15 @@ $(B)/.deps-ok: tools/setup-deps.sh
 	@touch $@
 deps: $(B)/.deps-ok
 
-VENV := $(B)/venv
+VENV ?= build/venv
 $(VENV)/.ok: tools/setup-venv.sh bindings/python/pyproject.toml | $(B)/.deps-ok
 	sh tools/setup-venv.sh $(VENV) $(PYTHON)
 	@touch $@
+# The bindings link libsegcast.a and compile against the header: reinstall
+# them when either, or their own sources, change.
+$(VENV)/.ok: $(B)/libsegcast.a include/segcast.h bindings/python/setup.py \
+  bindings/python/segcast_build.py \
+  $(filter-out %/_libpath.py,$(wildcard bindings/python/segcast/*.py))
 venv: $(VENV)/.ok
 
 # --- the two commands of the README --------------------------------------------

@@ -1,0 +1,126 @@
+/*
+ * settings.c -- render settings: defaults, validation, translation into
+ * composer parameters, and the work counters.
+ */
+#include "internal.h"
+
+#include <math.h>
+#include <string.h>
+
+void segcast_settings_default(segcast_settings *settings)
+{
+    if (!settings) return;
+    memset(settings, 0, sizeof *settings);
+    settings->method = SEGCAST_SRC;
+    settings->step = 0.5;
+    /* S = 3 and M = 3: the paper's recommendation for quality (8-bit data). */
+    settings->similarity = 3.0;
+    settings->max_length = 3;
+    settings->gradient_similarity = -1.0;
+    /* n = 3: the paper's GPU variant. */
+    settings->fixed_length = 3;
+    settings->representative = SEGCAST_REP_LAST;
+    settings->early_stop = 1.0;
+    settings->threads = 0;
+    settings->tile_size = 0;
+    settings->backend = SEGCAST_BACKEND_CPU;
+    settings->isa = SEGCAST_ISA_AUTO;
+    settings->empty_space_skipping = 1;
+    settings->opencl_device = NULL;
+    settings->use_region = 0;
+}
+
+segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
+                                 const segcast_settings *s)
+{
+    const segcast_status bad = SEGCAST_ERROR_INVALID_ARGUMENT;
+    if (!caller) caller = "segcast";
+    if (!s) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: settings: is NULL", caller);
+    /* The enums are compared as unsigned ints so that a negative value
+     * stored through a cast is caught as well. */
+    if ((unsigned)s->method > (unsigned)SEGCAST_SRC_FIXED)
+        return sc_fail(ctx, bad, "%s: settings->method %d: must be SEGCAST_TRC, "
+                       "SEGCAST_SRC or SEGCAST_SRC_FIXED", caller, (int)s->method);
+    if (!isfinite(s->step) || s->step < SEGCAST_MIN_STEP)
+        return sc_fail(ctx, bad, "%s: settings->step %g: must be finite and >= %g",
+                       caller, s->step, SEGCAST_MIN_STEP);
+    if (!isfinite(s->similarity) || s->similarity < 0.0)
+        return sc_fail(ctx, bad, "%s: settings->similarity %g: must be finite and >= 0",
+                       caller, s->similarity);
+    if (s->max_length < 1)
+        return sc_fail(ctx, bad, "%s: settings->max_length 0: must be >= 1", caller);
+    if (!isfinite(s->gradient_similarity))
+        return sc_fail(ctx, bad, "%s: settings->gradient_similarity %g: must be finite "
+                       "(< 0 disables the gradient criterion)", caller,
+                       s->gradient_similarity);
+    if (s->fixed_length < 1)
+        return sc_fail(ctx, bad, "%s: settings->fixed_length 0: must be >= 1", caller);
+    if ((unsigned)s->representative > (unsigned)SEGCAST_REP_MEAN)
+        return sc_fail(ctx, bad, "%s: settings->representative %d: must be "
+                       "SEGCAST_REP_LAST, SEGCAST_REP_FIRST or SEGCAST_REP_MEAN",
+                       caller, (int)s->representative);
+    /* !(x > 0) also rejects NaN. */
+    if (!(s->early_stop > 0.0) || !(s->early_stop <= 1.0))
+        return sc_fail(ctx, bad, "%s: settings->early_stop %g: must be in (0, 1]",
+                       caller, s->early_stop);
+    for (int c = 0; c < 4; c++) {
+        float b = s->background[c];
+        if (!(b >= 0.0f) || !(b <= 1.0f))
+            return sc_fail(ctx, bad, "%s: settings->background[%d] %g: must be in [0, 1]",
+                           caller, c, (double)b);
+    }
+    if (s->threads > SEGCAST_MAX_THREADS)
+        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: settings->threads %u: must be "
+                       "at most %u (0 = all online cores)", caller,
+                       (unsigned)s->threads, SEGCAST_MAX_THREADS);
+    if (s->tile_size > SEGCAST_MAX_IMAGE_DIM)
+        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: settings->tile_size %u: must be "
+                       "at most %u (0 = default)", caller, (unsigned)s->tile_size,
+                       SEGCAST_MAX_IMAGE_DIM);
+    if ((unsigned)s->backend > (unsigned)SEGCAST_BACKEND_OPENCL)
+        return sc_fail(ctx, bad, "%s: settings->backend %d: must be "
+                       "SEGCAST_BACKEND_CPU or SEGCAST_BACKEND_OPENCL", caller,
+                       (int)s->backend);
+    if ((unsigned)s->isa > (unsigned)SEGCAST_ISA_AVX512)
+        return sc_fail(ctx, bad, "%s: settings->isa %d: must be one of "
+                       "SEGCAST_ISA_AUTO .. SEGCAST_ISA_AVX512", caller, (int)s->isa);
+    /* The region is checked by the renderer, which knows the volume. */
+    return SEGCAST_OK;
+}
+
+void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
+                            const sc_table *table)
+{
+    p->method = s->method;
+    p->similarity = (float)s->similarity;
+    p->max_length = s->max_length;
+    p->use_gradient = s->gradient_similarity >= 0.0;
+    p->gradient_similarity = p->use_gradient ? (float)s->gradient_similarity : 0.0f;
+    p->fixed_length = s->fixed_length;
+    p->representative = s->representative;
+    p->early_stop = s->early_stop;
+    for (int c = 0; c < 4; c++) p->background[c] = s->background[c];
+    p->table = table;
+}
+
+void sc_counters_add(sc_counters *into, const sc_counters *add)
+{
+    into->rays += add->rays;
+    into->samples += add->samples;
+    into->gradient_samples += add->gradient_samples;
+    into->skipped_samples += add->skipped_samples;
+    into->tf_lookups += add->tf_lookups;
+    into->composites += add->composites;
+    into->terminated_rays += add->terminated_rays;
+}
+
+void sc_counters_to_stats(const sc_counters *k, segcast_stats *stats)
+{
+    stats->rays = k->rays;
+    stats->samples = k->samples;
+    stats->gradient_samples = k->gradient_samples;
+    stats->skipped_samples = k->skipped_samples;
+    stats->tf_lookups = k->tf_lookups;
+    stats->composites = k->composites;
+    stats->terminated_rays = k->terminated_rays;
+}
