@@ -108,6 +108,8 @@ $(B)/tests/%: tests/c/%.c tests/c/check.h $(B)/libsegcast.a
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -Itests/c $(CFLAGS) $(LDFLAGS) -Wno-unused-function $< $(B)/libsegcast.a -o $@ $(LDLIBS_LIB)
 tests: $(CTEST_BIN)
+# test_opencl reads ch2.nii.gz with zlib.
+$(B)/tests/test_opencl: LDLIBS_LIB += -lz
 # test_render reads ch2.nii.gz itself.
 $(B)/tests/test_render: LDLIBS_LIB += -lz
 

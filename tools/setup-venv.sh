@@ -1,10 +1,17 @@
 #!/bin/sh
 # setup-venv.sh VENV [PYTHON]: the Python environment of the tests, under
-# build/: cffi, numpy and pytest from PyPI, then the segcast bindings.
+# build/: cffi, numpy, pytest and the build tools from PyPI, then the
+# segcast bindings, compiled against include/segcast.h and linked with this
+# tree's build/libsegcast.a (built here first if missing).  Rerun it (make
+# venv does) whenever the library changes: the bindings contain it.
 set -eu
 VENV=$1
 PY=${2:-python3}
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+PIP="$VENV/bin/python -m pip -q --disable-pip-version-check"
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check \
-    "cffi>=1.15" "numpy>=1.24" "pytest>=7"
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check ./bindings/python
+$PIP install "cffi>=1.15" "numpy>=1.24" "pytest>=7" "setuptools>=61" wheel
+[ -f "$ROOT/build/libsegcast.a" ] || ${MAKE:-make} -C "$ROOT" lib
+# No build isolation: the venv's setuptools and cffi build it, offline.
+SEGCAST_ROOT=$ROOT $PIP install --no-build-isolation --force-reinstall --no-deps \
+    "$ROOT/bindings/python"

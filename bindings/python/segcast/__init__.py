@@ -1,0 +1,705 @@
+"""segcast: volume ray casting with TRC and SRC, numpy in, numpy out.
+
+Python bindings of the C library segcast (include/segcast.h, the reference
+of every semantic; equation numbers are those of Zhang, Sun and Zhang, "Ray
+casting algorithm using segment composition", 2007).
+
+Example::
+
+    import segcast
+    vol = segcast.Volume(segcast.phantom("shepp-logan", 64))
+    tf = segcast.TransferFunction.preset("shepp-logan")
+    cam = segcast.Camera.looking(vol, "-y", "+z")
+    image, stats = segcast.render(vol, tf, cam, 128, 128, method="src")
+    # image: (128, 128, 4) float32, premultiplied RGBA, row 0 at the top
+
+Conventions
+    * A numpy volume is indexed (z, y, x): its C-order memory is the library's
+      x-fastest layout, so the C dims are (nx, ny, nz) = shape[::-1].  World
+      coordinates, spacing and cameras are given in (x, y, z) order, like the
+      C API (and SimpleITK).  A nibabel image's array is (x, y, z) in Fortran
+      order, so ``np.asarray(img.dataobj).T`` is the C-contiguous (z, y, x)
+      view, with ``img.header.get_zooms()`` as the spacing.
+    * Arrays reach C without a copy when they are C-contiguous, aligned, in
+      native byte order and of dtype uint8, uint16, int16 or float32 (volumes)
+      or float32 (samples, images).  Any other dtype or layout is converted
+      only with ``copy=True``; otherwise a TypeError (dtype) or ValueError
+      (layout) names what is wrong.  Sequences that are not numpy arrays have
+      no buffer to share and are converted.
+    * Errors of the C library raise ``segcast.Error`` subclasses that carry the
+      library's message and ``.status`` (a ValueError, TypeError or
+      MemoryError too where that fits); arguments checked on the Python side
+      raise plain TypeError or ValueError.
+    * The GIL is released during every C call (cffi does that around calls
+      of an API-mode module), so renders in several Python threads run in
+      parallel; each thread gets its own library context.
+
+Why cffi's API mode (as in cryptography) rather than ABI mode (as in
+python-soundfile): soundfile binds a library it did not build, found at run
+time, and ships one pure-Python wheel; segcast is built from source in the
+same tree, with a C compiler at hand, and its API passes structs
+(segcast_settings, segcast_stats) whose layout must match.  In API mode the
+cdef, generated from include/segcast.h by segcast_build.py, is compiled
+against that same header, so the compiler checks every signature, struct
+layout, enum value and constant, and a drift breaks the build instead of
+memory.  The library is linked statically from build/libsegcast.a into the
+extension, so the installed package always finds exactly the library it was
+built with; segcast._libpath records its path and hash.
+"""
+import threading
+
+import numpy as np
+
+from ._segcast import ffi, lib
+
+try:  # written by the build: where the linked library came from
+    from . import _libpath
+except ImportError:  # pragma: no cover - built by other means
+    _libpath = None
+
+__all__ = [
+    "__version__", "Error", "NullArgumentError", "InvalidArgumentError",
+    "LimitError", "OutOfMemoryError", "UnsupportedError", "BackendError",
+    "ThreadError", "NotFoundError", "segment_weight", "segment_opacity",
+    "TransferFunction", "Volume", "Camera", "composite", "render", "phantom",
+    "phantom_names", "image_compare", "isa_supported", "isa_best",
+    "opencl_devices",
+]
+
+#: The C library's version, segcast_version().
+__version__ = ffi.string(lib.segcast_version()).decode("ascii")
+
+
+# --- Errors ----------------------------------------------------------------
+
+class Error(Exception):
+    """A failed call of the C library: ``.status`` is the segcast_status
+    code, ``.status_name`` its constant name, ``str()`` the library's
+    message (which function, which argument, which limit)."""
+
+    def __init__(self, status, message):
+        super().__init__(message)
+        self.status = int(status)
+        self.status_name = ffi.string(lib.segcast_status_name(status)).decode("ascii")
+
+
+class NullArgumentError(Error, TypeError):
+    """SEGCAST_ERROR_NULL_ARGUMENT: a required object was missing."""
+
+
+class InvalidArgumentError(Error, ValueError):
+    """SEGCAST_ERROR_INVALID_ARGUMENT: a value out of its documented range."""
+
+
+class LimitError(Error, ValueError):
+    """SEGCAST_ERROR_LIMIT: a size beyond a documented limit."""
+
+
+class OutOfMemoryError(Error, MemoryError):
+    """SEGCAST_ERROR_OUT_OF_MEMORY: an allocation of the library failed."""
+
+
+class UnsupportedError(Error):
+    """SEGCAST_ERROR_UNSUPPORTED: valid, but not available here (an ISA the
+    CPU lacks, no OpenCL platform)."""
+
+
+class BackendError(Error, RuntimeError):
+    """SEGCAST_ERROR_BACKEND: the OpenCL backend failed."""
+
+
+class ThreadError(Error, RuntimeError):
+    """SEGCAST_ERROR_THREAD: a worker thread could not be started."""
+
+
+class NotFoundError(Error, ValueError):
+    """SEGCAST_ERROR_NOT_FOUND: an unknown preset, phantom or device name."""
+
+
+_ERRORS = {
+    lib.SEGCAST_ERROR_NULL_ARGUMENT: NullArgumentError,
+    lib.SEGCAST_ERROR_INVALID_ARGUMENT: InvalidArgumentError,
+    lib.SEGCAST_ERROR_LIMIT: LimitError,
+    lib.SEGCAST_ERROR_OUT_OF_MEMORY: OutOfMemoryError,
+    lib.SEGCAST_ERROR_UNSUPPORTED: UnsupportedError,
+    lib.SEGCAST_ERROR_BACKEND: BackendError,
+    lib.SEGCAST_ERROR_THREAD: ThreadError,
+    lib.SEGCAST_ERROR_NOT_FOUND: NotFoundError,
+}
+
+
+def _check(status, ctx=None, what=None):
+    """Raises the Error subclass of a failed status with ctx's message."""
+    if status == lib.SEGCAST_OK:
+        return
+    message = ffi.string(lib.segcast_last_error(ctx)).decode("utf-8", "replace") if ctx else ""
+    if not message:
+        message = "%s failed" % (what or "segcast")
+    raise _ERRORS.get(status, Error)(status, message)
+
+
+# --- Contexts: one per Python thread (a context must not be shared) --------
+
+_local = threading.local()
+
+
+def _context():
+    ctx = getattr(_local, "ctx", None)
+    if ctx is None:
+        out = ffi.new("segcast_context **")
+        _check(lib.segcast_context_create(out), None, "segcast_context_create")
+        ctx = _local.ctx = ffi.gc(out[0], lib.segcast_context_destroy)
+    return ctx
+
+
+# --- Arrays ----------------------------------------------------------------
+
+_VOLUME_DTYPES = {
+    np.dtype(np.uint8): lib.SEGCAST_UINT8,
+    np.dtype(np.uint16): lib.SEGCAST_UINT16,
+    np.dtype(np.int16): lib.SEGCAST_INT16,
+    np.dtype(np.float32): lib.SEGCAST_FLOAT32,
+}
+
+
+def _c_array(x, name, dtypes, copy, convert_to=np.float32):
+    """x as an array that C can read in place: C-contiguous, aligned, native
+    byte order, dtype in `dtypes`.  A numpy array that already is one is
+    returned as is (no copy); otherwise it is converted (to its own dtype in
+    native order when that is allowed, else to `convert_to`) only with
+    copy=True.  Non-arrays are always converted (no buffer to share)."""
+    if not isinstance(x, np.ndarray):
+        x = np.asarray(x)
+        if x.dtype not in dtypes:
+            x = x.astype(convert_to)
+        copy = True
+    native = x.dtype.newbyteorder("=") if x.dtype.byteorder not in "=|" else x.dtype
+    dtype_ok = x.dtype in dtypes and x.dtype.isnative
+    layout_ok = x.flags.c_contiguous and x.flags.aligned
+    if dtype_ok and layout_ok:
+        return x
+    if not copy:
+        allowed = ", ".join(str(d) for d in dtypes)
+        if not dtype_ok:
+            raise TypeError("%s: dtype %s%s is not one of %s (native byte order); "
+                            "pass copy=True to convert" % (
+                                name, x.dtype, "" if x.dtype.isnative else " (byte-swapped)",
+                                allowed))
+        raise ValueError("%s: layout is not C-contiguous and aligned (strides %s for "
+                         "shape %s); pass copy=True to copy, or use np.ascontiguousarray"
+                         % (name, x.strides, x.shape))
+    target = native if native in dtypes else np.dtype(convert_to)
+    return np.ascontiguousarray(x, dtype=target)
+
+
+def _pointer(ctype, array):
+    """A C pointer ("float *", ...) to the array's own memory (no copy); the
+    cdata holds the array's buffer while it lives."""
+    return ffi.from_buffer(ctype.replace(" *", "[]"), array, require_writable=False)
+
+
+def _vec3(v, name):
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    if a.shape != (3,):
+        raise ValueError("%s: expected 3 numbers, got shape %s" % (name, np.shape(v)))
+    return ffi.new("double[3]", [float(t) for t in a])
+
+
+def _enum(value, table, name):
+    try:
+        return table[value]
+    except (KeyError, TypeError):
+        raise ValueError("%s: %r is not one of %s" % (name, value, ", ".join(map(repr, table))))
+
+
+# --- Eq. 7 -------------------------------------------------------------------
+
+def _weight_like(fn_double, fn_float, alpha, n):
+    # Python numbers are "weak" (NEP 50): float32 with 3 stays float32.
+    weak = [x if isinstance(x, (int, float)) else np.asarray(x) for x in (alpha, n)]
+    dtype = np.float32 if np.result_type(*weak) == np.float32 else np.float64
+    a, m = np.asarray(alpha), np.asarray(n)
+    scalar = a.ndim == 0 and m.ndim == 0
+    shape = np.broadcast_shapes(a.shape, m.shape)
+    a = np.array(np.broadcast_to(a, shape), dtype=dtype, order="C")
+    m = np.array(np.broadcast_to(m, shape), dtype=dtype, order="C")
+    out = np.empty(shape, dtype)
+    ctype = "float *" if dtype == np.float32 else "double *"
+    (fn_float if dtype == np.float32 else fn_double)(
+        _pointer(ctype, a), _pointer(ctype, m), _pointer(ctype, out), out.size)
+    return out[()] if scalar else out
+
+
+def segment_weight(alpha, n):
+    """W(alpha, n) = sum_{k<n} (1 - alpha)^k, the segment weight of eq. 7.
+
+    Broadcasts over arrays; float32 inputs give float32 (segcast_segment_weightf),
+    anything else float64 (segcast_segment_weight).  Real n >= 0 extends it as
+    (1 - (1-alpha)^n) / alpha, evaluated stably: W -> n as alpha -> 0, W = 1
+    at alpha = 1; NaN outside alpha in [0, 1] and finite n >= 0.  The values
+    are those of the C function, element by element."""
+    return _weight_like(lib.segcast_py_segment_weight, lib.segcast_py_segment_weightf,
+                        alpha, n)
+
+
+def segment_opacity(alpha, n):
+    """The opacity of n samples of opacity alpha, 1 - (1-alpha)^n =
+    alpha * W(alpha, n) (eq. 7-8); broadcasting and dtypes as segment_weight."""
+    return _weight_like(lib.segcast_py_segment_opacity, lib.segcast_py_segment_opacityf,
+                        alpha, n)
+
+
+# --- Transfer functions ----------------------------------------------------------
+
+class TransferFunction:
+    """A transfer function: a (K, 4) table of non-premultiplied r, g, b and
+    opacity per `unit` world units (K >= 2), over the value domain (lo, hi);
+    entry k sits at lo + k (hi - lo) / (K - 1), values are clamped to the
+    domain.  At a step dt every entry's opacity is corrected,
+    alpha_k = 1 - (1 - a_k)^(dt / unit), then samples are interpolated
+    linearly (see segcast.h, "Classification").
+
+    Attributes: ``table`` (a read-only float32 (K, 4) copy), ``domain``
+    (lo, hi) and ``unit``.  The table is copied by the library, so any dtype
+    of numbers in [0, 1] is accepted."""
+
+    def __init__(self, table, domain, unit=1.0):
+        table = np.ascontiguousarray(table, dtype=np.float32)
+        if table.ndim != 2 or table.shape[1] != 4:
+            raise ValueError("table: expected shape (K, 4), got %s" % (table.shape,))
+        lo, hi = _pair(domain, "domain")
+        ctx = _context()
+        out = ffi.new("segcast_tf **")
+        _check(lib.segcast_tf_create_table(ctx, _pointer("float *", table), table.shape[0],
+                                           lo, hi, float(unit), out), ctx)
+        self._adopt(out[0])
+
+    def _adopt(self, handle):
+        self._handle = ffi.gc(handle, lib.segcast_tf_release)
+        rgba = ffi.new("const float **")
+        entries = ffi.new("size_t *")
+        lo, hi, unit = ffi.new("double *"), ffi.new("double *"), ffi.new("double *")
+        _check(lib.segcast_tf_info(self._handle, rgba, entries, lo, hi, unit))
+        table = np.frombuffer(ffi.buffer(rgba[0], entries[0] * 16), np.float32)
+        self.table = table.reshape(entries[0], 4).copy()
+        self.table.setflags(write=False)
+        self.domain = (lo[0], hi[0])
+        self.unit = unit[0]
+
+    @classmethod
+    def from_points(cls, opacity, color=None, domain=None, size=256, unit=1.0):
+        """From piecewise-linear control points, as vtkPiecewiseFunction and
+        vtkColorTransferFunction define them: ``opacity=[(v, a), ...]``,
+        ``color=[(v, (r, g, b)), ...]`` (default white), values strictly
+        increasing, constant beyond the first and last point; sampled at
+        `size` table entries over ``domain`` (default: from the smallest to
+        the largest control value)."""
+        op = [(float(v), float(a)) for v, a in opacity]
+        if color is None:
+            color = [(op[0][0] if op else 0.0, (1.0, 1.0, 1.0))]
+        col = []
+        for v, rgb in color:
+            rgb = [float(c) for c in rgb]
+            if len(rgb) != 3:
+                raise ValueError("color: each point is (value, (r, g, b)), got %r" % (rgb,))
+            col.append([float(v)] + rgb)
+        if not op or not col:
+            raise ValueError("from_points: at least one opacity and one color point")
+        if domain is None:
+            values = [p[0] for p in op] + [p[0] for p in col]
+            domain = (min(values), max(values))
+        lo, hi = _pair(domain, "domain")
+        ctx = _context()
+        out = ffi.new("segcast_tf **")
+        _check(lib.segcast_tf_create_points(
+            ctx, ffi.new("double[]", [x for p in op for x in p]), len(op),
+            ffi.new("double[]", [x for p in col for x in p]), len(col),
+            lo, hi, int(size), float(unit), out), ctx)
+        self = cls.__new__(cls)
+        self._adopt(out[0])
+        return self
+
+    @classmethod
+    def preset(cls, name):
+        """A named preset of the library: "mri-soft" (the standard scenes'
+        TF) and one per phantom; see preset_names()."""
+        ctx = _context()
+        out = ffi.new("segcast_tf **")
+        _check(lib.segcast_tf_create_preset(ctx, _cstr(name, "name"), out), ctx)
+        self = cls.__new__(cls)
+        self._adopt(out[0])
+        return self
+
+    @staticmethod
+    def preset_names():
+        """The names of the library's presets."""
+        return _names(lib.segcast_tf_preset_name)
+
+    def __repr__(self):
+        return "TransferFunction(%d entries, domain=%r, unit=%r)" % (
+            len(self.table), self.domain, self.unit)
+
+
+def _pair(v, name):
+    try:
+        lo, hi = (float(t) for t in v)
+    except (TypeError, ValueError):
+        raise ValueError("%s: expected (lo, hi), got %r" % (name, v))
+    return lo, hi
+
+
+def _cstr(s, name):
+    if not isinstance(s, str):
+        raise TypeError("%s: expected a str, got %s" % (name, type(s).__name__))
+    return s.encode("utf-8")
+
+
+def _names(fn):
+    names, i = [], 0
+    while True:
+        p = fn(i)
+        if p == ffi.NULL:
+            return names
+        names.append(ffi.string(p).decode("utf-8"))
+        i += 1
+
+
+# --- Volumes ---------------------------------------------------------------------
+
+class Volume:
+    """A scalar volume from a 3-D numpy array indexed (z, y, x).
+
+    ``spacing`` is (sx, sy, sz) in world units (x, y, z order, like the C API
+    and the cameras); voxel (i, j, k) = array[k, j, i] has its centre at
+    (i sx, j sy, k sz).  A C-contiguous uint8, uint16, int16 or float32 array
+    in native byte order is borrowed, not copied: the volume keeps a
+    reference to it (``.array``), and it must not be changed while the volume
+    lives (the value range and empty-space data are computed from it).  With
+    ``copy=True`` the volume holds its own copy (converted to one of those
+    dtypes -- float32 for any other -- and to C order), so later changes of
+    the caller's array do not show."""
+
+    def __init__(self, array, spacing=(1.0, 1.0, 1.0), copy=False):
+        given = array
+        array = _c_array(array, "Volume: array", tuple(_VOLUME_DTYPES), copy)
+        if array.ndim != 3:
+            raise ValueError("Volume: array must be 3-D (z, y, x), got shape %s" % (array.shape,))
+        borrowed = array is given
+        mode = lib.SEGCAST_VOLUME_BORROW
+        if copy and borrowed:
+            # Already in a form C reads: let the library copy it once.
+            mode = lib.SEGCAST_VOLUME_COPY
+        ctx = _context()
+        out = ffi.new("segcast_volume **")
+        self._buffer = ffi.from_buffer(array, require_writable=False)
+        dims = ffi.new("size_t[3]", array.shape[::-1])
+        _check(lib.segcast_volume_create(ctx, self._buffer, _VOLUME_DTYPES[array.dtype],
+                                         dims, _vec3(spacing, "spacing"), mode, out), ctx)
+        self._handle = ffi.gc(out[0], lib.segcast_volume_release)
+        #: The numpy dtype of the voxels the library holds.
+        self.dtype = array.dtype
+        if mode == lib.SEGCAST_VOLUME_COPY:
+            self._buffer = None
+            array = None
+        #: The array the library reads (the caller's when borrowed), or None
+        #: when the library holds its own copy.
+        self.array = array
+        dims_out, spacing_out = ffi.new("size_t[3]"), ffi.new("double[3]")
+        lo, hi = ffi.new("double *"), ffi.new("double *")
+        _check(lib.segcast_volume_info(self._handle, dims_out, spacing_out, ffi.NULL, lo, hi))
+        #: (nx, ny, nz), the C dims: shape[::-1].
+        self.dims = tuple(dims_out)
+        self.shape = self.dims[::-1]
+        self.spacing = tuple(spacing_out)
+        #: (min, max) of the values, NaNs ignored, computed at creation.
+        self.range = (lo[0], hi[0])
+        #: The world centre of the box, (x, y, z).
+        self.center = tuple((n - 1) * s / 2.0 for n, s in zip(self.dims, self.spacing))
+
+    @property
+    def borrowed(self):
+        """Whether the library reads the array in place (no copy)."""
+        return self._buffer is not None
+
+    def __repr__(self):
+        return "Volume(shape=%s, dtype=%s, spacing=%s, %s)" % (
+            self.shape, self.dtype, self.spacing, "borrowed" if self.borrowed else "copied")
+
+
+# --- Cameras ---------------------------------------------------------------------
+
+class Camera:
+    """A look-at camera in world coordinates (x, y, z); see segcast.h, "Rays".
+    Made by Camera.orthographic, Camera.perspective or Camera.looking."""
+
+    def __init__(self):
+        raise TypeError("use Camera.orthographic(), Camera.perspective() or Camera.looking()")
+
+    @classmethod
+    def _adopt(cls, handle):
+        self = cls.__new__(cls)
+        self._handle = ffi.gc(handle, lib.segcast_camera_destroy)
+        projection = ffi.new("segcast_projection *")
+        eye, center, up = ffi.new("double[3]"), ffi.new("double[3]"), ffi.new("double[3]")
+        param = ffi.new("double *")
+        _check(lib.segcast_camera_info(self._handle, projection, eye, center, up, param))
+        self.projection = ("perspective" if projection[0] == lib.SEGCAST_PERSPECTIVE
+                           else "orthographic")
+        self.eye, self.center, self.up = tuple(eye), tuple(center), tuple(up)
+        #: View height in world units (orthographic) or vertical field of
+        #: view in degrees (perspective).
+        self.param = param[0]
+        return self
+
+    @classmethod
+    def orthographic(cls, eye, center, up, height):
+        """Parallel rays along center - eye; `height` is the view height in
+        world units (> 0)."""
+        ctx = _context()
+        out = ffi.new("segcast_camera **")
+        _check(lib.segcast_camera_create_orthographic(
+            ctx, _vec3(eye, "eye"), _vec3(center, "center"), _vec3(up, "up"),
+            float(height), out), ctx)
+        return cls._adopt(out[0])
+
+    @classmethod
+    def perspective(cls, eye, center, up, fov):
+        """Rays from the eye; `fov` is the vertical field of view in degrees,
+        in (0, 180)."""
+        ctx = _context()
+        out = ffi.new("segcast_camera **")
+        _check(lib.segcast_camera_create_perspective(
+            ctx, _vec3(eye, "eye"), _vec3(center, "center"), _vec3(up, "up"),
+            float(fov), out), ctx)
+        return cls._adopt(out[0])
+
+    @classmethod
+    def looking(cls, volume, direction="-y", up="+z", height=None):
+        """An orthographic camera centred on the volume centre, looking along
+        the named axis `direction` ("+x" ... "-z") with view-up `up`; `height`
+        None fits the volume (the box diagonal)."""
+        if not isinstance(volume, Volume):
+            raise TypeError("looking: volume must be a segcast.Volume, got %s"
+                            % type(volume).__name__)
+        ctx = _context()
+        out = ffi.new("segcast_camera **")
+        _check(lib.segcast_camera_create_looking(
+            ctx, volume._handle, _cstr(direction, "direction"), _cstr(up, "up"),
+            0.0 if height is None else float(height), out), ctx)
+        return cls._adopt(out[0])
+
+    def __repr__(self):
+        return "Camera(%s, eye=%s, center=%s, up=%s, %s=%r)" % (
+            self.projection, self.eye, self.center, self.up,
+            "fov" if self.projection == "perspective" else "height", self.param)
+
+
+# --- Settings and statistics -----------------------------------------------------
+
+_METHODS = {"trc": lib.SEGCAST_TRC, "src": lib.SEGCAST_SRC, "src-fixed": lib.SEGCAST_SRC_FIXED}
+_REPRESENTATIVES = {"last": lib.SEGCAST_REP_LAST, "first": lib.SEGCAST_REP_FIRST,
+                    "mean": lib.SEGCAST_REP_MEAN}
+_BACKENDS = {"cpu": lib.SEGCAST_BACKEND_CPU, "opencl": lib.SEGCAST_BACKEND_OPENCL}
+_ISAS = {"auto": lib.SEGCAST_ISA_AUTO, "scalar": lib.SEGCAST_ISA_SCALAR,
+         "sse2": lib.SEGCAST_ISA_SSE2, "avx2": lib.SEGCAST_ISA_AVX2,
+         "avx512": lib.SEGCAST_ISA_AVX512}
+
+
+def _settings(method, S, M, n, step, representative, early_stop, G, background):
+    s = ffi.new("segcast_settings *")
+    lib.segcast_settings_default(s)
+    s.method = _enum(method, _METHODS, "method")
+    s.representative = _enum(representative, _REPRESENTATIVES, "representative")
+    s.similarity = float(S)
+    s.step = float(step)
+    s.early_stop = float(early_stop)
+    s.gradient_similarity = -1.0 if G is None else float(G)
+    # Unsigned fields: out-of-range Python ints would wrap or overflow.
+    for field, name, value in (("max_length", "M", M), ("fixed_length", "n", n)):
+        value = int(value)
+        if not 0 <= value < 2 ** 32:
+            raise ValueError("%s %d: out of the range of uint32_t" % (name, value))
+        setattr(s, field, value)
+    if background is not None:
+        bg = [float(c) for c in background]
+        if len(bg) != 4:
+            raise ValueError("background: expected premultiplied (r, g, b, a), got %r"
+                             % (background,))
+        s.background = bg
+    return s
+
+
+def _stats(st):
+    return {
+        "rays": st.rays, "samples": st.samples, "gradient_samples": st.gradient_samples,
+        "skipped_samples": st.skipped_samples, "tf_lookups": st.tf_lookups,
+        "composites": st.composites, "terminated_rays": st.terminated_rays,
+        "render_ms": st.render_ms, "setup_ms": st.setup_ms,
+        "backend": "opencl" if st.backend == lib.SEGCAST_BACKEND_OPENCL else "cpu",
+        "isa": _isa_name(st.isa), "threads": st.threads,
+        "device": ffi.string(st.device).decode("utf-8", "replace"),
+    }
+
+
+def _isa_name(isa):
+    p = lib.segcast_isa_name(isa)
+    return None if p == ffi.NULL else ffi.string(p).decode("ascii")
+
+
+# --- Composition and rendering ---------------------------------------------------
+
+def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representative="last",
+              early_stop=1.0, gradients=None, G=None, background=None, copy=False):
+    """Composites sample values along rays, without geometry
+    (segcast_composite): the very code the renderer runs on its samples.
+
+    samples: an (R, N) float32 array, R rays of N values, front first (a 1-D
+    array is one ray).  method: "trc" (every sample, eq. 2), "src" (adaptive
+    segments of similarity S and length <= M, eq. 7-9, with the gradient
+    criterion G when given, which needs ``gradients`` of the samples' shape),
+    "src-fixed" (segments of n samples, one sample each).  representative:
+    "last" (the paper's eq. 4), "first" or "mean".  step: the sample distance
+    in units of tf.unit.  early_stop in (0, 1]; background premultiplied
+    (r, g, b, a).
+
+    Returns (rgba, stats): rgba an (R, 4) float32 array of premultiplied
+    colour and opacity, stats a dict of the C statistics."""
+    if not isinstance(tf, TransferFunction):
+        raise TypeError("composite: tf must be a segcast.TransferFunction, got %s"
+                        % type(tf).__name__)
+    samples = _c_array(samples, "composite: samples", (np.dtype(np.float32),), copy)
+    if samples.ndim == 1:
+        samples = samples.reshape(1, -1)
+    if samples.ndim != 2:
+        raise ValueError("composite: samples must be (R, N) or (N,), got shape %s"
+                         % (samples.shape,))
+    grad_ptr = ffi.NULL
+    if gradients is not None:
+        gradients = _c_array(gradients, "composite: gradients", (np.dtype(np.float32),), copy)
+        if gradients.size != samples.size:
+            raise ValueError("composite: gradients shape %s differs from samples shape %s"
+                             % (gradients.shape, samples.shape))
+        grad_ptr = _pointer("float *", gradients)
+    settings = _settings(method, S, M, n, step, representative, early_stop, G, background)
+    rays, per_ray = samples.shape
+    rgba = np.empty((rays, 4), np.float32)
+    stats = ffi.new("segcast_stats *")
+    ctx = _context()
+    _check(lib.segcast_composite(ctx, tf._handle, settings, _pointer("float *", samples),
+                                 grad_ptr, rays, per_ray, _pointer("float *", rgba),
+                                 rgba.size, stats), ctx)
+    return rgba, _stats(stats)
+
+
+def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, step=0.5,
+           representative="last", early_stop=1.0, backend="cpu", threads=None, G=None,
+           background=None, isa=None, device=None, skip=True, tile_size=None, region=None):
+    """Renders `volume` through `camera` with transfer function `tf`
+    (segcast_render) into width x height pixels.
+
+    method, S, M, n, representative, early_stop, G, background: as in
+    composite(); step is the sample distance in voxels (times the smallest
+    spacing).  backend "cpu" or "opencl" (device: an index or name substring);
+    threads None = all cores; isa None = the best ("scalar", "sse2", "avx2",
+    "avx512"); skip: empty-space skipping; tile_size None = the default;
+    region ((x0, y0, z0), (x1, y1, z1)) renders only a sub-box of voxel
+    indices (see segcast_settings.region).
+
+    Returns (image, stats): image an (height, width, 4) float32 array of
+    premultiplied RGBA, row 0 at the top; stats a dict of the C statistics.
+    The GIL is released while it renders."""
+    if not isinstance(volume, Volume):
+        raise TypeError("render: volume must be a segcast.Volume, got %s" % type(volume).__name__)
+    if not isinstance(tf, TransferFunction):
+        raise TypeError("render: tf must be a segcast.TransferFunction, got %s" % type(tf).__name__)
+    if not isinstance(camera, Camera):
+        raise TypeError("render: camera must be a segcast.Camera, got %s" % type(camera).__name__)
+    width, height = int(width), int(height)
+    if not (0 < width < 2 ** 32 and 0 < height < 2 ** 32):
+        raise ValueError("render: width and height must be positive, got %d x %d" % (width, height))
+    s = _settings(method, S, M, n, step, representative, early_stop, G, background)
+    s.backend = _enum(backend, _BACKENDS, "backend")
+    s.isa = _enum("auto" if isa is None else isa, _ISAS, "isa")
+    for field, value in (("threads", threads), ("tile_size", tile_size)):
+        value = 0 if value is None else int(value)
+        if not 0 <= value < 2 ** 32:
+            raise ValueError("render: %s %d is out of range" % (field, value))
+        setattr(s, field, value)
+    s.empty_space_skipping = 1 if skip else 0
+    device_c = ffi.NULL if device is None else ffi.new("char[]", _cstr(str(device), "device"))
+    s.opencl_device = device_c
+    if region is not None:
+        lo, hi = region
+        s.use_region = 1
+        s.region_lo = [int(v) for v in lo]
+        s.region_hi = [int(v) for v in hi]
+    image = np.empty((height, width, 4), np.float32)
+    stats = ffi.new("segcast_stats *")
+    ctx = _context()
+    _check(lib.segcast_render(ctx, volume._handle, tf._handle, camera._handle, s, width, height,
+                              _pointer("float *", image), image.size, stats), ctx)
+    return image, _stats(stats)
+
+
+# --- Phantoms, comparison, backends ------------------------------------------------
+
+def phantom(name, size):
+    """A built-in phantom as a (size, size, size) uint8 numpy volume
+    (segcast_phantom): "shepp-logan", "marschner-lobb" or "noise"; see
+    phantom_names().  Each name is also a TransferFunction preset."""
+    size = int(size)
+    if size < 0:
+        raise ValueError("phantom: size %d is negative" % size)
+    out = np.empty((size, size, size), np.uint8)
+    ctx = _context()
+    _check(lib.segcast_phantom(ctx, _cstr(name, "name"), size, _pointer("uint8_t *", out),
+                               out.nbytes), ctx)
+    return out
+
+
+def phantom_names():
+    """The names of the built-in phantoms."""
+    return _names(lib.segcast_phantom_name)
+
+
+def image_compare(a, b, copy=False):
+    """The standard scenes' error metrics of two premultiplied RGBA images
+    ((H, W, 4) float32, composited over black): dict(rmse, psnr, max_error),
+    PSNR = 20 log10(1 / RMSE) in dB (inf when equal)."""
+    a = _c_array(a, "image_compare: a", (np.dtype(np.float32),), copy)
+    b = _c_array(b, "image_compare: b", (np.dtype(np.float32),), copy)
+    if a.shape != b.shape or a.ndim != 3 or a.shape[2] != 4:
+        raise ValueError("image_compare: expected two (H, W, 4) images, got %s and %s"
+                         % (a.shape, b.shape))
+    rmse, psnr, max_error = ffi.new("double *"), ffi.new("double *"), ffi.new("double *")
+    _check(lib.segcast_image_compare(_pointer("float *", a), _pointer("float *", b),
+                                     a.shape[1], a.shape[0], rmse, psnr, max_error),
+           None, "segcast_image_compare")
+    return {"rmse": rmse[0], "psnr": psnr[0], "max_error": max_error[0]}
+
+
+def isa_supported(name):
+    """Whether this CPU and OS can run the ISA "scalar", "sse2", "avx2",
+    "avx512" (or "auto")."""
+    return bool(lib.segcast_isa_supported(_enum(name, _ISAS, "isa")))
+
+
+def isa_best():
+    """The ISA that "auto" resolves to now (honouring $SEGCAST_ISA)."""
+    return _isa_name(lib.segcast_isa_best())
+
+
+def opencl_devices():
+    """The OpenCL devices visible here, as "platform: device" names; [] when
+    there is no OpenCL platform."""
+    ctx = _context()
+    count = ffi.new("size_t *")
+    status = lib.segcast_opencl_device_count(ctx, count)
+    if status == lib.SEGCAST_ERROR_UNSUPPORTED:
+        return []
+    _check(status, ctx)
+    names, buf = [], ffi.new("char[512]")
+    for i in range(count[0]):
+        _check(lib.segcast_opencl_device_name(ctx, i, buf, len(buf)), ctx)
+        names.append(ffi.string(buf).decode("utf-8", "replace"))
+    return names
