@@ -22,7 +22,7 @@ SOMAJOR := 0
 OPT      ?= -O2
 WARN     := -std=c99 -Wall -Wextra -Wpedantic -Werror
 CPPFLAGS += -D_POSIX_C_SOURCE=200809L -Iinclude -Ilib -I$(B)
-CFLAGS   += $(OPT) -g -fPIC -fvisibility=hidden $(WARN)
+CFLAGS   += $(OPT) -g -fPIC -fvisibility=hidden -ffp-contract=off $(WARN)
 LDLIBS_LIB := -lm -lpthread -ldl
 PNG_CFLAGS := $(shell pkg-config --cflags libpng 2>/dev/null)
 PNG_LIBS   := $(shell pkg-config --libs libpng 2>/dev/null || echo -lpng) -lz

@@ -29,6 +29,8 @@ struct segcast_opencl; /* opencl.c: platform, device, queue, program cache */
 struct segcast_context {
     char message[2048];             /* last error, "" after success */
     struct segcast_opencl *opencl;  /* NULL until the OpenCL backend is used */
+    struct sc_accel_cache *accel_cache; /* accel.c: the empty-brick table of
+                                           the last render; NULL until then */
 };
 
 /* Records a formatted message in ctx (when ctx is not NULL) and returns
@@ -48,6 +50,15 @@ void *sc_malloc(size_t size);
 void *sc_calloc(size_t count, size_t size);
 void *sc_malloc_array(size_t count, size_t size);
 void sc_free(void *p);
+#ifdef SEGCAST_FAULT_INJECTION
+/* Test builds only (make check-sanitize): makes the n-th next allocation
+ * fail (n = 0: the very next one), once; n < 0 disarms.  Returns the
+ * countdown it replaces, so sc_alloc_fail_after(-1) >= 0 after a call means
+ * the armed failure was never reached.  sc_alloc_live() counts allocations
+ * not yet freed, to prove that failure paths leak nothing. */
+long sc_alloc_fail_after(long n);
+long sc_alloc_live(void);
+#endif
 
 /* Monotonic wall clock in milliseconds. */
 double sc_now_ms(void);
@@ -231,6 +242,15 @@ segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
  * The skipped lattice points are counted in skipped_samples. */
 int64_t sc_accel_next(const sc_render_job *job, const sc_ray_span *span,
                       int64_t k);
+/* The other half of the walk, for renderers that check a bound per sample
+ * instead of calling sc_accel_next at each one: the first lattice index >=
+ * k of this span that lies in a skippable brick, k1 + 1 when none does.
+ * Every lattice point in [k, result) may be visible; job->accel != NULL. */
+int64_t sc_accel_run_end(const sc_render_job *job, const sc_ray_span *span,
+                         int64_t k);
+/* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */
+struct sc_accel_cache;
+void sc_accel_cache_free(struct sc_accel_cache *cache);
 
 /* --- Sampling microbenchmark (per ISA, beside the tile renderers) ---------- */
 

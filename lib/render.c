@@ -1,0 +1,387 @@
+/*
+ * render.c -- segcast_render: validation, the render job, the CPU tile
+ * scheduler, and the geometry of one ray (sc_job_ray).
+ */
+#include "internal.h"
+
+#include <math.h>
+#include <string.h>
+#include <unistd.h>
+
+#define SC_DEFAULT_TILE 32u
+#define SC_PI 3.14159265358979323846
+
+/* Lattice indices beyond 2^52 are not exact in a double; rays that would
+ * need them (an eye absurdly far away at a tiny step) take no sample. */
+#define SC_MAX_LATTICE 4503599627370496.0
+#define SC_MAX_K ((int64_t)1 << 52)
+
+/* --- Geometry of one ray ------------------------------------------------ */
+
+/* Whether lattice point k of the span passes one face of the box on axis
+ * a: lo <= p (the lower face, always closed), or p <= hi on a closed upper
+ * face, p < hi on a half-open one (a face shared with a neighbour box,
+ * which takes the points on it).  The position is computed exactly as the
+ * renderers compute it, so that the decision and the sample agree bit for
+ * bit, and two boxes that share a face never both take, or both miss, a
+ * point on it. */
+static int face_passed(const sc_render_job *job, const sc_ray_span *span, int a,
+                       int upper, int64_t k)
+{
+    double p = span->origin[a] + ((double)k * job->dt) * span->dir[a];
+    if (!upper) return p >= job->box_lo[a];
+    return job->hi_closed[a] ? p <= job->box_hi[a] : p < job->box_hi[a];
+}
+
+/* The first k in [-1, SC_MAX_K] at which face_passed(...) == want, for a
+ * face whose test flips once along the ray (positions are monotonic in k,
+ * since every rounding step is), starting from the analytic guess: gallop
+ * away from it until the test flips, then bisect.  Exact whatever the
+ * rounding of the guess, in a few evaluations when the guess is good. */
+static int64_t first_k(const sc_render_job *job, const sc_ray_span *span, int a, int upper,
+                       int want, double guess)
+{
+    if (!(guess > -1.0)) guess = -1.0; /* also NaN */
+    if (guess > (double)SC_MAX_K) guess = (double)SC_MAX_K;
+    int64_t g = (int64_t)floor(guess);
+    int64_t lo, hi; /* face_passed(lo) != want, face_passed(hi) == want */
+    if (face_passed(job, span, a, upper, g) == want) {
+        hi = g;
+        lo = g;
+        for (int64_t step = 1; lo > -1; step *= 2) {
+            lo = hi - step < -1 ? -1 : hi - step;
+            if (face_passed(job, span, a, upper, lo) != want) break;
+            hi = lo;
+        }
+        if (lo == hi) return hi; /* true from -1 on */
+    } else {
+        lo = g;
+        hi = g;
+        for (int64_t step = 1; hi < SC_MAX_K; step *= 2) {
+            hi = lo + step > SC_MAX_K ? SC_MAX_K : lo + step;
+            if (face_passed(job, span, a, upper, hi) == want) break;
+            lo = hi;
+        }
+        if (lo == hi) return SC_MAX_K + 1; /* never within range */
+    }
+    while (hi - lo > 1) {
+        int64_t mid = lo + (hi - lo) / 2;
+        if (face_passed(job, span, a, upper, mid) == want) hi = mid;
+        else lo = mid;
+    }
+    return hi;
+}
+
+int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y, sc_ray_span *span)
+{
+    const segcast_camera *cam = job->camera;
+    const double *spacing = job->volume->spacing;
+    /* The pixel centre on the image plane (segcast.h, "Rays"). */
+    double px = (((double)x + 0.5) / (double)job->width - 0.5) * job->view_width;
+    double py = (0.5 - ((double)y + 0.5) / (double)job->height) * job->view_height;
+    double o[3], d[3];
+    if (cam->projection == SEGCAST_ORTHOGRAPHIC) {
+        for (int a = 0; a < 3; a++) {
+            o[a] = cam->eye[a] + px * cam->right[a] + py * cam->up[a];
+            d[a] = cam->dir[a];
+        }
+    } else {
+        for (int a = 0; a < 3; a++) {
+            o[a] = cam->eye[a];
+            d[a] = cam->dir[a] + px * cam->right[a] + py * cam->up[a];
+        }
+        double len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        for (int a = 0; a < 3; a++) d[a] /= len;
+    }
+    /* Index coordinates: dividing the direction by the spacing too keeps
+     * t in world units. */
+    for (int a = 0; a < 3; a++) {
+        span->origin[a] = o[a] / spacing[a];
+        span->dir[a] = d[a] / spacing[a];
+    }
+    span->k0 = 0;
+    span->k1 = -1;
+
+    /* Slab method on the box, clipped to t >= 0: a quick answer for the
+     * rays that clearly miss, and the guesses for the exact ends below.
+     * An axis of zero extent (a dimension of 1) has no positive path
+     * length: no sample. */
+    const double dt = job->dt;
+    double t_enter = 0.0, t_exit = INFINITY;
+    for (int a = 0; a < 3; a++) {
+        double lo = job->box_lo[a], hi = job->box_hi[a];
+        if (!(hi > lo)) return 0;
+        double o_a = span->origin[a], d_a = span->dir[a];
+        if (d_a == 0.0) {
+            /* Parallel to the faces: p = o_a at every k, on the faces
+             * included (with the half-open rule, as face_passed). */
+            if (!face_passed(job, span, a, 0, 0) || !face_passed(job, span, a, 1, 0)) return 0;
+            continue;
+        }
+        double t1 = (lo - o_a) / d_a, t2 = (hi - o_a) / d_a;
+        if (t1 > t2) {
+            double swap = t1;
+            t1 = t2;
+            t2 = swap;
+        }
+        if (t1 > t_enter) t_enter = t1;
+        if (t2 < t_exit) t_exit = t2;
+    }
+    /* Rays that graze an edge can come out a rounding error short, so
+     * only a miss by more than a step is final here. */
+    if (t_enter - t_exit > dt) return 0;
+    if (!(t_exit / dt < SC_MAX_LATTICE)) return 0;
+
+    /* The samples are exactly the lattice points k >= 0 that pass all six
+     * face tests.  Each test flips once along the ray, so the points form
+     * the interval between the last "starts passing" and the first "stops
+     * passing" of the faces. */
+    int64_t k0 = 0, k1 = SC_MAX_K;
+    for (int a = 0; a < 3; a++) {
+        double d_a = span->dir[a];
+        if (d_a == 0.0) continue;
+        double o_a = span->origin[a];
+        double t_lo = (job->box_lo[a] - o_a) / d_a / dt, t_hi = (job->box_hi[a] - o_a) / d_a / dt;
+        /* Moving up the axis, the lower face starts passing and the upper
+         * one stops; moving down, the other way round. */
+        int enter_face = d_a > 0 ? 0 : 1, exit_face = 1 - enter_face;
+        double enter_guess = d_a > 0 ? t_lo : t_hi, exit_guess = d_a > 0 ? t_hi : t_lo;
+        int64_t first_in = first_k(job, span, a, enter_face, 1, enter_guess);
+        int64_t first_out = first_k(job, span, a, exit_face, 0, exit_guess);
+        if (first_in > k0) k0 = first_in;
+        if (first_out - 1 < k1) k1 = first_out - 1;
+    }
+    if (k1 < k0) return 0;
+    span->k0 = k0;
+    span->k1 = k1;
+    return 1;
+}
+
+/* --- CPU tile scheduler ------------------------------------------------- */
+
+typedef struct sc_tile_work {
+    const sc_render_job *job;
+    sc_tile_fn fn;
+    uint32_t tiles_x;
+    size_t tile_count;
+    size_t next;             /* atomic: the next tile to hand out */
+    int stop;                /* atomic: a thread failed to start */
+    sc_counters *counters;   /* one per tile, summed in tile order */
+} sc_tile_work;
+
+static void run_tiles(sc_tile_work *w)
+{
+    const sc_render_job *job = w->job;
+    const uint32_t ts = job->tile_size;
+    for (;;) {
+        if (__atomic_load_n(&w->stop, __ATOMIC_RELAXED)) return;
+        size_t t = __atomic_fetch_add(&w->next, 1, __ATOMIC_RELAXED);
+        if (t >= w->tile_count) return;
+        uint32_t x0 = (uint32_t)(t % w->tiles_x) * ts;
+        uint32_t y0 = (uint32_t)(t / w->tiles_x) * ts;
+        uint32_t x1 = job->width - x0 > ts ? x0 + ts : job->width;
+        uint32_t y1 = job->height - y0 > ts ? y0 + ts : job->height;
+        w->fn(job, x0, y0, x1, y1, &w->counters[t]);
+    }
+}
+
+static void *tile_thread(void *arg)
+{
+    run_tiles(arg);
+    return NULL;
+}
+
+/* Renders every tile with job->threads threads (the caller being one of
+ * them) and sums the work counters into *total. */
+static segcast_status render_tiles(segcast_context *ctx, const sc_render_job *job,
+                                   sc_tile_fn fn, sc_counters *total)
+{
+    static const char fn_name[] = "segcast_render";
+    sc_tile_work w;
+    memset(&w, 0, sizeof w);
+    w.job = job;
+    w.fn = fn;
+    w.tiles_x = (job->width + job->tile_size - 1) / job->tile_size;
+    uint32_t tiles_y = (job->height + job->tile_size - 1) / job->tile_size;
+    uint64_t count = (uint64_t)w.tiles_x * tiles_y;
+    if (count > SIZE_MAX)
+        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: %llu tiles: too many for size_t",
+                       fn_name, (unsigned long long)count);
+    w.tile_count = (size_t)count;
+    w.counters = sc_calloc(w.tile_count, sizeof *w.counters);
+    if (!w.counters)
+        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "%s: counters of %zu tiles: out of "
+                       "memory", fn_name, w.tile_count);
+
+    pthread_t threads[SEGCAST_MAX_THREADS];
+    uint32_t started = 0;
+    int create_error = 0;
+    for (uint32_t i = 1; i < job->threads; i++) {
+        create_error = pthread_create(&threads[started], NULL, tile_thread, &w);
+        if (create_error != 0) {
+            __atomic_store_n(&w.stop, 1, __ATOMIC_RELAXED);
+            break;
+        }
+        started++;
+    }
+    if (create_error == 0) run_tiles(&w);
+    for (uint32_t i = 0; i < started; i++) pthread_join(threads[i], NULL);
+    if (create_error != 0) {
+        sc_free(w.counters);
+        return sc_fail(ctx, SEGCAST_ERROR_THREAD, "%s: thread %u of %u: pthread_create "
+                       "failed (error %d)", fn_name, started + 1, (unsigned)job->threads,
+                       create_error);
+    }
+    /* Integer sums in a fixed order: the same whoever rendered which tile. */
+    memset(total, 0, sizeof *total);
+    for (size_t t = 0; t < w.tile_count; t++) sc_counters_add(total, &w.counters[t]);
+    sc_free(w.counters);
+    return SEGCAST_OK;
+}
+
+/* --- segcast_render ----------------------------------------------------- */
+
+/* The region of settings, or the whole volume, as the job's box. */
+static segcast_status set_box(segcast_context *ctx, const segcast_volume *v,
+                              const segcast_settings *s, sc_render_job *job)
+{
+    for (int a = 0; a < 3; a++) {
+        size_t last = v->dims[a] - 1;
+        size_t lo = 0, hi = last;
+        if (s->use_region) {
+            lo = s->region_lo[a];
+            hi = s->region_hi[a];
+            int ok = last == 0 ? lo == 0 && hi == 0 : lo < hi && hi <= last;
+            if (!ok)
+                return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT,
+                               "segcast_render: settings->region on axis %d [%zu, %zu]: "
+                               "must have region_lo < region_hi <= %zu (0, 0 for a "
+                               "dimension of 1)", a, lo, hi, last);
+        }
+        job->box_lo[a] = (double)lo;
+        job->box_hi[a] = (double)hi;
+        job->hi_closed[a] = hi == last;
+    }
+    return SEGCAST_OK;
+}
+
+static uint32_t online_cores(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    if (n < 1) return 1;
+    if (n > (long)SEGCAST_MAX_THREADS) return SEGCAST_MAX_THREADS;
+    return (uint32_t)n;
+}
+
+segcast_status segcast_render(segcast_context *ctx,
+    const segcast_volume *volume, const segcast_tf *tf,
+    const segcast_camera *camera, const segcast_settings *settings,
+    uint32_t width, uint32_t height, float *rgba, size_t rgba_floats,
+    segcast_stats *stats)
+{
+    static const char fn[] = "segcast_render";
+    /* The context owns the caches of a render (tables, OpenCL state). */
+    if (!ctx) return SEGCAST_ERROR_NULL_ARGUMENT;
+    if (!volume) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: volume: is NULL", fn);
+    if (!tf) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: tf: is NULL", fn);
+    if (!camera) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: camera: is NULL", fn);
+    if (!settings)
+        return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: settings: is NULL", fn);
+    if (!rgba) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: rgba: is NULL", fn);
+    if (width == 0 || height == 0)
+        return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: %s 0: must be in 1..%u",
+                       fn, width == 0 ? "width" : "height", SEGCAST_MAX_IMAGE_DIM);
+    if (width > SEGCAST_MAX_IMAGE_DIM || height > SEGCAST_MAX_IMAGE_DIM)
+        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: %s %u: must be in 1..%u", fn,
+                       width > SEGCAST_MAX_IMAGE_DIM ? "width" : "height",
+                       (unsigned)(width > SEGCAST_MAX_IMAGE_DIM ? width : height),
+                       SEGCAST_MAX_IMAGE_DIM);
+    uint64_t need = 4 * (uint64_t)width * height;
+    if (need > SIZE_MAX)
+        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: %u x %u pixels: the image size "
+                       "overflows size_t", fn, (unsigned)width, (unsigned)height);
+    if (rgba_floats < need)
+        return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: rgba_floats %zu: must be "
+                       ">= 4 * %u * %u = %llu", fn, rgba_floats, (unsigned)width,
+                       (unsigned)height, (unsigned long long)need);
+    segcast_status st = sc_settings_check(ctx, fn, settings);
+    if (st != SEGCAST_OK) return st;
+
+    sc_render_job job;
+    memset(&job, 0, sizeof job);
+    st = set_box(ctx, volume, settings, &job);
+    if (st != SEGCAST_OK) return st;
+
+    sc_tile_fn tile_fn = NULL;
+    segcast_isa isa = SEGCAST_ISA_SCALAR;
+    if (settings->backend == SEGCAST_BACKEND_CPU) {
+        st = sc_dispatch_tile_fn(ctx, settings->isa, &tile_fn, &isa);
+        if (st != SEGCAST_OK) return st;
+    }
+
+    job.volume = volume;
+    job.tf = tf;
+    job.camera = camera;
+    job.settings = settings;
+    job.width = width;
+    job.height = height;
+    job.rgba = rgba;
+    double min_spacing = fmin(volume->spacing[0], fmin(volume->spacing[1], volume->spacing[2]));
+    job.dt = settings->step * min_spacing;
+    if (camera->projection == SEGCAST_ORTHOGRAPHIC) {
+        job.view_height = camera->param;
+    } else {
+        /* The image plane at distance 1 (segcast.h, "Rays"). */
+        job.view_height = 2.0 * tan(0.5 * camera->param * (SC_PI / 180.0));
+    }
+    job.view_width = job.view_height * (double)width / (double)height;
+    job.tile_size = settings->tile_size ? settings->tile_size : SC_DEFAULT_TILE;
+    uint32_t tiles_x = (width + job.tile_size - 1) / job.tile_size;
+    uint32_t tiles_y = (height + job.tile_size - 1) / job.tile_size;
+    uint64_t tiles = (uint64_t)tiles_x * tiles_y;
+    job.threads = settings->threads ? settings->threads : online_cores();
+    if (job.threads > tiles) job.threads = (uint32_t)tiles;
+
+    double setup_start = sc_now_ms();
+    st = sc_table_build(ctx, tf, job.dt / tf->unit, &job.table);
+    if (st != SEGCAST_OK) return st;
+    double setup_ms = sc_now_ms() - setup_start;
+    sc_compose_params_init(&job.params, settings, &job.table);
+    job.accel = NULL;
+    if (settings->empty_space_skipping) {
+        st = sc_accel_prepare(ctx, &job, &setup_ms);
+        if (st != SEGCAST_OK) {
+            sc_table_free(&job.table);
+            return st;
+        }
+    }
+
+    segcast_stats result;
+    memset(&result, 0, sizeof result);
+    result.setup_ms = setup_ms;
+    if (settings->backend == SEGCAST_BACKEND_OPENCL) {
+        result.backend = SEGCAST_BACKEND_OPENCL;
+        result.isa = SEGCAST_ISA_SCALAR;
+        double start = sc_now_ms();
+        st = sc_opencl_render(ctx, &job, &result);
+        /* The backend may time the kernels itself; else the wall time. */
+        if (result.render_ms == 0.0) result.render_ms = sc_now_ms() - start;
+    } else {
+        sc_counters total;
+        double start = sc_now_ms();
+        st = render_tiles(ctx, &job, tile_fn, &total);
+        result.render_ms = sc_now_ms() - start;
+        if (st == SEGCAST_OK) {
+            sc_counters_to_stats(&total, &result);
+            result.backend = SEGCAST_BACKEND_CPU;
+            result.isa = isa;
+            result.threads = job.threads;
+            strcpy(result.device, "cpu");
+        }
+    }
+    sc_table_free(&job.table);
+    if (st != SEGCAST_OK) return st;
+    if (stats) *stats = result;
+    sc_clear(ctx);
+    return SEGCAST_OK;
+}
