@@ -1,0 +1,177 @@
+/*
+ * cli.h -- what the files of the segcast command-line tool share.
+ *
+ * main.c holds the command table; render.c, info.c, phantom.c and tf.c the
+ * subcommands; nifti.c, nrrd.c and raw.c the volume readers (each parses a
+ * memory buffer, so the fuzz targets can call them directly); image.c the
+ * image writers; util.c errors, option parsing, file and gzip helpers.
+ * bench.c and scenes.c (another engineer's) provide `bench` and `demo`.
+ */
+#ifndef SEGCAST_CLI_H
+#define SEGCAST_CLI_H
+
+#include "segcast.h"
+
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(__GNUC__)
+#define CLI_PRINTF(a, b) __attribute__((format(printf, a, b)))
+#else
+#define CLI_PRINTF(a, b)
+#endif
+
+/* --- The interface used by bench.c and scenes.c (keep these signatures) --- */
+
+/* 0 on success; on failure a message "WHAT: what is wrong" in err. path may be "-". */
+int cli_load_volume(segcast_context *ctx, const char *path, segcast_volume **out,
+                    char *err, size_t errsize);
+/* Writes 8-bit RGBA PNG (atomically, "-" = stdout). 0 on success. */
+int cli_write_png(const char *path, const float *rgba, uint32_t w, uint32_t h,
+                  char *err, size_t errsize);
+/* Prints "segcast: WHAT: MESSAGE\n" on stderr. */
+void cli_error(const char *what, const char *fmt, ...) CLI_PRINTF(2, 3);
+int cmd_bench(int argc, char **argv);
+int cmd_demo(int argc, char **argv);
+
+/* --- The tool's own files (not used by bench.c) -------------------------- */
+
+#include "reader.h"
+
+#include <stdio.h>
+
+/* Exit statuses. */
+#define CLI_EXIT_FAILURE 1
+#define CLI_EXIT_USAGE 2
+
+/* Prints "segcast: MESSAGE\n" (MESSAGE already "WHAT: what is wrong"). */
+void cli_error_msg(const char *msg);
+/* A usage error: prints "segcast: CMD: MESSAGE (see segcast CMD --help)"
+ * and returns CLI_EXIT_USAGE. */
+int cli_usage(const char *cmd, const char *fmt, ...) CLI_PRINTF(2, 3);
+
+/* Command-line scanning: options (-x, --long, --long=value) and operands
+ * in any order; "--" ends the options; "-" alone is an operand. */
+typedef struct cli_args {
+    int argc;
+    char **argv;
+    int next;
+    int options_done;
+    const char *inline_value;   /* from --long=value */
+    const char *cmd;            /* for messages */
+} cli_args;
+
+void cli_args_init(cli_args *a, const char *cmd, int argc, char **argv);
+/* 1 with *opt = the option ("--size") or *operand = an operand (the other
+ * set to NULL); 0 at the end. */
+int cli_args_next(cli_args *a, const char **opt, const char **operand);
+/* The value of option opt; a usage error (returns CLI_EXIT_USAGE) when
+ * missing.  An option without a value given --opt=value is also one. */
+int cli_args_value(cli_args *a, const char *opt, const char **value);
+int cli_args_no_value(cli_args *a, const char *opt);
+
+/* Strict number parsing for options: the whole text, finite, in range;
+ * a usage error naming the option otherwise. */
+int cli_num(const char *cmd, const char *opt, const char *text, double lo,
+            double hi, double *out);
+int cli_uint(const char *cmd, const char *opt, const char *text,
+             unsigned long long lo, unsigned long long hi,
+             unsigned long long *out);
+/* n comma-separated numbers ("1,2,3"). */
+int cli_num_list(const char *cmd, const char *opt, const char *text, int n,
+                 double lo, double hi, double *out);
+
+/* Whole files in memory: mapped when regular, read when a pipe ("-" is
+ * stdin, read up to `limit` bytes). */
+typedef struct cli_file {
+    cli_bytes bytes;
+    void *map;          /* munmap when mapped */
+    size_t map_size;
+    void *buf;          /* free when read */
+} cli_file;
+int cli_file_open(const char *path, uint64_t limit, cli_file *f, char *err,
+                  size_t errsize);
+void cli_file_close(cli_file *f);
+
+/* Output that appears complete or not at all: written to PATH.tmp.PID
+ * beside PATH, renamed on success, unlinked on failure.  "-" is stdout
+ * (then written directly). */
+typedef struct cli_out {
+    FILE *f;
+    int is_stdout;
+    int closed;
+    char *path;
+    char *tmp;
+} cli_out;
+int cli_out_open(cli_out *o, const char *path, char *err, size_t errsize);
+/* Flushes and closes (checking every error); the file stays at tmp. */
+int cli_out_close(cli_out *o, char *err, size_t errsize);
+/* Renames tmp to path. */
+int cli_out_publish(cli_out *o, char *err, size_t errsize);
+/* Closes and removes tmp; frees.  Safe after publish (then only frees). */
+void cli_out_discard(cli_out *o);
+
+/* --- images (image.c) ------------------------------------------------------ */
+
+typedef enum cli_image_format {
+    CLI_IMAGE_PNG = 0,   /* 8-bit RGBA, straight alpha */
+    CLI_IMAGE_PNG16,     /* 16-bit RGBA, straight alpha */
+    CLI_IMAGE_RGB,       /* 8-bit RGB PNG: the colour over the background */
+    CLI_IMAGE_NRRD       /* float32 4 x W x H, premultiplied RGBA */
+} cli_image_format;
+
+int cli_image_format_parse(const char *name, cli_image_format *out);
+/* By the extension: .png, .nrrd; none: png.  -1 for another extension. */
+int cli_image_format_of_path(const char *path, cli_image_format *out);
+int cli_write_image_stream(FILE *f, cli_image_format format, const float *rgba,
+                           uint32_t w, uint32_t h, char *err, size_t errsize);
+int cli_write_image(const char *path, cli_image_format format,
+                    const float *rgba, uint32_t w, uint32_t h, char *err,
+                    size_t errsize);
+
+/* --- volumes (volume.c) ---------------------------------------------------- */
+
+/* Loads a volume with options (raw parameters, --max-bytes); raw is
+ * nonzero when --dims was given.  meta (may be NULL) receives what the file
+ * holds (its voxels already released).  0 or -1 with "PATH: ..." in err. */
+int cli_load_volume_ex(segcast_context *ctx, const char *path,
+                       const cli_read_opts *opts, int raw,
+                       segcast_volume **out, cli_volume_data *meta, char *err,
+                       size_t errsize);
+/* Parses the raw-reader and limit options shared by render and info:
+ * returns 1 when opt was one of them (and stored), 0 when not, -1 on a
+ * usage error (already printed).  *raw gets bit 0 for --dims, bit 1 for
+ * another raw option (which alone is a usage error: see cli_raw_check). */
+int cli_volume_option(cli_args *a, const char *opt, cli_read_opts *opts,
+                      int *raw);
+void cli_read_opts_default(cli_read_opts *opts);
+/* CLI_EXIT_USAGE (printed) when raw options came without --dims. */
+int cli_raw_check(const char *cmd, int raw);
+#define CLI_VOLUME_OPTIONS_HELP \
+"  --dims X,Y,Z        raw input: voxels along x, y, z\n" \
+"  --type T            raw input: uint8|uint16|int16|float32 (also int8,\n" \
+"                      int32, uint32, int64, uint64, float64: converted)\n" \
+"  --spacing SX,SY,SZ  raw input: voxel spacing (default 1,1,1)\n" \
+"  --endian E          raw input: little|big (default little)\n" \
+"  --offset BYTES      raw input: bytes before the voxels (default 0)\n" \
+"  --max-bytes N       refuse volumes of more voxel bytes (default 8 GiB)\n"
+
+/* --- transfer functions (tfload.c) --------------------------------------- */
+
+/* --tf NAME|FILE with optional --opacity FILE and --tf-domain: a preset
+ * when NAME is one, else a file.  domain NULL: the preset's, or the span of
+ * the file's points. */
+int cli_load_tf(segcast_context *ctx, const char *spec, const char *opacity_file,
+                const double *domain, segcast_tf **out, char *err, size_t errsize);
+
+/* --- subcommands --------------------------------------------------------- */
+
+int cmd_render(int argc, char **argv);
+int cmd_info(int argc, char **argv);
+int cmd_phantom(int argc, char **argv);
+int cmd_tf(int argc, char **argv);
+
+/* JSON string output with escapes. */
+void cli_json_string(FILE *f, const char *s);
+
+#endif /* SEGCAST_CLI_H */

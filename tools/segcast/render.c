@@ -1,0 +1,583 @@
+/*
+ * render.c -- `segcast render`: a volume, a transfer function and a camera
+ * into an image (or a turntable of images).
+ *
+ * The camera is centred on the volume centre (half the box extent, voxel
+ * centres at index * spacing) and looks along a named axis (--look, default
+ * -y) with a named up (--up, default +z), the standard anterior view;
+ * --azimuth turns the view about the up axis and then --elevation about the
+ * right axis (positive: the eye rises towards up).  Orthographic: the eye
+ * sits one box diagonal from the centre (as segcast_camera_create_looking),
+ * the view height is --view-height or the box diagonal, divided by --zoom.
+ * Perspective: the eye sits where the same view height spans --fov at the
+ * centre.
+ */
+#include "cli.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define CLI_PI 3.14159265358979323846
+
+static const char render_help[] =
+"usage: segcast render IN -o OUT [OPTIONS]\n"
+"       segcast render --phantom NAME [--phantom-size N] -o OUT [OPTIONS]\n"
+"\n"
+"IN is a NIfTI-1 (.nii, .nii.gz) or NRRD file, raw data (with --dims), or -\n"
+"for stdin (the format found by its magic bytes).\n"
+"\n"
+"input:\n"
+"  --phantom NAME      shepp-logan|marschner-lobb|noise instead of IN\n"
+"  --phantom-size N    its voxels per side (default 256)\n"
+CLI_VOLUME_OPTIONS_HELP
+"output:\n"
+"  -o, --output OUT    the image; - is stdout (default format png there)\n"
+"  --format F          png (8-bit RGBA), png16, rgb (8-bit RGB over the\n"
+"                      background), nrrd (float32 premultiplied RGBA);\n"
+"                      default: by the extension (.png, .nrrd), else png\n"
+"  --size WxH          pixels (default 512x512)\n"
+"  --turntable N       N frames at azimuth + 0, 360/N, ... into OUT-000.EXT...\n"
+"  --stats             one JSON line of statistics per image on stderr\n"
+"method:\n"
+"  --method M          trc|src|src-fixed (default src)\n"
+"  -S, --similarity S  SRC similarity, data units (default 3)\n"
+"  -M, --max-length M  SRC maximum segment length (default 3)\n"
+"  -n, --fixed-length N  fixed SRC segment length (default 3)\n"
+"  -G, --gradient-similarity G  SRC gradient criterion (default off)\n"
+"  --representative R  last|first|mean (default last)\n"
+"  --step S            sample distance in voxels (default 0.5)\n"
+"  --early-stop A      stop rays at opacity A in (0, 1] (default 1)\n"
+"  --no-skip           no empty-space skipping\n"
+"camera:\n"
+"  --look AXIS         view direction +x|-x|+y|-y|+z|-z (default -y)\n"
+"  --up AXIS           view up (default +z)\n"
+"  --azimuth DEG       turn about the up axis (default 0)\n"
+"  --elevation DEG     then about the right axis (default 0)\n"
+"  --zoom F            magnify by F (default 1)\n"
+"  --perspective       perspective projection (default orthographic)\n"
+"  --fov DEG           perspective vertical field of view (default 30)\n"
+"  --view-height MM    view height, world units (default: the box diagonal)\n"
+"transfer function:\n"
+"  --tf NAME|FILE      a preset (see segcast tf) or a file (text or ParaView\n"
+"                      JSON); default mri-soft, or the phantom's preset\n"
+"  --opacity FILE      opacity points from another file\n"
+"  --tf-domain LO,HI   the value domain of the table\n"
+"  --background R,G,B,A  straight colour in [0, 1] (default 0,0,0,0)\n"
+"backend:\n"
+"  --threads N         CPU threads, 0 = all cores (default 0)\n"
+"  --backend B         cpu|opencl (default cpu)\n"
+"  --isa I             auto|scalar|sse2|avx2|avx512 (default auto)\n"
+"  --device STR        OpenCL device index or name substring\n"
+"  --help              this text\n";
+
+typedef struct render_opts {
+    const char *input, *output, *format_name, *phantom;
+    unsigned long long phantom_size;
+    cli_read_opts read;
+    int raw;
+    segcast_settings settings;
+    uint32_t width, height;
+    const char *look, *up;
+    double azimuth, elevation, zoom, fov, view_height;
+    int perspective;
+    const char *tf, *opacity;
+    double domain[2];
+    int have_domain;
+    double background[4];
+    int stats;
+    unsigned long long turntable;
+    const char *device;
+} render_opts;
+
+static int parse_size(const char *text, uint32_t *w, uint32_t *h)
+{
+    const char *x = strchr(text, 'x');
+    if (!x) return cli_usage("render", "--size: \"%s\": WxH expected", text);
+    char part[32];
+    size_t n = (size_t)(x - text);
+    if (n == 0 || n >= sizeof part)
+        return cli_usage("render", "--size: \"%s\": WxH expected", text);
+    memcpy(part, text, n);
+    part[n] = '\0';
+    unsigned long long a, b;
+    if (cli_uint("render", "--size", part, 1, SEGCAST_MAX_IMAGE_DIM, &a) ||
+        cli_uint("render", "--size", x + 1, 1, SEGCAST_MAX_IMAGE_DIM, &b))
+        return CLI_EXIT_USAGE;
+    *w = (uint32_t)a;
+    *h = (uint32_t)b;
+    return 0;
+}
+
+static int parse_options(int argc, char **argv, render_opts *o)
+{
+    memset(o, 0, sizeof *o);
+    cli_read_opts_default(&o->read);
+    segcast_settings_default(&o->settings);
+    o->phantom_size = 256;
+    o->width = o->height = 512;
+    o->look = "-y";
+    o->up = "+z";
+    o->zoom = 1.0;
+    o->fov = 30.0;
+
+    cli_args a;
+    cli_args_init(&a, "render", argc, argv);
+    const char *opt, *operand, *v;
+    while (cli_args_next(&a, &opt, &operand)) {
+        if (operand) {
+            if (o->input) return cli_usage("render", "\"%s\": one input only", operand);
+            o->input = operand;
+            continue;
+        }
+        int handled = cli_volume_option(&a, opt, &o->read, &o->raw);
+        if (handled < 0) return CLI_EXIT_USAGE;
+        if (handled) continue;
+        unsigned long long u;
+        segcast_settings *s = &o->settings;
+#define VALUE() do { if (cli_args_value(&a, opt, &v)) return CLI_EXIT_USAGE; } while (0)
+#define FLAG() do { if (cli_args_no_value(&a, opt)) return CLI_EXIT_USAGE; } while (0)
+#define IS(name) (strcmp(opt, name) == 0)
+        if (IS("--help") || IS("-h")) {
+            FLAG();
+            fputs(render_help, stdout);
+            return -1;
+        } else if (IS("-o") || IS("--output")) {
+            VALUE();
+            o->output = v;
+        } else if (IS("--format")) {
+            VALUE();
+            o->format_name = v;
+        } else if (IS("--phantom")) {
+            VALUE();
+            o->phantom = v;
+        } else if (IS("--phantom-size")) {
+            VALUE();
+            if (cli_uint("render", opt, v, 2, 1024, &o->phantom_size)) return 2;
+        } else if (IS("--method")) {
+            VALUE();
+            if (strcmp(v, "trc") == 0) s->method = SEGCAST_TRC;
+            else if (strcmp(v, "src") == 0) s->method = SEGCAST_SRC;
+            else if (strcmp(v, "src-fixed") == 0) s->method = SEGCAST_SRC_FIXED;
+            else return cli_usage("render", "--method: \"%s\": trc, src or src-fixed", v);
+        } else if (IS("-S") || IS("--similarity")) {
+            VALUE();
+            if (cli_num("render", opt, v, 0, 1e30, &s->similarity)) return 2;
+        } else if (IS("-M") || IS("--max-length")) {
+            VALUE();
+            if (cli_uint("render", opt, v, 1, UINT32_MAX, &u)) return 2;
+            s->max_length = (uint32_t)u;
+        } else if (IS("-n") || IS("--fixed-length")) {
+            VALUE();
+            if (cli_uint("render", opt, v, 1, UINT32_MAX, &u)) return 2;
+            s->fixed_length = (uint32_t)u;
+        } else if (IS("-G") || IS("--gradient-similarity")) {
+            VALUE();
+            if (cli_num("render", opt, v, 0, 1e30, &s->gradient_similarity)) return 2;
+        } else if (IS("--representative")) {
+            VALUE();
+            if (strcmp(v, "last") == 0) s->representative = SEGCAST_REP_LAST;
+            else if (strcmp(v, "first") == 0) s->representative = SEGCAST_REP_FIRST;
+            else if (strcmp(v, "mean") == 0) s->representative = SEGCAST_REP_MEAN;
+            else return cli_usage("render", "--representative: \"%s\": last, first or mean", v);
+        } else if (IS("--step")) {
+            VALUE();
+            if (cli_num("render", opt, v, SEGCAST_MIN_STEP, 1e6, &s->step)) return 2;
+        } else if (IS("--early-stop")) {
+            VALUE();
+            if (cli_num("render", opt, v, 0, 1, &s->early_stop)) return 2;
+            if (!(s->early_stop > 0))
+                return cli_usage("render", "--early-stop: must be in (0, 1]");
+        } else if (IS("--no-skip")) {
+            FLAG();
+            s->empty_space_skipping = 0;
+        } else if (IS("--size")) {
+            VALUE();
+            if (parse_size(v, &o->width, &o->height)) return 2;
+        } else if (IS("--look")) {
+            VALUE();
+            o->look = v;
+        } else if (IS("--up")) {
+            VALUE();
+            o->up = v;
+        } else if (IS("--azimuth")) {
+            VALUE();
+            if (cli_num("render", opt, v, -1e6, 1e6, &o->azimuth)) return 2;
+        } else if (IS("--elevation")) {
+            VALUE();
+            if (cli_num("render", opt, v, -1e6, 1e6, &o->elevation)) return 2;
+        } else if (IS("--zoom")) {
+            VALUE();
+            if (cli_num("render", opt, v, 1e-6, 1e6, &o->zoom)) return 2;
+        } else if (IS("--perspective")) {
+            FLAG();
+            o->perspective = 1;
+        } else if (IS("--fov")) {
+            VALUE();
+            if (cli_num("render", opt, v, 1e-3, 179.0, &o->fov)) return 2;
+        } else if (IS("--view-height")) {
+            VALUE();
+            if (cli_num("render", opt, v, 1e-12, 1e30, &o->view_height)) return 2;
+            if (!(o->view_height > 0))
+                return cli_usage("render", "--view-height: must be positive");
+        } else if (IS("--tf")) {
+            VALUE();
+            o->tf = v;
+        } else if (IS("--opacity")) {
+            VALUE();
+            o->opacity = v;
+        } else if (IS("--tf-domain")) {
+            VALUE();
+            if (cli_num_list("render", opt, v, 2, -1e30, 1e30, o->domain)) return 2;
+            if (!(o->domain[1] > o->domain[0]))
+                return cli_usage("render", "--tf-domain: LO must be below HI");
+            o->have_domain = 1;
+        } else if (IS("--background")) {
+            VALUE();
+            if (cli_num_list("render", opt, v, 4, 0, 1, o->background)) return 2;
+        } else if (IS("--threads")) {
+            VALUE();
+            if (cli_uint("render", opt, v, 0, SEGCAST_MAX_THREADS, &u)) return 2;
+            s->threads = (uint32_t)u;
+        } else if (IS("--backend")) {
+            VALUE();
+            if (strcmp(v, "cpu") == 0) s->backend = SEGCAST_BACKEND_CPU;
+            else if (strcmp(v, "opencl") == 0) s->backend = SEGCAST_BACKEND_OPENCL;
+            else return cli_usage("render", "--backend: \"%s\": cpu or opencl", v);
+        } else if (IS("--isa")) {
+            VALUE();
+            int found = 0;
+            for (int i = SEGCAST_ISA_AUTO; i <= SEGCAST_ISA_AVX512; i++)
+                if (segcast_isa_name((segcast_isa)i) &&
+                    strcmp(v, segcast_isa_name((segcast_isa)i)) == 0) {
+                    s->isa = (segcast_isa)i;
+                    found = 1;
+                }
+            if (!found)
+                return cli_usage("render", "--isa: \"%s\": auto, scalar, sse2, avx2 or avx512", v);
+        } else if (IS("--device")) {
+            VALUE();
+            o->device = v;
+            s->opencl_device = v;
+        } else if (IS("--stats")) {
+            FLAG();
+            o->stats = 1;
+        } else if (IS("--turntable")) {
+            VALUE();
+            if (cli_uint("render", opt, v, 1, 100000, &o->turntable)) return 2;
+        } else {
+            return cli_usage("render", "unknown option %s", opt);
+        }
+#undef VALUE
+#undef FLAG
+#undef IS
+    }
+    if (cli_raw_check("render", o->raw)) return CLI_EXIT_USAGE;
+    if (!o->input && !o->phantom)
+        return cli_usage("render", "no input: give IN or --phantom NAME");
+    if (o->input && o->phantom)
+        return cli_usage("render", "give IN or --phantom, not both");
+    if (o->phantom && o->raw)
+        return cli_usage("render", "--phantom takes no raw-input options");
+    if (!o->output) return cli_usage("render", "no output: give -o OUT");
+    if (o->turntable && strcmp(o->output, "-") == 0)
+        return cli_usage("render", "--turntable writes files: -o - does not work");
+    return 0;
+}
+
+/* "+x" -> (1, 0, 0) ... */
+static int parse_axis(const char *name, double v[3])
+{
+    int sign = 1;
+    const char *p = name;
+    if (*p == '+') p++;
+    else if (*p == '-') sign = -1, p++;
+    if (p[0] < 'x' || p[0] > 'z' || p[1]) return -1;
+    v[0] = v[1] = v[2] = 0.0;
+    v[p[0] - 'x'] = sign;
+    return 0;
+}
+
+static void cross(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* The camera of one frame. */
+static int make_camera(segcast_context *ctx, const segcast_volume *vol,
+                       const render_opts *o, double azimuth, segcast_camera **out,
+                       char *err, size_t errsize)
+{
+    size_t dims[3];
+    double spacing[3];
+    segcast_volume_info(vol, dims, spacing, NULL, NULL, NULL);
+    double center[3], diag2 = 0.0;
+    for (int a = 0; a < 3; a++) {
+        double extent = (double)(dims[a] - 1) * spacing[a];
+        center[a] = extent / 2;
+        diag2 += extent * extent;
+    }
+    /* A single voxel has no extent; any positive size frames it. */
+    double diag = diag2 > 0 ? sqrt(diag2) : 1.0;
+    double d[3], u[3], r[3];
+    if (parse_axis(o->look, d))
+        return cli_set_err(err, errsize, "--look %s: +x, -x, +y, -y, +z or -z", o->look);
+    if (parse_axis(o->up, u))
+        return cli_set_err(err, errsize, "--up %s: +x, -x, +y, -y, +z or -z", o->up);
+    if (fabs(d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) > 0.5)
+        return cli_set_err(err, errsize, "--up %s: parallel to --look %s", o->up, o->look);
+    cross(d, u, r);
+    /* Azimuth about u: d' = cos d - sin r turns the eye (at -d) towards r. */
+    double ca = cos(azimuth * CLI_PI / 180), sa = sin(azimuth * CLI_PI / 180);
+    double ce = cos(o->elevation * CLI_PI / 180), se = sin(o->elevation * CLI_PI / 180);
+    double d1[3], d2[3], u2[3];
+    for (int a = 0; a < 3; a++) d1[a] = ca * d[a] - sa * r[a];
+    /* Elevation about the right axis: the eye rises towards u. */
+    for (int a = 0; a < 3; a++) {
+        d2[a] = ce * d1[a] - se * u[a];
+        u2[a] = se * d1[a] + ce * u[a];
+    }
+    double height = (o->view_height > 0 ? o->view_height : diag) / o->zoom;
+    double dist = diag;
+    if (o->perspective) dist = height / 2 / tan(o->fov * CLI_PI / 360);
+    double eye[3];
+    for (int a = 0; a < 3; a++) eye[a] = center[a] - dist * d2[a];
+    segcast_status st = o->perspective
+        ? segcast_camera_create_perspective(ctx, eye, center, u2, o->fov, out)
+        : segcast_camera_create_orthographic(ctx, eye, center, u2, height, out);
+    if (st != SEGCAST_OK)
+        return cli_set_err(err, errsize, "camera: %s", segcast_last_error(ctx));
+    return 0;
+}
+
+static const char *method_name(segcast_method m)
+{
+    return m == SEGCAST_TRC ? "trc" : m == SEGCAST_SRC ? "src" : "src-fixed";
+}
+
+static const char *rep_name(segcast_representative r)
+{
+    return r == SEGCAST_REP_FIRST ? "first" : r == SEGCAST_REP_MEAN ? "mean" : "last";
+}
+
+static void print_stats(const render_opts *o, const segcast_stats *st, long frame)
+{
+    const segcast_settings *s = &o->settings;
+    FILE *f = stderr;
+    fprintf(f, "{\"render_ms\": %.3f, \"setup_ms\": %.3f, \"rays\": %llu, "
+               "\"samples\": %llu, \"gradient_samples\": %llu, "
+               "\"skipped_samples\": %llu, \"tf_lookups\": %llu, "
+               "\"composites\": %llu, \"terminated_rays\": %llu, ",
+            st->render_ms, st->setup_ms, (unsigned long long)st->rays,
+            (unsigned long long)st->samples, (unsigned long long)st->gradient_samples,
+            (unsigned long long)st->skipped_samples, (unsigned long long)st->tf_lookups,
+            (unsigned long long)st->composites, (unsigned long long)st->terminated_rays);
+    fprintf(f, "\"method\": \"%s\", \"backend\": \"%s\", \"isa\": ",
+            method_name(s->method), st->backend == SEGCAST_BACKEND_OPENCL ? "opencl" : "cpu");
+    const char *isa = segcast_isa_name(st->isa);
+    cli_json_string(f, isa ? isa : "unknown");
+    fprintf(f, ", \"device\": ");
+    char device[sizeof st->device + 1];
+    memcpy(device, st->device, sizeof st->device);
+    device[sizeof st->device] = '\0';
+    cli_json_string(f, device);
+    fprintf(f, ", \"threads\": %u, \"width\": %u, \"height\": %u, \"step\": %.17g, "
+               "\"S\": %.17g, \"M\": %u, \"n\": %u, \"G\": %.17g, "
+               "\"representative\": \"%s\", \"early_stop\": %.17g, "
+               "\"empty_space_skipping\": %s",
+            (unsigned)st->threads, (unsigned)o->width, (unsigned)o->height, s->step,
+            s->similarity, (unsigned)s->max_length, (unsigned)s->fixed_length,
+            s->gradient_similarity, rep_name(s->representative), s->early_stop,
+            s->empty_space_skipping ? "true" : "false");
+    if (frame >= 0) fprintf(f, ", \"frame\": %ld", frame);
+    fprintf(f, "}\n");
+    fflush(f);
+}
+
+/* out.png -> out-007.png (the number before the extension). */
+static char *frame_name(const char *path, unsigned long long frame,
+                        unsigned long long frames)
+{
+    int digits = 3; /* frames <= 100000: at most 5 */
+    for (unsigned long long n = frames - 1; n >= 1000 && digits < 20; n /= 10) digits++;
+    const char *base = strrchr(path, '/');
+    base = base ? base + 1 : path;
+    const char *dot = strrchr(base, '.');
+    if (!dot || dot == base) dot = path + strlen(path);
+    size_t stem = (size_t)(dot - path);
+    char number[32];
+    number[0] = '-';
+    number[digits + 1] = '\0';
+    for (int i = digits; i >= 1; i--, frame /= 10) number[i] = (char)('0' + frame % 10);
+    size_t size = strlen(path) + strlen(number) + 1;
+    char *name = malloc(size);
+    if (!name) return NULL;
+    memcpy(name, path, stem);
+    strcpy(name + stem, number);
+    strcat(name, dot);
+    return name;
+}
+
+static void progress(unsigned long long done, unsigned long long total)
+{
+    int width = 40, filled = (int)(width * done / total);
+    fprintf(stderr, "\r[");
+    for (int i = 0; i < width; i++) fputc(i < filled ? '#' : ' ', stderr);
+    fprintf(stderr, "] %llu/%llu", done, total);
+    if (done == total) fputc('\n', stderr);
+    fflush(stderr);
+}
+
+int cmd_render(int argc, char **argv)
+{
+    render_opts o;
+    int rc = parse_options(argc, argv, &o);
+    if (rc < 0) return 0; /* --help */
+    if (rc) return rc;
+
+    cli_image_format format;
+    if (o.format_name) {
+        if (cli_image_format_parse(o.format_name, &format))
+            return cli_usage("render", "--format: \"%s\": png, png16, rgb or nrrd",
+                             o.format_name);
+    } else if (cli_image_format_of_path(o.output, &format)) {
+        return cli_usage("render", "-o %s: unknown extension; use .png, .nrrd or "
+                         "--format", o.output);
+    }
+
+    if (strcmp(o.output, "-") == 0 && isatty(1)) {
+        cli_error("render", "stdout is a terminal: give -o OUT or a pipe");
+        return CLI_EXIT_FAILURE;
+    }
+
+    segcast_context *ctx = NULL;
+    segcast_volume *vol = NULL;
+    segcast_tf *tf = NULL;
+    segcast_camera *cam = NULL;
+    float *rgba = NULL;
+    cli_out *outs = NULL;
+    unsigned long long frames = o.turntable ? o.turntable : 1, made = 0;
+    char err[2048];
+    rc = CLI_EXIT_FAILURE;
+
+    if (segcast_context_create(&ctx) != SEGCAST_OK) {
+        cli_error("render", "cannot create a segcast context");
+        return CLI_EXIT_FAILURE;
+    }
+    if (o.phantom) {
+        size_t n = (size_t)o.phantom_size, bytes = n * n * n;
+        uint8_t *data = malloc(bytes);
+        if (!data) {
+            cli_error("render", "--phantom: out of memory for %zu bytes", bytes);
+            goto done;
+        }
+        size_t dims[3] = {n, n, n};
+        double spacing[3] = {1, 1, 1};
+        if (segcast_phantom(ctx, o.phantom, n, data, bytes) != SEGCAST_OK ||
+            segcast_volume_create(ctx, data, SEGCAST_UINT8, dims, spacing,
+                                  SEGCAST_VOLUME_COPY, &vol) != SEGCAST_OK) {
+            cli_error("--phantom", "%s", segcast_last_error(ctx));
+            free(data);
+            vol = NULL;
+            goto done;
+        }
+        free(data);
+    } else if (cli_load_volume_ex(ctx, o.input, &o.read, o.raw, &vol, NULL, err,
+                                  sizeof err)) {
+        cli_error_msg(err);
+        goto done;
+    }
+
+    const char *tf_name = o.tf ? o.tf : o.phantom ? o.phantom : "mri-soft";
+    if (cli_load_tf(ctx, tf_name, o.opacity, o.have_domain ? o.domain : NULL, &tf,
+                    err, sizeof err)) {
+        cli_error_msg(err);
+        goto done;
+    }
+    /* --background is straight colour; the library wants it premultiplied. */
+    for (int c = 0; c < 3; c++)
+        o.settings.background[c] = (float)(o.background[c] * o.background[3]);
+    o.settings.background[3] = (float)o.background[3];
+
+    size_t floats = 4 * (size_t)o.width * (size_t)o.height;
+    rgba = malloc(floats * sizeof *rgba);
+    outs = calloc((size_t)frames, sizeof *outs);
+    if (!rgba || !outs) {
+        cli_error("render", "out of memory for a %ux%u image", (unsigned)o.width,
+                  (unsigned)o.height);
+        goto done;
+    }
+    int tty = o.turntable && isatty(2);
+    for (unsigned long long i = 0; i < frames; i++) {
+        double azimuth = o.azimuth + (double)i * 360.0 / (double)frames;
+        if (make_camera(ctx, vol, &o, azimuth, &cam, err, sizeof err)) {
+            cli_error_msg(err);
+            goto done;
+        }
+        segcast_stats stats;
+        segcast_status st = segcast_render(ctx, vol, tf, cam, &o.settings, o.width,
+                                           o.height, rgba, floats, &stats);
+        segcast_camera_destroy(cam);
+        cam = NULL;
+        if (st != SEGCAST_OK) {
+            if (tty) fputc('\n', stderr);
+            cli_error("render", "%s", segcast_last_error(ctx));
+            goto done;
+        }
+        char *name = o.turntable ? frame_name(o.output, i, frames) : NULL;
+        if (o.turntable && !name) {
+            cli_error("render", "out of memory");
+            goto done;
+        }
+        int bad = cli_out_open(&outs[i], name ? name : o.output, err, sizeof err);
+        free(name);
+        if (bad) {
+            if (tty) fputc('\n', stderr);
+            cli_error_msg(err);
+            goto done;
+        }
+        made = i + 1;
+        char werr[512];
+        if (cli_write_image_stream(outs[i].f, format, rgba, o.width, o.height, werr,
+                                   sizeof werr)) {
+            if (tty) fputc('\n', stderr);
+            cli_error(outs[i].is_stdout ? "stdout" : outs[i].path, "%s", werr);
+            goto done;
+        }
+        if (cli_out_close(&outs[i], err, sizeof err)) {
+            if (tty) fputc('\n', stderr);
+            cli_error_msg(err);
+            goto done;
+        }
+        if (o.stats) {
+            if (tty) fprintf(stderr, "\r\033[K");
+            print_stats(&o, &stats, o.turntable ? (long)i : -1);
+        }
+        if (tty) progress(i + 1, frames);
+    }
+    /* Every frame is written: only now do they appear, all together. */
+    for (unsigned long long i = 0; i < frames; i++)
+        if (cli_out_publish(&outs[i], err, sizeof err)) {
+            cli_error_msg(err);
+            goto done;
+        }
+    rc = 0;
+done:
+    if (outs) {
+        for (unsigned long long i = 0; i < made; i++) {
+            if (rc != 0 && !outs[i].tmp && !outs[i].is_stdout && outs[i].path)
+                unlink(outs[i].path); /* published before a later failure */
+            cli_out_discard(&outs[i]);
+        }
+        free(outs);
+    }
+    free(rgba);
+    segcast_camera_destroy(cam);
+    segcast_tf_release(tf);
+    segcast_volume_release(vol);
+    segcast_context_destroy(ctx);
+    return rc;
+}
