@@ -1,0 +1,204 @@
+"""`segcast bench` and `segcast demo` on small images (fast).
+
+The figures themselves are machine-dependent and not tested; what is tested
+is that the table and the JSON hold every key, that the errors against the
+reference are consistent (PSNR = 20 log10(1/RMSE), 0 <= RMSE <= max error),
+that the reference is TRC at step 1/16 (benching exactly that gives an exact
+match), that the cache is used and changes nothing, and that the sampling
+microbenchmark takes exactly TRC's lattice points.
+"""
+import json
+import math
+import os
+import struct
+import subprocess
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SEGCAST = os.environ.get("SEGCAST_CLI", os.path.join(ROOT, "build", "segcast"))
+SCENE = "marschner-lobb-128"  # a 128^3 phantom: generated in milliseconds
+
+pytestmark = pytest.mark.skipif(not os.access(SEGCAST, os.X_OK),
+                                reason="build/segcast is not built (make cli)")
+
+RESULT_KEYS = {
+    "scene", "width", "height", "method", "parameters", "backend", "isa", "device", "threads",
+    "repeat", "median_ms", "min_ms", "max_ms", "call_median_ms", "setup_ms", "load_ms",
+    "msamples_per_s", "rays", "samples", "tf_lookups", "composites", "skipped_samples",
+    "terminated_rays", "psnr", "rmse", "max_error", "reference",
+}
+
+
+def run(*args, cwd=None):
+    return subprocess.run([SEGCAST, *args], capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def bench(tmp_path, *args):
+    out = tmp_path / "bench.json"
+    p = run("bench", "--scene", SCENE, "--size", "48x40", "--repeat", "1", "--threads", "2",
+            "--cache-dir", str(tmp_path / "cache"), "--json", str(out), *args)
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        doc = json.load(f)
+    return p, doc["results"]
+
+
+@pytest.fixture(scope="module")
+def four_methods(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("bench")
+    p, results = bench(tmp, "--method", "trc,src,src-fixed,sample")
+    return tmp, p, results
+
+
+def test_json_keys_and_table(four_methods):
+    _, p, results = four_methods
+    assert [r["method"] for r in results] == ["trc", "src", "src-fixed", "sample"]
+    for r in results:
+        assert RESULT_KEYS <= set(r), RESULT_KEYS - set(r)
+        assert r["scene"] == SCENE and (r["width"], r["height"]) == (48, 40)
+        assert r["backend"] == "cpu" and r["isa"] in ("scalar", "sse2", "avx2", "avx512")
+        assert r["threads"] >= 1 and r["repeat"] == 1
+        assert r["parameters"]["step"] == 0.5
+        assert 0 < r["min_ms"] <= r["median_ms"] <= r["max_ms"]
+        assert r["rays"] == 48 * 40 and r["samples"] > 0
+        assert r["msamples_per_s"] == pytest.approx(r["samples"] / (r["median_ms"] * 1e3), rel=1e-3)
+        # One markdown row per result.
+        assert f"| {SCENE} | 48x40 | {r['method']} |" in p.stdout
+    src = results[1]
+    assert src["parameters"]["S"] == 3 and src["parameters"]["M"] == 3
+    assert results[2]["parameters"]["n"] == 3
+    assert p.stdout.startswith("| scene |")
+
+
+def test_errors_are_sane(four_methods):
+    _, _, results = four_methods
+    for r in results[:3]:
+        assert 0 < r["rmse"] <= r["max_error"] <= 1, r
+        assert r["psnr"] == pytest.approx(20 * math.log10(1 / r["rmse"]), abs=1e-3)
+        assert r["psnr"] > 15, r  # the same scene, not some other image
+        assert r["reference"]["method"] == "trc" and r["reference"]["step"] == 0.0625
+        assert os.path.exists(r["reference"]["file"])
+    trc, src, fixed = results[:3]
+    # Work counters: TRC classifies and composites each sample; SRC and
+    # fixed SRC fewer, and SRC (S = 3, M = 3) at most a third fewer.
+    assert trc["tf_lookups"] == trc["composites"] == trc["samples"]
+    assert trc["samples"] / 3 <= src["composites"] <= src["samples"]
+    assert fixed["samples"] < trc["samples"]
+    sample = results[3]
+    assert sample["psnr"] is None and sample["tf_lookups"] == 0 and sample["composites"] == 0
+
+
+def test_sampling_takes_trcs_lattice(four_methods):
+    _, _, results = four_methods
+    trc, sample = results[0], results[3]
+    # Without termination TRC visits every lattice point once: sampled or skipped.
+    if trc["terminated_rays"] == 0:
+        assert sample["samples"] == trc["samples"] + trc["skipped_samples"]
+    else:
+        assert sample["samples"] >= trc["samples"]
+
+
+def test_reference_is_trc_at_one_sixteenth_and_cached(four_methods):
+    tmp, _, first = four_methods
+    assert first[0]["reference"]["cached"] is False
+    p, again = bench(tmp, "--method", "trc", "--step", "0.0625")
+    r = again[0]
+    assert r["reference"]["cached"] is True
+    assert "from the cache" in p.stderr
+    # The reference is exactly this render.
+    assert r["rmse"] == 0 and r["max_error"] == 0 and r["psnr"] is None
+    p, third = bench(tmp, "--method", "trc")
+    assert third[0]["rmse"] == pytest.approx(first[0]["rmse"], rel=1e-6)
+
+
+def test_saved_images(tmp_path):
+    bench(tmp_path, "--method", "trc", "--save-images", str(tmp_path / "img"), "--no-cache")
+    names = sorted(os.listdir(tmp_path / "img"))
+    assert f"{SCENE}-reference.png" in names
+    assert any(n.startswith(f"{SCENE}-trc-") for n in names)
+
+
+def usage_fails(*args):
+    p = run(*args)
+    assert p.returncode == 2, (args, p.returncode, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("segcast: "), p.stderr
+
+
+def test_usage_errors():
+    usage_fails("bench", "--scene", "no-such-scene")
+    usage_fails("bench", "--method", "fast")
+    usage_fails("bench", "--isa", "mmx")
+    usage_fails("bench", "--size", "0x10")
+    usage_fails("bench", "--repeat")
+    usage_fails("bench", "--frobnicate")
+    usage_fails("demo", "--size", "12")
+
+
+def test_help_and_list():
+    for cmd in ("bench", "demo"):
+        p = run(cmd, "--help")
+        assert p.returncode == 0 and "usage: segcast " + cmd in p.stdout
+    p = run("bench", "--list")
+    assert p.returncode == 0
+    for name in ("ch2-anterior", "ch2better-anterior", "shepp-logan-256",
+                 "marschner-lobb-128", "noise-256", "default"):
+        assert name in p.stdout
+
+
+def png_size(path):
+    with open(path, "rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR"
+    return struct.unpack(">II", head[16:24])
+
+
+def test_demo(tmp_path):
+    out = tmp_path / "demo.png"
+    p = run("demo", "--scene", SCENE, "--size", "40x32", "--repeat", "1",
+            "--cache-dir", str(tmp_path / "cache"), "-o", str(out))
+    assert p.returncode == 0, p.stderr
+    assert png_size(out) == (80, 32)  # TRC and SRC side by side
+    for text in ("TRC", "SRC S=3 M=3", "SRC against TRC:", "TRC against the reference:",
+                 "SRC against the reference:", "PSNR"):
+        assert text in p.stdout, p.stdout
+    assert "reference TRC step 1/16 computed" in p.stdout
+    p = run("demo", "--scene", SCENE, "--size", "40x32", "--repeat", "1",
+            "--cache-dir", str(tmp_path / "cache"), "-o", str(out))
+    assert "reference TRC step 1/16 from the cache" in p.stdout, p.stdout
+    p = run("demo", "--scene", SCENE, "--size", "40x32", "--repeat", "1", "--no-reference",
+            "-o", str(out))
+    assert p.returncode == 0 and "against the reference" not in p.stdout
+
+
+def png_pixels(path):
+    """The decompressed, unfiltered-as-stored IDAT bytes: equal images from
+    one writer give equal bytes."""
+    import zlib
+    with open(path, "rb") as f:
+        data = f.read()
+    pos, idat, ihdr = 8, b"", None
+    while pos < len(data):
+        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            ihdr = body
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    return ihdr, zlib.decompress(idat)
+
+
+def test_scene_is_the_cli_render(tmp_path):
+    """scenes.c documents that `segcast render --look -y --up +z
+    --view-height H` renders the very same scene."""
+    bench(tmp_path, "--method", "trc", "--no-reference", "--save-images", str(tmp_path))
+    bench_png = next(tmp_path.glob(f"{SCENE}-trc-*.png"))
+    out = tmp_path / "render.png"
+    # marschner-lobb-128: the cube's face (127 voxels) plus 10 %.
+    p = run("render", "--phantom", "marschner-lobb", "--phantom-size", "128", "--method", "trc",
+            "--step", "0.5", "--look", "-y", "--up", "+z", "--view-height", repr(1.1 * 127),
+            "--size", "48x40", "--background", "0,0,0,1", "--threads", "2", "-o", str(out))
+    assert p.returncode == 0, p.stderr
+    assert png_pixels(out) == png_pixels(bench_png)

@@ -1,0 +1,45 @@
+# tools/bench/bench.mk -- `make bench` (included by the Makefile): the
+# standard scenes of /work/shared/bench/SCENES.md, speed next to error.
+#
+# Writes build/bench/bench.md (the table, with date, CPU model and git
+# revision, and the goals worked out) and build/bench/bench.json (every
+# figure), plus the images under build/bench/ for a visual check.  The
+# references (TRC at step 1/16) are cached in build/bench-cache/, so a rerun
+# only renders the timed frames.  Ratios are only meaningful within one run.
+#
+#   ch2-anterior 512x512 step 0.5, BENCH_THREADS threads: TRC, SRC (S=3,
+#     M=3) and the sampling microbenchmark for scalar and each SIMD ISA the
+#     CPU runs; fixed SRC n=3 on the best ISA; OpenCL when a platform exists;
+#     VTK's vtkFixedPointVolumeRayCastMapper (tools/bench/vtk_bench.py, in
+#     build/bench-venv, set up by tools/bench/setup-bench.sh).
+#   the other scenes: TRC and SRC on the best ISA.
+
+BENCH_DIR     := $(B)/bench
+BENCH_VENV    := $(B)/bench-venv
+BENCH_THREADS ?= 2
+BENCH_REPEAT  ?= 5
+BENCH_RUN      = $(B)/segcast bench --threads $(BENCH_THREADS) --repeat $(BENCH_REPEAT) \
+                 --cache-dir $(B)/bench-cache
+BENCH_JSON     = $(BENCH_DIR)/ch2-isa.json $(BENCH_DIR)/ch2-fixed.json \
+                 $(BENCH_DIR)/ch2-opencl.json $(BENCH_DIR)/scenes.json $(BENCH_DIR)/vtk.json
+
+bench: $(B)/.deps-ok
+	$(MAKE) all
+	sh tools/bench/setup-bench.sh $(BENCH_VENV) $(PYTHON)
+	@mkdir -p $(BENCH_DIR)
+	rm -f $(BENCH_JSON)
+	$(BENCH_RUN) --scene ch2-anterior --method trc,src,sample --isa all \
+	  --save-images $(BENCH_DIR) --json $(BENCH_DIR)/ch2-isa.json
+	$(BENCH_RUN) --scene ch2-anterior --method src-fixed --json $(BENCH_DIR)/ch2-fixed.json
+	$(BENCH_RUN) --scene ch2-anterior --backend opencl --method trc,src,src-fixed \
+	  --json $(BENCH_DIR)/ch2-opencl.json || echo "bench: no OpenCL figures in this run"
+	$(BENCH_RUN) --scene shepp-logan-256,marschner-lobb-128,noise-256,ch2better-anterior \
+	  --method trc,src --save-images $(BENCH_DIR) --json $(BENCH_DIR)/scenes.json
+	if $(BENCH_VENV)/bin/python -c 'import vtk, numpy' 2>/dev/null; then \
+	  $(BENCH_VENV)/bin/python tools/bench/vtk_bench.py --threads $(BENCH_THREADS) \
+	    --repeat $(BENCH_REPEAT) --segcast-json $(BENCH_DIR)/ch2-isa.json \
+	    --segcast $(B)/segcast --cache-dir $(B)/bench-cache \
+	    --json $(BENCH_DIR)/vtk.json --out-dir $(BENCH_DIR) || echo "bench: the VTK comparison failed"; \
+	else echo "bench: no VTK in $(BENCH_VENV) (tools/bench/setup-bench.sh): VTK row not run"; fi
+	$(PYTHON) tools/bench/make_table.py --json $(BENCH_DIR)/bench.json --md $(BENCH_DIR)/bench.md \
+	  $(BENCH_JSON)

@@ -1,0 +1,229 @@
+#!/usr/bin/env python3
+"""make_table.py -- merges the JSON files of one `make bench` run (segcast
+bench, tools/bench/vtk_bench.py) into build/bench/bench.json and the markdown
+table build/bench/bench.md, with the date, the CPU model and the git revision,
+and the project's speed goals worked out from the figures of this one run
+(ratios measured on one machine in one run, SCENES.md).  Python standard
+library only.
+
+usage: make_table.py --json OUT.json --md OUT.md [--note TEXT ...] IN.json...
+"""
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+
+SIMD_ISAS = ("sse2", "avx2", "avx512")
+HEADLINE = "ch2-anterior"
+
+
+def cpu_model():
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def git_revision():
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+        return rev + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def fmt(v, digits=2):
+    if v is None:
+        return "-"
+    if isinstance(v, float) and math.isinf(v):
+        return "inf"
+    return f"{v:.{digits}f}"
+
+
+def params_text(r):
+    p = r.get("parameters") or {}
+    text = f"step {p.get('step', '-')}"
+    if "S" in p:
+        text += f" S={p['S']:g} M={p['M']}"
+    if "n" in p:
+        text += f" n={p['n']}"
+    if p.get("empty_space_skipping") is False:
+        text += " no-skip"
+    return text
+
+
+def engine_text(r):
+    if r.get("backend") == "cpu":
+        return f"cpu {r.get('isa')}"
+    if r.get("backend") == "opencl":
+        return "opencl " + (r.get("device") or "").split(":")[-1].strip()[:40]
+    return f"{r.get('backend')} {r.get('render_window', '')}".strip()
+
+
+def table(results):
+    lines = ["| scene | size | method | parameters | backend | threads | median ms | min-max ms "
+             "| setup ms | Msamples/s | samples | TF lookups | composites | PSNR dB | RMSE | max error |",
+             "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in results:
+        def count(key):
+            return str(r[key]) if r.get(key) is not None else "-"
+        lines.append(
+            f"| {r['scene']} | {r['width']}x{r['height']} | {r['method']} | {params_text(r)} "
+            f"| {engine_text(r)} | {r.get('threads') or '-'} | {fmt(r['median_ms'])} "
+            f"| {fmt(r['min_ms'])}-{fmt(r['max_ms'])} | {fmt(r.get('setup_ms'), 3)} "
+            f"| {fmt(r.get('msamples_per_s'), 1)} "
+            f"| {count('samples')} | {count('tf_lookups')} | {count('composites')} "
+            f"| {fmt(r.get('psnr'))} | {fmt(r.get('rmse'), 5)} | {fmt(r.get('max_error'), 4)} |")
+    return lines
+
+
+def pick(results, **want):
+    out = []
+    for r in results:
+        p = r.get("parameters") or {}
+        if all((p.get(k[2:]) if k.startswith("p_") else r.get(k)) == v for k, v in want.items()):
+            out.append(r)
+    return out
+
+
+def goals(results):
+    """The goals of the issue, from this run's figures; None where a figure is missing."""
+    lines = []
+    ch2 = [r for r in results if r["scene"] == HEADLINE and r.get("width") == 512
+           and (r.get("parameters") or {}).get("step") == 0.5]
+
+    def one(method, isa=None, backend="cpu"):
+        rows = [r for r in ch2 if r["method"] == method and r.get("backend") == backend
+                and (isa is None or r.get("isa") == isa)]
+        return min(rows, key=lambda r: r["median_ms"]) if rows else None
+
+    simd_trc = [one("trc", isa) for isa in SIMD_ISAS]
+    simd_trc = [r for r in simd_trc if r]
+    best_trc = min(simd_trc, key=lambda r: r["median_ms"]) if simd_trc else one("trc")
+    best_isa = best_trc.get("isa") if best_trc else None
+    scalar_trc = one("trc", "scalar")
+    src_best = one("src", best_isa) if best_isa else None
+    sample_best = one("sample", best_isa) if best_isa else None
+    vtk = one("vtk-fixed-point", backend="vtk")
+
+    def verdict(ok):
+        return "met" if ok else "NOT met"
+
+    lines.append(f"Headline scene {HEADLINE}, 512x512, step 0.5; best ISA here: {best_isa or '-'}.")
+    lines.append("")
+    lines.append("| goal | figure | result |")
+    lines.append("|---|---|---|")
+    if vtk and best_trc:
+        # The TRC timed in rounds alternating with VTK, when there is one:
+        # the same load for both.
+        paired = vtk.get("paired_segcast_trc")
+        trc_ms = paired["median_ms"] if paired else best_trc["median_ms"]
+        speed = vtk["median_ms"] / trc_ms
+        err_ok = (best_trc.get("psnr") is None and vtk.get("psnr") is not None) or (
+            best_trc.get("psnr") is not None and vtk.get("psnr") is not None
+            and best_trc["psnr"] >= vtk["psnr"])
+        lines.append(f"| TRC >= 3x faster than VTK at equal or lower error | {speed:.2f}x "
+                     f"({fmt(trc_ms)} vs {fmt(vtk['median_ms'])} ms"
+                     f"{', alternating runs' if paired else ''}), PSNR "
+                     f"{fmt(best_trc.get('psnr'))} vs {fmt(vtk.get('psnr'))} dB "
+                     f"| {verdict(speed >= 3.0 and err_ok)} |")
+    else:
+        lines.append("| TRC >= 3x faster than VTK at equal or lower error | VTK not run | - |")
+    if scalar_trc and best_trc and best_isa in SIMD_ISAS:
+        speed = scalar_trc["median_ms"] / best_trc["median_ms"]
+        lines.append(f"| SIMD >= 4x scalar for TRC | {speed:.2f}x ({best_isa} "
+                     f"{fmt(best_trc['median_ms'])} vs scalar {fmt(scalar_trc['median_ms'])} ms) "
+                     f"| {verdict(speed >= 4.0)} |")
+    else:
+        lines.append("| SIMD >= 4x scalar for TRC | no SIMD TRC figure | - |")
+    if src_best and best_trc:
+        speed = best_trc["median_ms"] / src_best["median_ms"]
+        psnr = src_best.get("psnr")
+        lines.append(f"| SRC (S=3, M=3) >= 1.4x TRC, PSNR >= 40 dB vs reference | {speed:.2f}x, "
+                     f"PSNR {fmt(psnr)} dB | {verdict(speed >= 1.4 and psnr is not None and psnr >= 40)} |")
+    else:
+        lines.append("| SRC (S=3, M=3) >= 1.4x TRC, PSNR >= 40 dB vs reference | missing | - |")
+    if sample_best and best_trc and best_trc.get("samples") and sample_best.get("samples"):
+        # Per sample: TRC's time includes classification and composition, so
+        # this bounds its sampling stage from above.
+        trc_ns = best_trc["median_ms"] * 1e6 / best_trc["samples"]
+        sample_ns = sample_best["median_ms"] * 1e6 / sample_best["samples"]
+        ratio = trc_ns / sample_ns
+        lines.append(f"| sampling within 1.5x of the microbenchmark | TRC {trc_ns:.2f} ns/sample "
+                     f"vs pure sampling {sample_ns:.2f} ns/sample: {ratio:.2f}x | {verdict(ratio <= 1.5)} |")
+    else:
+        lines.append("| sampling within 1.5x of the microbenchmark | missing | - |")
+    return lines
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--json", required=True)
+    ap.add_argument("--md", required=True)
+    ap.add_argument("--note", action="append", default=[])
+    ap.add_argument("inputs", nargs="*")
+    args = ap.parse_args()
+
+    results, versions = [], {}
+    for path in args.inputs:
+        if not os.path.exists(path):
+            args.note.append(f"{os.path.basename(path)}: not produced in this run")
+            continue
+        with open(path) as f:
+            doc = json.load(f)
+        if "segcast_version" in doc:
+            versions["segcast"] = doc["segcast_version"]
+        for r in doc.get("results", []):
+            if r.get("vtk_version"):
+                versions["vtk"] = r["vtk_version"]
+            r["source"] = os.path.basename(path)
+            results.append(r)
+
+    meta = {
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "cpu": cpu_model(), "cores": os.cpu_count(), "git_revision": git_revision(),
+        "versions": versions, "notes": args.note,
+    }
+    with open(args.json + ".tmp", "w") as f:
+        json.dump({"meta": meta, "results": results}, f, indent=1)
+        f.write("\n")
+    os.replace(args.json + ".tmp", args.json)
+
+    md = ["# segcast benchmark", "",
+          f"- date: {meta['date']}",
+          f"- CPU: {meta['cpu']} ({meta['cores']} cores online)",
+          f"- git revision: {meta['git_revision']}",
+          f"- versions: " + ", ".join(f"{k} {v}" for k, v in sorted(versions.items())),
+          "- timing: median and min-max of the timed renders after one warm-up, render call "
+          "only (segcast stats.render_ms; VTK Render()); errors on RGB over black against the "
+          "scene's reference, segcast TRC at step 1/16 (SCENES.md)",
+          "- the method `sample` is the sampling microbenchmark: TRC's rays and lattice, "
+          "trilinear sampling only (its error columns are empty)", ""]
+    md += [f"- note: {n}" for n in args.note]
+    loads = {}
+    for r in results:
+        if r.get("load_ms") is not None:
+            loads.setdefault(r["scene"], r["load_ms"])
+    md += ["", "## Goals", ""] + goals(results) + ["", "## All figures", ""] + table(results)
+    md += ["", "Scene load (reading or generating the volume, TF, camera), not in any frame "
+           "time: " + ", ".join(f"{k} {v:.0f} ms" for k, v in loads.items()) + "."]
+    with open(args.md + ".tmp", "w") as f:
+        f.write("\n".join(md) + "\n")
+    os.replace(args.md + ".tmp", args.md)
+    print("\n".join(md))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,307 @@
+#!/usr/bin/env python3
+"""vtk_bench.py -- VTK's CPU ray caster on the scene ch2-anterior, side by side
+with segcast (make bench; runs in build/bench-venv: vtk, numpy).
+
+The very scene of /work/shared/bench/SCENES.md, set up the VTK way:
+vtkFixedPointVolumeRayCastMapper, the TF mri-soft as a vtkPiecewiseFunction
+(opacity per ScalarOpacityUnitDistance 1.0 mm, so VTK corrects opacity for
+the step exactly as segcast does) and a vtkColorTransferFunction, linear
+interpolation, no shading, black background; a parallel projection with
+parallel scale 96 (view height 192 mm) centred on the volume centre, looking
+along -y with view-up +z; 512 x 512 pixels; SampleDistance 0.5 mm,
+ImageSampleDistance 1 (one ray per pixel), AutoAdjustSampleDistances off.
+
+Timing as segcast bench: one warm-up Render(), then the median and min-max of
+--repeat Render() calls.  With --segcast BIN, segcast's TRC on the same
+scene is timed right after, in rounds alternating with VTK's (--rounds), so
+that the ratio of the two is not skewed by a load that changes between runs
+(the machine is shared); the paired figures go into the JSON.  The image is read back (vtkWindowToImageFilter) and
+compared with segcast's reference for the scene (TRC at step 1/16, the NRRD
+that `segcast bench` caches), so both renderers' errors are against the same
+image.  Before comparing, the orientation is checked: the image as read back
+(rows flipped to put row 0 at the top) must match the reference better than
+its mirror images, i.e. image right = -x and row 0 = the top, like segcast.
+
+The volume is read here from the NIfTI file with numpy (no reorientation:
+voxel (i, j, k) at (i, j, k) * pixdim, index axes as segcast reads them), so
+both renderers see the same voxels in the same world positions.
+"""
+import argparse
+import gzip
+import json
+import os
+import struct
+import subprocess
+import sys
+import time
+import zlib
+
+# Offscreen without an X server: Mesa's EGL (VTK falls back to OSMesa).
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+
+import numpy as np  # noqa: E402
+import vtk  # noqa: E402
+from vtk.util import numpy_support  # noqa: E402
+
+# mri-soft (SCENES.md): opacity per 1 mm, colour constant outside its points.
+MRI_SOFT_OPACITY = [(0.0, 0.0), (50.0, 0.0), (100.0, 0.10), (200.0, 0.40), (255.0, 0.40)]
+MRI_SOFT_COLOR = [(50.0, (0.8, 0.4, 0.3)), (255.0, (1.0, 1.0, 0.9))]
+
+
+def read_nifti(path):
+    """A NIfTI-1 volume as a (nz, ny, nx) array (x fastest) and its spacing."""
+    opener = gzip.open if path.endswith(".gz") else open
+    with opener(path, "rb") as f:
+        data = f.read()
+    endian = "<"
+    if struct.unpack("<i", data[0:4])[0] != 348:
+        endian = ">"
+        if struct.unpack(">i", data[0:4])[0] != 348:
+            raise ValueError(f"{path}: not a NIfTI-1 file (sizeof_hdr != 348)")
+    dims = struct.unpack(endian + "8h", data[40:56])
+    datatype = struct.unpack(endian + "h", data[70:72])[0]
+    pixdim = struct.unpack(endian + "8f", data[76:108])
+    offset = int(struct.unpack(endian + "f", data[108:112])[0])
+    types = {2: np.uint8, 4: np.int16, 512: np.uint16, 16: np.float32}
+    if dims[0] < 3 or datatype not in types:
+        raise ValueError(f"{path}: need a 3D volume of uint8/int16/uint16/float32")
+    nx, ny, nz = dims[1], dims[2], dims[3]
+    dtype = np.dtype(types[datatype]).newbyteorder(endian)
+    count = nx * ny * nz
+    voxels = np.frombuffer(data, dtype=dtype, count=count, offset=offset)
+    return voxels.reshape(nz, ny, nx), (abs(pixdim[1]), abs(pixdim[2]), abs(pixdim[3]))
+
+
+def read_reference(path):
+    """segcast's cached reference: NRRD float32 4 x W x H -> (H, W, 4)."""
+    with open(path, "rb") as f:
+        raw = f.read()
+    end = raw.index(b"\n\n") + 2
+    fields = {}
+    for line in raw[:end].decode("ascii").splitlines()[1:]:
+        if ":" in line and not line.startswith("#"):
+            key, value = line.split(":", 1)
+            fields[key.strip()] = value.lstrip("=").strip()
+    _, width, height = (int(v) for v in fields["sizes"].split())
+    dtype = np.dtype("<f4" if fields.get("endian") == "little" else ">f4")
+    image = np.frombuffer(raw, dtype=dtype, count=4 * width * height, offset=end)
+    return image.reshape(height, width, 4).astype(np.float32), fields
+
+
+def compare(rgb_a, rgb_b):
+    """RMSE, PSNR and max error over the RGB channels, as segcast_image_compare."""
+    d = rgb_a.astype(np.float64) - rgb_b.astype(np.float64)
+    rmse = float(np.sqrt(np.mean(d * d)))
+    psnr = float("inf") if rmse == 0 else 20.0 * np.log10(1.0 / rmse)
+    return rmse, psnr, float(np.max(np.abs(d)))
+
+
+def write_png(path, rgb):
+    """An 8-bit RGB PNG of a float image in [0, 1], row 0 at the top."""
+    pixels = np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8)
+    h, w, _ = pixels.shape
+    rows = b"".join(b"\x00" + pixels[y].tobytes() for y in range(h))
+
+    def chunk(kind, body):
+        return (struct.pack(">I", len(body)) + kind + body +
+                struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF))
+
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)) +
+                chunk(b"IDAT", zlib.compress(rows, 6)) + chunk(b"IEND", b""))
+
+
+def build_pipeline(volume, spacing, width, height, threads, sample_distance):
+    nz, ny, nx = volume.shape
+    image = vtk.vtkImageData()
+    image.SetDimensions(nx, ny, nz)
+    image.SetSpacing(*spacing)
+    image.SetOrigin(0.0, 0.0, 0.0)
+    # VTK's point order is x fastest, the C order of a (z, y, x) array.
+    scalars = numpy_support.numpy_to_vtk(np.ascontiguousarray(volume).ravel(), deep=True)
+    image.GetPointData().SetScalars(scalars)
+
+    opacity = vtk.vtkPiecewiseFunction()
+    for v, a in MRI_SOFT_OPACITY:
+        opacity.AddPoint(v, a)
+    color = vtk.vtkColorTransferFunction()
+    for v, rgb in MRI_SOFT_COLOR:
+        color.AddRGBPoint(v, *rgb)
+    color.ClampingOn()
+    prop = vtk.vtkVolumeProperty()
+    prop.SetScalarOpacity(opacity)
+    prop.SetColor(color)
+    prop.SetInterpolationTypeToLinear()
+    prop.ShadeOff()
+    prop.SetScalarOpacityUnitDistance(1.0)
+
+    mapper = vtk.vtkFixedPointVolumeRayCastMapper()
+    mapper.SetInputData(image)
+    mapper.SetSampleDistance(sample_distance)
+    mapper.SetImageSampleDistance(1.0)
+    mapper.AutoAdjustSampleDistancesOff()
+    mapper.LockSampleDistanceToInputSpacingOff()
+    if threads:
+        mapper.SetNumberOfThreads(threads)
+    actor = vtk.vtkVolume()
+    actor.SetMapper(mapper)
+    actor.SetProperty(prop)
+
+    renderer = vtk.vtkRenderer()
+    renderer.SetBackground(0.0, 0.0, 0.0)
+    renderer.AddVolume(actor)
+    camera = renderer.GetActiveCamera()
+    center = [(n - 1) / 2.0 * s for n, s in zip((nx, ny, nz), spacing)]
+    diagonal = float(np.linalg.norm([(n - 1) * s for n, s in zip((nx, ny, nz), spacing)]))
+    camera.ParallelProjectionOn()
+    camera.SetFocalPoint(*center)
+    camera.SetPosition(center[0], center[1] + diagonal, center[2])  # looking along -y
+    camera.SetViewUp(0.0, 0.0, 1.0)
+    camera.SetParallelScale(96.0)  # half of the 192 mm view height
+    renderer.ResetCameraClippingRange()
+
+    window = vtk.vtkRenderWindow()
+    window.SetOffScreenRendering(1)
+    window.SetSize(width, height)
+    window.AddRenderer(renderer)
+    return window, renderer, mapper
+
+
+def read_back(window):
+    grab = vtk.vtkWindowToImageFilter()
+    grab.SetInput(window)
+    grab.SetInputBufferTypeToRGB()
+    grab.ReadFrontBufferOff()
+    grab.Update()
+    out = grab.GetOutput()
+    w, h, _ = out.GetDimensions()
+    rgb = numpy_support.vtk_to_numpy(out.GetPointData().GetScalars()).reshape(h, w, 3)
+    # OpenGL's row 0 is the bottom; segcast's is the top.
+    return rgb[::-1].astype(np.float32) / 255.0
+
+
+def time_segcast(args):
+    """One `segcast bench` TRC run on ch2-anterior (same threads and size)."""
+    out = os.path.join(args.out_dir or ".", "vtk-paired-segcast.json")
+    cmd = [args.segcast, "bench", "--scene", "ch2-anterior", "--method", "trc",
+           "--threads", str(args.threads), "--repeat", str(args.repeat), "--size", args.size,
+           "--cache-dir", args.cache_dir, "--json", out]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    with open(out) as f:
+        result = json.load(f)["results"][0]
+    os.unlink(out)
+    return result
+
+
+def reference_from_json(path, scene):
+    with open(path) as f:
+        doc = json.load(f)
+    for r in doc.get("results", []):
+        ref = r.get("reference") or {}
+        if r.get("scene") == scene and ref.get("file"):
+            return ref["file"]
+    raise SystemExit(f"vtk_bench: {path}: no cached reference of {scene} in it")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--volume", default="/usr/share/mricron/templates/ch2.nii.gz")
+    ap.add_argument("--reference", help="segcast's reference NRRD of ch2-anterior")
+    ap.add_argument("--segcast-json", help="a segcast bench JSON naming the reference")
+    ap.add_argument("--size", default="512x512")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--sample-distance", type=float, default=0.5)
+    ap.add_argument("--json", help="write the result here")
+    ap.add_argument("--out-dir", help="save the VTK image and the reference as PNG here")
+    ap.add_argument("--segcast", help="build/segcast: time its TRC alternating with VTK")
+    ap.add_argument("--cache-dir", default="build/bench-cache", help="segcast's reference cache")
+    ap.add_argument("--rounds", type=int, default=2, help="alternations with --segcast")
+    args = ap.parse_args()
+    width, height = (int(v) for v in args.size.split("x"))
+
+    volume, spacing = read_nifti(args.volume)
+    window, renderer, mapper = build_pipeline(volume, spacing, width, height, args.threads,
+                                              args.sample_distance)
+    window.Render()  # the warm-up: also builds VTK's tables and context
+    times, paired = [], []
+    for _ in range(max(1, args.rounds) if args.segcast else 1):
+        for _ in range(max(1, args.repeat)):
+            renderer.GetActiveCamera().Modified()  # make sure each Render() casts again
+            t0 = time.perf_counter()
+            window.Render()
+            times.append((time.perf_counter() - t0) * 1e3)
+        if args.segcast:
+            paired.append(time_segcast(args))
+    image = read_back(window)
+    times.sort()
+
+    result = {
+        "renderer": "vtk", "vtk_version": vtk.vtkVersion.GetVTKVersion(),
+        "mapper": "vtkFixedPointVolumeRayCastMapper", "render_window": window.GetClassName(),
+        "scene": "ch2-anterior", "width": width, "height": height,
+        "method": "vtk-fixed-point", "parameters": {"step": args.sample_distance},
+        "backend": "vtk", "isa": None, "threads": args.threads, "repeat": len(times),
+        "median_ms": float(np.median(times)), "min_ms": times[0], "max_ms": times[-1],
+        "psnr": None, "rmse": None, "max_error": None,
+    }
+
+    if paired:
+        # All of segcast's frames of the rounds: medians of round medians.
+        result["paired_segcast_trc"] = {
+            "isa": paired[0]["isa"], "threads": paired[0]["threads"], "rounds": len(paired),
+            "median_ms": float(np.median([p["median_ms"] for p in paired])),
+            "min_ms": min(p["min_ms"] for p in paired),
+            "max_ms": max(p["max_ms"] for p in paired),
+            "psnr": paired[0]["psnr"],
+        }
+
+    ref_path = args.reference
+    if not ref_path and args.segcast_json:
+        ref_path = reference_from_json(args.segcast_json, "ch2-anterior")
+    if ref_path:
+        ref, fields = read_reference(ref_path)
+        if ref.shape[:2] != image.shape[:2]:
+            raise SystemExit(f"vtk_bench: reference {ref.shape[1]}x{ref.shape[0]} is not "
+                             f"{width}x{height}")
+        ref_rgb = ref[..., :3]  # premultiplied over black
+        variants = {"as read": image, "mirrored left-right": image[:, ::-1],
+                    "mirrored top-bottom": image[::-1], "rotated 180": image[::-1, ::-1]}
+        rmse_of = {name: compare(img, ref_rgb)[0] for name, img in variants.items()}
+        best = min(rmse_of, key=rmse_of.get)
+        result["orientation"] = {"rmse": rmse_of, "best": best, "ok": best == "as read"}
+        if best != "as read":
+            print(f"vtk_bench: orientation check FAILED: the VTK image matches the reference "
+                  f"best {best} ({rmse_of})", file=sys.stderr)
+        rmse, psnr, max_error = compare(image, ref_rgb)
+        result.update(rmse=rmse, psnr=psnr if np.isfinite(psnr) else None, max_error=max_error)
+        result["reference"] = {"method": "trc", "step": float(fields.get("segcast_step", "nan")),
+                               "file": ref_path}
+        if args.out_dir:
+            # For the eye: VTK | segcast's reference | 4 x |difference|.
+            os.makedirs(args.out_dir, exist_ok=True)
+            diff = np.clip(4.0 * np.abs(image - ref_rgb), 0, 1)
+            write_png(os.path.join(args.out_dir, "ch2-anterior-vtk-vs-segcast.png"),
+                      np.concatenate([image, np.clip(ref_rgb, 0, 1), diff], axis=1))
+    if args.out_dir:
+        os.makedirs(args.out_dir, exist_ok=True)
+        write_png(os.path.join(args.out_dir, "ch2-anterior-vtk.png"), image)
+
+    text = json.dumps({"tool": "vtk_bench.py", "results": [result]}, indent=1)
+    if args.json:
+        with open(args.json + ".tmp", "w") as f:
+            f.write(text + "\n")
+        os.replace(args.json + ".tmp", args.json)
+    print(f"vtk {result['vtk_version']} {result['mapper']} ({result['render_window']}): "
+          f"{result['median_ms']:.1f} ms (min {result['min_ms']:.1f}, max {result['max_ms']:.1f}), "
+          f"PSNR {result['psnr'] if result['psnr'] is None else round(result['psnr'], 2)} dB "
+          f"against the reference")
+    if paired:
+        p = result["paired_segcast_trc"]
+        print(f"segcast TRC ({p['isa']}) in alternating rounds: {p['median_ms']:.1f} ms, "
+              f"speed-up over VTK {result['median_ms'] / p['median_ms']:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
