@@ -61,7 +61,7 @@ cli: $(B)/segcast
 
 # --- library -------------------------------------------------------------
 
-$(B)/lib/%.o: lib/%.c include/segcast.h $(wildcard lib/*.h)
+$(B)/lib/%.o: lib/%.c include/segcast.h $(wildcard lib/*.h lib/simd/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 

@@ -251,6 +251,18 @@ int64_t sc_accel_run_end(const sc_render_job *job, const sc_ray_span *span,
 /* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */
 struct sc_accel_cache;
 void sc_accel_cache_free(struct sc_accel_cache *cache);
+/* The brick table of a job with job->accel != NULL, for vector renderers
+ * that test each sample's brick themselves: the sample whose cell (the
+ * lower voxel of sample.c's axis_cell) is (i, j, k) lies in brick
+ * (i >> log2_size, j >> log2_size, k >> log2_size), skippable when
+ * empty[bx + bricks[0] * (by + bricks[1] * bz)] != 0.  Three bytes past the
+ * table's end are readable (32-bit gathers), and zero. */
+typedef struct sc_accel_bricks {
+    const uint8_t *empty;
+    size_t bricks[3];
+    unsigned log2_size;
+} sc_accel_bricks;
+void sc_accel_get_bricks(const sc_render_job *job, sc_accel_bricks *out);
 
 /* --- Sampling microbenchmark (per ISA, beside the tile renderers) ---------- */
 

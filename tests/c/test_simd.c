@@ -1,0 +1,444 @@
+/* test_simd.c -- every SIMD ISA this machine runs against the scalar
+ * renderer: per method (TRC; adaptive SRC with each representative, with
+ * G, with M = 1 and with M > 16; fixed SRC, also with n > 16) and per
+ * voxel type (uint8, uint16, int16, float32 with NaNs), with and without
+ * empty-space skipping, early termination, a background, a region and a
+ * perspective camera.  The SIMD kernels do the scalar operations in the
+ * scalar order (lib/simd/render_kernel.h), so images must be bit-identical
+ * and every counter equal; the tolerance of the brief, 1e-5 per channel,
+ * is reported beside as the looser bound.  Also: the sampling-only tile
+ * functions, $SEGCAST_ISA and settings.isa, and unsupported ISAs.
+ * ISAs the machine lacks are skipped with the reason. */
+#include "check.h"
+#include "internal.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#define N 40            /* voxels per side: rays of ~80-120 samples */
+#define W 45            /* image: not a multiple of any lane count */
+#define H 37
+
+static segcast_context *ctx;
+
+static const segcast_isa simd_isas[] = {SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2,
+                                        SEGCAST_ISA_AVX512};
+
+/* --- Scenes ---------------------------------------------------------------- */
+
+/* A deterministic field in [0, 1]: a soft ball of tissue with ripples and
+ * grain in a zero background, so that there is empty space to skip, flat
+ * runs for SRC to merge and edges for it to split. */
+static double field(int i, int j, int k)
+{
+    double x = (i - 19.5) / 20.0, y = (j - 18.0) / 20.0, z = (k - 21.0) / 20.0;
+    double r2 = x * x + y * y + z * z;
+    if (r2 > 0.7) return 0.0;
+    unsigned h = (unsigned)i * 73856093u ^ (unsigned)j * 19349663u ^ (unsigned)k * 83492791u;
+    double grain = (double)(h % 1000) / 1000.0;
+    double v = 0.55 + 0.3 * sin(6.0 * x) * cos(5.0 * y + 2.0 * z) + 0.1 * grain;
+    return v < 0.0 ? 0.0 : v > 1.0 ? 1.0 : v;
+}
+
+typedef struct scene {
+    const char *name;
+    segcast_volume *volume;
+    segcast_tf *tf;
+} scene;
+
+/* A TF over [lo, hi] that is transparent below 30 % of the range, so the
+ * background and the ball's rim are skippable. */
+static segcast_tf *ramp_tf(double lo, double hi)
+{
+    double r = hi - lo;
+    const double opacity[] = {lo, 0.0, lo + 0.3 * r, 0.0, lo + 0.6 * r, 0.2, hi, 0.6};
+    const double color[] = {lo, 0.9, 0.3, 0.2, hi, 0.2, 0.5, 1.0};
+    segcast_tf *tf = NULL;
+    segcast_status st = segcast_tf_create_points(ctx, opacity, 4, color, 2, lo, hi, 256,
+                                                 1.0, &tf);
+    CHECK(st == SEGCAST_OK, "tf: %s", segcast_last_error(ctx));
+    return tf;
+}
+
+static int make_scene(segcast_dtype type, scene *out)
+{
+    static uint8_t u8[N * N * N];
+    static uint16_t u16[N * N * N];
+    static int16_t i16[N * N * N];
+    static float f32[N * N * N];
+    const size_t dims[3] = {N, N - 3, N + 2}; /* not a cube: strides matter */
+    const double spacing[3] = {1.0, 1.25, 0.9};
+    const void *data = NULL;
+    size_t count = dims[0] * dims[1] * dims[2];
+    for (size_t n = 0; n < count; n++) {
+        int i = (int)(n % dims[0]), j = (int)(n / dims[0] % dims[1]),
+            k = (int)(n / dims[0] / dims[1]);
+        double f = field(i, j, k);
+        u8[n] = (uint8_t)(f * 255.0 + 0.5);
+        u16[n] = (uint16_t)(f * 4000.0 + 0.5);
+        i16[n] = (int16_t)(f * 2000.0 - 1000.0);
+        /* NaN voxels inside the ball: NaN samples are transparent. */
+        f32[n] = n % 97 == 5 && f > 0.0 ? NAN : (float)(f * 2.0 - 1.0);
+    }
+    switch (type) {
+    case SEGCAST_UINT8:
+        out->name = "uint8";
+        data = u8;
+        out->tf = NULL;
+        segcast_tf_create_preset(ctx, "mri-soft", &out->tf);
+        break;
+    case SEGCAST_UINT16:
+        out->name = "uint16";
+        data = u16;
+        out->tf = ramp_tf(0.0, 4000.0);
+        break;
+    case SEGCAST_INT16:
+        out->name = "int16";
+        data = i16;
+        out->tf = ramp_tf(-1000.0, 1000.0);
+        break;
+    case SEGCAST_FLOAT32:
+        out->name = "float32";
+        data = f32;
+        out->tf = ramp_tf(-1.0, 1.0);
+        break;
+    }
+    out->volume = NULL;
+    segcast_status st = segcast_volume_create(ctx, data, type, dims, spacing,
+                                              SEGCAST_VOLUME_COPY, &out->volume);
+    CHECK(st == SEGCAST_OK && out->tf, "scene %s: %s", out->name, segcast_last_error(ctx));
+    return st == SEGCAST_OK && out->tf;
+}
+
+static void free_scene(scene *s)
+{
+    segcast_volume_release(s->volume);
+    segcast_tf_release(s->tf);
+}
+
+/* An oblique orthographic camera and a perspective one inside the box's
+ * reach, so that rays enter through different faces. */
+static segcast_camera *camera(int perspective)
+{
+    const double eye_o[3] = {95.0, -60.0, 70.0}, eye_p[3] = {60.0, 22.0, -35.0};
+    const double center[3] = {20.0, 23.0, 19.0}, up[3] = {0.1, 0.2, 1.0};
+    segcast_camera *c = NULL;
+    if (perspective)
+        segcast_camera_create_perspective(ctx, eye_p, center, up, 50.0, &c);
+    else
+        segcast_camera_create_orthographic(ctx, eye_o, center, up, 70.0, &c);
+    CHECK(c != NULL, "camera: %s", segcast_last_error(ctx));
+    return c;
+}
+
+/* --- Comparison ------------------------------------------------------------ */
+
+typedef struct config {
+    const char *name;
+    segcast_method method;
+    segcast_representative rep;
+    uint32_t max_length, fixed_length;
+    double gradient_similarity, early_stop, step;
+    int skip, region, perspective, background;
+} config;
+
+static const config configs[] = {
+    {"trc", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
+    {"trc no-skip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0},
+    {"trc early-stop", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 0.5, 1, 0, 0, 1},
+    {"trc perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 1, 0, 1, 0},
+    {"trc region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 0, 0},
+    {"src last", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
+    {"src last no-skip", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0},
+    {"src first", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
+    {"src mean", SEGCAST_SRC, SEGCAST_REP_MEAN, 5, 3, -1, 1.0, 0.5, 1, 0, 0, 1},
+    {"src gradient", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, 2.0, 1.0, 0.5, 1, 0, 0, 0},
+    {"src gradient mean", SEGCAST_SRC, SEGCAST_REP_MEAN, 6, 3, 0.5, 0.8, 0.5, 0, 0, 1, 0},
+    {"src M=1", SEGCAST_SRC, SEGCAST_REP_MEAN, 1, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
+    {"src M=40 early-stop", SEGCAST_SRC, SEGCAST_REP_LAST, 40, 3, -1, 0.7, 0.25, 1, 0, 0, 0},
+    {"src region", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 1, 0},
+    {"fixed n=3", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
+    {"fixed n=3 no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0},
+    {"fixed n=5 early-stop", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1, 0.5, 0.5, 1, 0, 1, 1},
+    {"fixed n=20", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 20, -1, 1.0, 0.1, 1, 0, 0, 0},
+    {"fixed region", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 1, 1, 0, 0},
+};
+
+static void settings_for(const config *c, const scene *sc, segcast_isa isa,
+                         segcast_settings *s)
+{
+    segcast_settings_default(s);
+    s->method = c->method;
+    s->representative = c->rep;
+    s->max_length = c->max_length;
+    s->fixed_length = c->fixed_length;
+    s->gradient_similarity = c->gradient_similarity;
+    s->early_stop = c->early_stop;
+    s->step = c->step;
+    s->empty_space_skipping = c->skip;
+    s->threads = 2;
+    s->tile_size = 16;
+    s->isa = isa;
+    /* S in data units: 3 of 255 for 8-bit data, the same fraction else. */
+    double lo, hi;
+    segcast_tf_info(sc->tf, NULL, NULL, &lo, &hi, NULL);
+    s->similarity = 3.0 / 255.0 * (hi - lo);
+    if (c->gradient_similarity >= 0)
+        s->gradient_similarity = c->gradient_similarity / 255.0 * (hi - lo);
+    if (c->background) {
+        s->background[0] = 0.2f;
+        s->background[1] = 0.1f;
+        s->background[2] = 0.3f;
+        s->background[3] = 0.5f;
+    }
+    if (c->region) {
+        s->use_region = 1;
+        size_t dims[3];
+        segcast_volume_info(sc->volume, dims, NULL, NULL, NULL, NULL);
+        for (int a = 0; a < 3; a++) {
+            s->region_lo[a] = 5 + (size_t)a;
+            s->region_hi[a] = a == 1 ? dims[a] - 1 : dims[a] - 9;
+        }
+    }
+}
+
+static int stats_equal(const segcast_stats *a, const segcast_stats *b)
+{
+    return a->rays == b->rays && a->samples == b->samples &&
+           a->gradient_samples == b->gradient_samples &&
+           a->skipped_samples == b->skipped_samples && a->tf_lookups == b->tf_lookups &&
+           a->composites == b->composites && a->terminated_rays == b->terminated_rays;
+}
+
+/* Renders config c of scene sc with the scalar renderer and with isa; both
+ * images and statistics must be the same. */
+static void compare_one(const config *c, const scene *sc, segcast_isa isa,
+                        const segcast_camera *cam)
+{
+    static float ref[4 * W * H], img[4 * W * H];
+    segcast_settings s;
+    segcast_stats sa, sb;
+    settings_for(c, sc, SEGCAST_ISA_SCALAR, &s);
+    segcast_status st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, ref,
+                                       4 * W * H, &sa);
+    CHECK(st == SEGCAST_OK, "%s %s scalar: %s", sc->name, c->name, segcast_last_error(ctx));
+    s.isa = isa;
+    memset(img, 0xff, sizeof img); /* NaN: every pixel must be written */
+    st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, img, 4 * W * H, &sb);
+    CHECK(st == SEGCAST_OK, "%s %s %s: %s", sc->name, c->name, segcast_isa_name(isa),
+          segcast_last_error(ctx));
+    if (st != SEGCAST_OK) return;
+    CHECK(sb.isa == isa, "stats.isa %s, want %s", segcast_isa_name(sb.isa),
+          segcast_isa_name(isa));
+    double max_diff = 0.0;
+    size_t differ = 0, first = 0;
+    for (size_t i = 0; i < 4 * W * H; i++) {
+        double d = fabs((double)ref[i] - (double)img[i]);
+        if (!(d <= max_diff)) max_diff = d; /* NaN too */
+        if (memcmp(&ref[i], &img[i], sizeof(float)) != 0 && differ++ == 0) first = i;
+    }
+    CHECK(differ == 0, "%s %s %s: %zu channels differ from scalar (first %zu: %.9g vs "
+          "%.9g), max %.3g%s", sc->name, c->name, segcast_isa_name(isa), differ, first,
+          (double)ref[first], (double)img[first], max_diff,
+          max_diff <= 1e-5 ? " (within 1e-5)" : "");
+    CHECK(stats_equal(&sa, &sb), "%s %s %s: statistics differ: samples %llu/%llu "
+          "skipped %llu/%llu lookups %llu/%llu composites %llu/%llu terminated %llu/%llu "
+          "gradient %llu/%llu", sc->name, c->name, segcast_isa_name(isa),
+          (unsigned long long)sa.samples, (unsigned long long)sb.samples,
+          (unsigned long long)sa.skipped_samples, (unsigned long long)sb.skipped_samples,
+          (unsigned long long)sa.tf_lookups, (unsigned long long)sb.tf_lookups,
+          (unsigned long long)sa.composites, (unsigned long long)sb.composites,
+          (unsigned long long)sa.terminated_rays, (unsigned long long)sb.terminated_rays,
+          (unsigned long long)sa.gradient_samples, (unsigned long long)sb.gradient_samples);
+    /* The scene must exercise what the config names. */
+    CHECK(sa.samples > 1000, "%s %s: only %llu samples", sc->name, c->name,
+          (unsigned long long)sa.samples);
+    if (c->skip)
+        CHECK(sa.skipped_samples > 0, "%s %s: nothing skipped", sc->name, c->name);
+    if (c->early_stop < 1.0)
+        CHECK(sa.terminated_rays > 0, "%s %s: no ray terminated", sc->name, c->name);
+}
+
+static void compare_isa(segcast_isa isa)
+{
+    const segcast_dtype types[] = {SEGCAST_UINT8, SEGCAST_UINT16, SEGCAST_INT16,
+                                   SEGCAST_FLOAT32};
+    segcast_camera *cams[2] = {camera(0), camera(1)};
+    for (size_t t = 0; t < sizeof types / sizeof types[0]; t++) {
+        scene sc;
+        if (!make_scene(types[t], &sc)) continue;
+        for (size_t c = 0; c < sizeof configs / sizeof configs[0]; c++)
+            compare_one(&configs[c], &sc, isa, cams[configs[c].perspective]);
+        free_scene(&sc);
+    }
+    segcast_camera_destroy(cams[0]);
+    segcast_camera_destroy(cams[1]);
+}
+
+static void test_sse2_matches_scalar(void) { compare_isa(SEGCAST_ISA_SSE2); }
+static void test_avx2_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX2); }
+static void test_avx512_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX512); }
+
+/* --- The sampling-only tile functions ---------------------------------------- */
+
+/* A job as segcast_render prepares it, for sc_dispatch_sample_fn. */
+static void sample_isa(segcast_isa isa)
+{
+    scene sc;
+    if (!make_scene(SEGCAST_INT16, &sc)) return;
+    segcast_camera *cam = camera(1);
+    segcast_settings s;
+    segcast_settings_default(&s);
+    sc_render_job job;
+    memset(&job, 0, sizeof job);
+    job.volume = sc.volume;
+    job.tf = sc.tf;
+    job.camera = cam;
+    job.settings = &s;
+    job.width = W;
+    job.height = H;
+    job.dt = 0.5;
+    job.view_height = 2.0 * tan(0.5 * 50.0 * 3.14159265358979323846 / 180.0);
+    job.view_width = job.view_height * W / H;
+    for (int a = 0; a < 3; a++) {
+        job.box_lo[a] = 0.0;
+        job.box_hi[a] = (double)(sc.volume->dims[a] - 1);
+        job.hi_closed[a] = 1;
+    }
+    static float ref[4 * W * H], img[4 * W * H];
+    sc_sample_fn fn;
+    segcast_isa used;
+    sc_counters ka, kb;
+    memset(&ka, 0, sizeof ka);
+    memset(&kb, 0, sizeof kb);
+    CHECK_STATUS(sc_dispatch_sample_fn(ctx, isa, &fn, &used), SEGCAST_OK);
+    CHECK(used == isa, "used %s", segcast_isa_name(used));
+    job.rgba = ref;
+    sc_sample_tile_scalar(&job, 0, 0, W, H, &ka);
+    job.rgba = img;
+    /* Two uneven tiles, as the scheduler would hand them out. */
+    fn(&job, 0, 0, 29, H, &kb);
+    fn(&job, 29, 0, W, H, &kb);
+    CHECK(memcmp(ref, img, sizeof ref) == 0, "%s: sums differ from scalar",
+          segcast_isa_name(isa));
+    CHECK(ka.samples == kb.samples && ka.rays == kb.rays && ka.samples > 10000,
+          "%s: samples %llu vs %llu, rays %llu vs %llu", segcast_isa_name(isa),
+          (unsigned long long)ka.samples, (unsigned long long)kb.samples,
+          (unsigned long long)ka.rays, (unsigned long long)kb.rays);
+    segcast_camera_destroy(cam);
+    free_scene(&sc);
+}
+
+static void test_sample_fn_sse2(void) { sample_isa(SEGCAST_ISA_SSE2); }
+static void test_sample_fn_avx2(void) { sample_isa(SEGCAST_ISA_AVX2); }
+static void test_sample_fn_avx512(void) { sample_isa(SEGCAST_ISA_AVX512); }
+
+/* --- Choosing the ISA -------------------------------------------------------- */
+
+static segcast_status render_isa(segcast_isa isa, segcast_stats *stats)
+{
+    static float img[4 * 8 * 8];
+    scene sc;
+    if (!make_scene(SEGCAST_UINT8, &sc)) return SEGCAST_ERROR_BACKEND;
+    segcast_camera *cam = camera(0);
+    segcast_settings s;
+    segcast_settings_default(&s);
+    s.isa = isa;
+    segcast_status st = segcast_render(ctx, sc.volume, sc.tf, cam, &s, 8, 8, img,
+                                       sizeof img / sizeof img[0], stats);
+    segcast_camera_destroy(cam);
+    free_scene(&sc);
+    return st;
+}
+
+/* $SEGCAST_ISA overrides AUTO, and only AUTO. */
+static void test_environment_override(void)
+{
+    segcast_stats st;
+    for (int i = SEGCAST_ISA_SCALAR; i <= SEGCAST_ISA_AVX512; i++) {
+        segcast_isa isa = (segcast_isa)i;
+        if (!segcast_isa_supported(isa)) continue;
+        setenv("SEGCAST_ISA", segcast_isa_name(isa), 1);
+        CHECK_STATUS(render_isa(SEGCAST_ISA_AUTO, &st), SEGCAST_OK);
+        CHECK(st.isa == isa, "SEGCAST_ISA=%s: stats.isa %s", segcast_isa_name(isa),
+              segcast_isa_name(st.isa));
+        CHECK(segcast_isa_best() == isa, "segcast_isa_best %s",
+              segcast_isa_name(segcast_isa_best()));
+        /* An explicit setting wins over the environment. */
+        CHECK_STATUS(render_isa(SEGCAST_ISA_SCALAR, &st), SEGCAST_OK);
+        CHECK(st.isa == SEGCAST_ISA_SCALAR, "explicit scalar: stats.isa %s",
+              segcast_isa_name(st.isa));
+    }
+    setenv("SEGCAST_ISA", "avx9000", 1);
+    CHECK_STATUS(render_isa(SEGCAST_ISA_AUTO, &st), SEGCAST_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(segcast_last_error(ctx), "SEGCAST_ISA") != NULL, "message: %s",
+          segcast_last_error(ctx));
+    unsetenv("SEGCAST_ISA");
+    /* AUTO picks the best ISA the CPU and OS run. */
+    CHECK_STATUS(render_isa(SEGCAST_ISA_AUTO, &st), SEGCAST_OK);
+    segcast_isa best = SEGCAST_ISA_SCALAR;
+    for (size_t i = 0; i < sizeof simd_isas / sizeof simd_isas[0]; i++)
+        if (segcast_isa_supported(simd_isas[i])) best = simd_isas[i];
+    CHECK(st.isa == best, "AUTO: stats.isa %s, want %s", segcast_isa_name(st.isa),
+          segcast_isa_name(best));
+}
+
+/* settings.isa chooses the renderer and stats.isa reports it. */
+static void test_settings_isa(void)
+{
+    segcast_stats st;
+    for (int i = SEGCAST_ISA_SCALAR; i <= SEGCAST_ISA_AVX512; i++) {
+        segcast_isa isa = (segcast_isa)i;
+        if (!segcast_isa_supported(isa)) continue;
+        CHECK_STATUS(render_isa(isa, &st), SEGCAST_OK);
+        CHECK(st.isa == isa, "settings.isa %s: stats.isa %s", segcast_isa_name(isa),
+              segcast_isa_name(st.isa));
+    }
+    CHECK_STATUS(render_isa((segcast_isa)99, &st), SEGCAST_ERROR_INVALID_ARGUMENT);
+}
+
+/* An ISA the CPU or OS cannot run is refused, never run. */
+static void test_unsupported_isa(void)
+{
+    segcast_stats st;
+    for (size_t i = 0; i < sizeof simd_isas / sizeof simd_isas[0]; i++) {
+        if (segcast_isa_supported(simd_isas[i])) continue;
+        CHECK_STATUS(render_isa(simd_isas[i], &st), SEGCAST_ERROR_UNSUPPORTED);
+        CHECK(strstr(segcast_last_error(ctx), segcast_isa_name(simd_isas[i])) != NULL,
+              "message: %s", segcast_last_error(ctx));
+    }
+}
+
+/* Runs fn when the machine runs isa, else counts it skipped with why. */
+#define RUN_ON(isa, fn)                                                      \
+    do {                                                                     \
+        if (segcast_isa_supported(isa)) {                                    \
+            RUN(fn);                                                         \
+        } else {                                                             \
+            char why_[80];                                                   \
+            snprintf(why_, sizeof why_, "this CPU or OS cannot run %s",      \
+                     segcast_isa_name(isa));                                 \
+            SKIP(fn, why_);                                                  \
+        }                                                                    \
+    } while (0)
+
+int main(void)
+{
+    unsetenv("SEGCAST_ISA");
+    if (segcast_context_create(&ctx) != SEGCAST_OK) return 2;
+    RUN_ON(SEGCAST_ISA_SSE2, test_sse2_matches_scalar);
+    RUN_ON(SEGCAST_ISA_AVX2, test_avx2_matches_scalar);
+    RUN_ON(SEGCAST_ISA_AVX512, test_avx512_matches_scalar);
+    RUN_ON(SEGCAST_ISA_SSE2, test_sample_fn_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_sample_fn_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_sample_fn_avx512);
+    RUN(test_environment_override);
+    RUN(test_settings_isa);
+    int all = 1;
+    for (size_t i = 0; i < sizeof simd_isas / sizeof simd_isas[0]; i++)
+        all &= segcast_isa_supported(simd_isas[i]);
+    if (all) SKIP(test_unsupported_isa, "every ISA is supported here: none to refuse");
+    else RUN(test_unsupported_isa);
+    segcast_context_destroy(ctx);
+    return TEST_SUMMARY();
+}
