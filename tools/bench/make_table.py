@@ -124,6 +124,22 @@ def goals(results):
     lines.append("")
     lines.append("| goal | figure | result |")
     lines.append("|---|---|---|")
+    if vtk and best_trc and vtk.get("psnr") is not None and vtk.get("paired_segcast_trc_steps"):
+        # At equal error: of segcast's TRC runs timed in rounds alternating
+        # with VTK (the same load for both), the fastest whose PSNR against
+        # the reference is at least VTK's.
+        fair = [p for p in vtk["paired_segcast_trc_steps"]
+                if p.get("psnr") is not None and p["psnr"] >= vtk["psnr"]]
+        if fair:
+            p = min(fair, key=lambda r: r["median_ms"])
+            speed = vtk["median_ms"] / p["median_ms"]
+            lines.append(f"| TRC >= 3x faster than VTK at equal or lower error | {speed:.2f}x "
+                         f"(TRC step {p['step']:g}: {fmt(p['median_ms'])} ms, PSNR "
+                         f"{fmt(p['psnr'])} dB vs VTK step 0.5: {fmt(vtk['median_ms'])} ms, "
+                         f"{fmt(vtk['psnr'])} dB; alternating runs) | {verdict(speed >= 3.0)} |")
+        else:
+            lines.append("| TRC >= 3x faster than VTK at equal or lower error | no TRC step "
+                         "reached VTK's error | NOT met |")
     if vtk and best_trc:
         # The TRC timed in rounds alternating with VTK, when there is one:
         # the same load for both.
@@ -133,11 +149,11 @@ def goals(results):
         err_ok = (best_trc.get("psnr") is None and vtk.get("psnr") is not None) or (
             best_trc.get("psnr") is not None and vtk.get("psnr") is not None
             and best_trc["psnr"] >= vtk["psnr"])
-        lines.append(f"| TRC >= 3x faster than VTK at equal or lower error | {speed:.2f}x "
+        lines.append(f"| TRC at the same step (0.5) against VTK | {speed:.2f}x "
                      f"({fmt(trc_ms)} vs {fmt(vtk['median_ms'])} ms"
                      f"{', alternating runs' if paired else ''}), PSNR "
                      f"{fmt(best_trc.get('psnr'))} vs {fmt(vtk.get('psnr'))} dB "
-                     f"| {verdict(speed >= 3.0 and err_ok)} |")
+                     f"| (same step, for information) |")
     else:
         lines.append("| TRC >= 3x faster than VTK at equal or lower error | VTK not run | - |")
     if scalar_trc and best_trc and best_isa in SIMD_ISAS:

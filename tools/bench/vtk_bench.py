@@ -180,12 +180,12 @@ def read_back(window):
     return rgb[::-1].astype(np.float32) / 255.0
 
 
-def time_segcast(args):
-    """One `segcast bench` TRC run on ch2-anterior (same threads and size)."""
+def time_segcast(args, step):
+    """One `segcast bench` TRC run on ch2-anterior (same threads and size) at `step`."""
     out = os.path.join(args.out_dir or ".", "vtk-paired-segcast.json")
     cmd = [args.segcast, "bench", "--scene", "ch2-anterior", "--method", "trc",
-           "--threads", str(args.threads), "--repeat", str(args.repeat), "--size", args.size,
-           "--cache-dir", args.cache_dir, "--json", out]
+           "--step", repr(step), "--threads", str(args.threads), "--repeat", str(args.repeat),
+           "--size", args.size, "--cache-dir", args.cache_dir, "--json", out]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     with open(out) as f:
         result = json.load(f)["results"][0]
@@ -217,6 +217,9 @@ def main():
     ap.add_argument("--segcast", help="build/segcast: time its TRC alternating with VTK")
     ap.add_argument("--cache-dir", default="build/bench-cache", help="segcast's reference cache")
     ap.add_argument("--rounds", type=int, default=2, help="alternations with --segcast")
+    ap.add_argument("--segcast-steps", default="0.5,1,2,3",
+                    help="steps of segcast's TRC in the alternating rounds: the goal compares "
+                         "VTK with the fastest of them whose error is no worse than VTK's")
     args = ap.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
 
@@ -224,7 +227,8 @@ def main():
     window, renderer, mapper = build_pipeline(volume, spacing, width, height, args.threads,
                                               args.sample_distance)
     window.Render()  # the warm-up: also builds VTK's tables and context
-    times, paired = [], []
+    steps = [float(v) for v in args.segcast_steps.split(",")]
+    times, paired = [], {step: [] for step in steps}
     for _ in range(max(1, args.rounds) if args.segcast else 1):
         for _ in range(max(1, args.repeat)):
             renderer.GetActiveCamera().Modified()  # make sure each Render() casts again
@@ -232,7 +236,8 @@ def main():
             window.Render()
             times.append((time.perf_counter() - t0) * 1e3)
         if args.segcast:
-            paired.append(time_segcast(args))
+            for step in steps:
+                paired[step].append(time_segcast(args, step))
     image = read_back(window)
     times.sort()
 
@@ -246,15 +251,22 @@ def main():
         "psnr": None, "rmse": None, "max_error": None,
     }
 
-    if paired:
-        # All of segcast's frames of the rounds: medians of round medians.
-        result["paired_segcast_trc"] = {
-            "isa": paired[0]["isa"], "threads": paired[0]["threads"], "rounds": len(paired),
-            "median_ms": float(np.median([p["median_ms"] for p in paired])),
-            "min_ms": min(p["min_ms"] for p in paired),
-            "max_ms": max(p["max_ms"] for p in paired),
-            "psnr": paired[0]["psnr"],
-        }
+    if args.segcast:
+        # All of segcast's frames of the rounds: medians of round medians,
+        # one entry per step; "paired_segcast_trc" is the standard step 0.5
+        # (or the first step given).
+        runs = []
+        for step, rounds in paired.items():
+            runs.append({
+                "step": step, "isa": rounds[0]["isa"], "threads": rounds[0]["threads"],
+                "rounds": len(rounds),
+                "median_ms": float(np.median([p["median_ms"] for p in rounds])),
+                "min_ms": min(p["min_ms"] for p in rounds),
+                "max_ms": max(p["max_ms"] for p in rounds),
+                "psnr": rounds[0]["psnr"], "samples": rounds[0].get("samples"),
+            })
+        result["paired_segcast_trc_steps"] = runs
+        result["paired_segcast_trc"] = next((r for r in runs if r["step"] == 0.5), runs[0])
 
     ref_path = args.reference
     if not ref_path and args.segcast_json:
@@ -296,9 +308,9 @@ def main():
           f"{result['median_ms']:.1f} ms (min {result['min_ms']:.1f}, max {result['max_ms']:.1f}), "
           f"PSNR {result['psnr'] if result['psnr'] is None else round(result['psnr'], 2)} dB "
           f"against the reference")
-    if paired:
-        p = result["paired_segcast_trc"]
-        print(f"segcast TRC ({p['isa']}) in alternating rounds: {p['median_ms']:.1f} ms, "
+    for p in result.get("paired_segcast_trc_steps", []):
+        print(f"segcast TRC step {p['step']:g} ({p['isa']}) in alternating rounds: "
+              f"{p['median_ms']:.1f} ms, PSNR {p['psnr']} dB, "
               f"speed-up over VTK {result['median_ms'] / p['median_ms']:.2f}x")
     return 0
 
