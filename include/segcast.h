@@ -477,7 +477,19 @@ SEGCAST_API segcast_isa segcast_isa_best(void);
 
 /* OpenCL devices visible through the ICD loader, which is loaded at run
  * time: the library has no link-time dependency on libOpenCL.  count 0 and
- * SEGCAST_ERROR_UNSUPPORTED (with the reason in ctx) when none. */
+ * SEGCAST_ERROR_UNSUPPORTED (with the reason in ctx) when none.
+ *
+ * Environment variables of the OpenCL backend:
+ *   SEGCAST_OPENCL_DEVICE  the device when settings.opencl_device is NULL
+ *                          (index or case-insensitive name substring);
+ *   SEGCAST_CL_DIR         a folder of .cl files that replace the embedded
+ *                          kernels (development);
+ *   SEGCAST_OPENCL_PACKET  1: the packet kernel (8 rays per work-item, the
+ *                          default on CPU devices with fp64), 0: one pixel
+ *                          per work-item (the default on GPUs);
+ *   SEGCAST_OPENCL_FP32    non-empty: float accumulators even where cl_khr_fp64
+ *                          exists (then images are close, not bit-equal).
+ * With cl_khr_fp64 the kernels reproduce the scalar CPU path bit for bit. */
 SEGCAST_API segcast_status segcast_opencl_device_count(segcast_context *ctx,
     size_t *count);
 /* "platform: device" of device i, NUL-terminated, truncated to size. */
