@@ -59,20 +59,23 @@ static const double shepp_logan_color[] = {
 };
 
 /* "marschner-lobb": the signal lies in [0, 1] (0..255 here) and its
- * classic display is the isosurface at 0.5 (127.5).  A soft step of 16
- * values centred a little below it (opacity 0 at 112, 0.5 per voxel from
- * 128) renders the region above the isovalue as a fairly solid body whose
- * rippled surface is what the test signal probes: reconstruction and
- * sampling-rate errors show as distorted or aliased ripples, and the
- * narrow step makes SRC's similarity S = 3 matter.  Colour runs from blue
- * at the step to white at the top so depth in the ripples is readable. */
+ * classic display is the isosurface at 0.5 (127.5).  Without shading an
+ * opaque isosurface renders as a flat silhouette, so this is a translucent
+ * tent around the isovalue instead (opacity 0 at 100 and at 156, 0.15 per
+ * voxel at 128): the rippled sheet of values near 0.5 is what shows, its
+ * ripples seen edge-on in the standard -y view, and reconstruction and
+ * sampling-rate errors appear as distorted or aliased ripples.  Colour runs
+ * blue below the isovalue, white at it and orange above, so which side of
+ * the sheet a pixel sees stays readable. */
 static const double marschner_lobb_opacity[] = {
-    112.0, 0.00,
-    128.0, 0.50,
+    100.0, 0.00,
+    128.0, 0.15,
+    156.0, 0.00,
 };
 static const double marschner_lobb_color[] = {
-    112.0, 0.20, 0.40, 1.00,
-    255.0, 1.00, 1.00, 1.00,
+    100.0, 0.10, 0.30, 1.00,
+    128.0, 1.00, 1.00, 1.00,
+    156.0, 1.00, 0.50, 0.10,
 };
 
 /* "noise": smooth value noise over 0..255 with little coherence, the worst
