@@ -33,7 +33,8 @@ for t in "$B"/tests/test_*; do
 done
 
 pydirs=""
-for d in tests/python tests/cli; do
+# PYDIRS narrows the pytest part (make check-sanitize: tests/cli only).
+for d in ${PYDIRS-tests/python tests/cli}; do
     ls "$d"/test_*.py >/dev/null 2>&1 && pydirs="$pydirs $d"
 done
 if [ -n "$pydirs" ]; then
