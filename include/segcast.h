@@ -180,6 +180,9 @@ SEGCAST_API const char *segcast_status_name(segcast_status status);
 #define SEGCAST_MAX_IMAGE_DIM  (1u << 16) /* pixels along one image axis */
 #define SEGCAST_MAX_TF_ENTRIES (1u << 20)
 #define SEGCAST_MIN_STEP       (1.0 / 1024.0) /* voxels */
+#define SEGCAST_MAX_RAY_SAMPLES (1u << 26) /* box diagonal / dt; beyond it
+                                               segcast_render answers
+                                               SEGCAST_ERROR_LIMIT */
 #define SEGCAST_MAX_THREADS    256u
 
 /* --- Context -------------------------------------------------------------- */

@@ -328,6 +328,21 @@ segcast_status segcast_render(segcast_context *ctx,
     job.rgba = rgba;
     double min_spacing = fmin(volume->spacing[0], fmin(volume->spacing[1], volume->spacing[2]));
     job.dt = settings->step * min_spacing;
+    {
+        /* No ray can take more samples than the box diagonal holds steps:
+         * refuse up front what would otherwise look like a hang. */
+        double diag = 0.0;
+        for (int a = 0; a < 3; a++) {
+            double e = (job.box_hi[a] - job.box_lo[a]) * volume->spacing[a];
+            diag += e * e;
+        }
+        diag = sqrt(diag);
+        if (!(diag / job.dt <= (double)SEGCAST_MAX_RAY_SAMPLES))
+            return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: step %g: a ray through the box "
+                           "(diagonal %g world units, dt %g) could take %.3g samples, more "
+                           "than SEGCAST_MAX_RAY_SAMPLES (%u)", fn, settings->step, diag,
+                           job.dt, diag / job.dt, (unsigned)SEGCAST_MAX_RAY_SAMPLES);
+    }
     if (camera->projection == SEGCAST_ORTHOGRAPHIC) {
         job.view_height = camera->param;
     } else {

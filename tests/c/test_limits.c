@@ -526,6 +526,42 @@ static void test_extreme_geometry(void)
     }
 }
 
+/* A box whose diagonal holds more than SEGCAST_MAX_RAY_SAMPLES steps is
+ * refused up front with LIMIT (it would otherwise run for hours); the unit
+ * cube at the smallest step renders. */
+static void test_ray_sample_limit(void)
+{
+    uint8_t v[2 * 2 * 2] = {0};
+    const size_t dims[3] = {2, 2, 2};
+    const double spacing_far[3] = {1e-6, 1.0, 1e6};  /* diagonal 1e6, dt 5e-7 */
+    const double spacing_ok[3] = {1.0, 1.0, 1.0};
+    segcast_settings s;
+    segcast_settings_default(&s);
+    float rgba[4 * 2 * 2];
+    for (int which = 0; which < 2; which++) {
+        segcast_volume *volume = NULL;
+        segcast_camera *cam = NULL;
+        CHECK_STATUS(segcast_volume_create(ctx, v, SEGCAST_UINT8, dims,
+                                           which ? spacing_ok : spacing_far,
+                                           SEGCAST_VOLUME_COPY, &volume), SEGCAST_OK);
+        CHECK_STATUS(segcast_camera_create_looking(ctx, volume, "-y", "+z", 0.0, &cam),
+                     SEGCAST_OK);
+        s.step = which ? SEGCAST_MIN_STEP : 0.5;
+        segcast_status st = segcast_render(ctx, volume, tf, cam, &s, 2, 2, rgba, 16, NULL);
+        if (which) {
+            CHECK(st == SEGCAST_OK, "unit cube at step %g: %s: %s", s.step,
+                  segcast_status_name(st), segcast_last_error(ctx));
+        } else {
+            CHECK(st == SEGCAST_ERROR_LIMIT, "spacing (1e-6, 1, 1e6): %s",
+                  segcast_status_name(st));
+            CHECK(strstr(segcast_last_error(ctx), "SEGCAST_MAX_RAY_SAMPLES") != NULL,
+                  "message: %s", segcast_last_error(ctx));
+        }
+        segcast_camera_destroy(cam);
+        segcast_volume_release(volume);
+    }
+}
+
 int main(void)
 {
     static const double opacity[] = {0, 0, 50, 0, 100, 0.10, 200, 0.40, 255, 0.40};
@@ -549,6 +585,7 @@ int main(void)
     RUN(test_thread_and_tile_limits);
     RUN(test_composite_sizes);
     RUN(test_extreme_geometry);
+    RUN(test_ray_sample_limit);
     segcast_tf_release(tf);
     segcast_context_destroy(ctx);
     return TEST_SUMMARY();
