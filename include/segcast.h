@@ -391,7 +391,12 @@ SEGCAST_API void segcast_settings_default(segcast_settings *settings);
 typedef struct segcast_stats {
     uint64_t rays;            /* rays cast (pixels) */
     uint64_t samples;         /* volume samples taken (trilinear), or sample
-                                 values read by segcast_composite */
+                                 values read by segcast_composite.  Counted
+                                 as the scalar renderer takes them: in
+                                 adaptive SRC the SIMD path may read up to
+                                 15 more samples past a ray's early
+                                 termination point (its last block), which
+                                 are not counted */
     uint64_t gradient_samples;/* extra trilinear samples for G (6 each) */
     uint64_t skipped_samples; /* lattice points skipped in empty space */
     uint64_t tf_lookups;      /* classifications */

@@ -99,6 +99,7 @@ static inline vi vf_to_vi(vf a) { return _mm256_cvttps_epi32(a); }
 /* --- 32-bit integers ----------------------------------------------------- */
 static inline vi vi_set1(int32_t x) { return _mm256_set1_epi32(x); }
 static inline vi vi_add(vi a, vi b) { return _mm256_add_epi32(a, b); }
+static inline void vi_store(int32_t *p, vi a) { _mm256_storeu_si256((__m256i *)p, a); }
 /* Bit l: lane l is not zero. */
 static inline unsigned vi_nonzero_bits(vi a)
 {

@@ -70,6 +70,7 @@ static inline vi vf_to_vi(vf a) { return _mm256_cvttps_epi32(a); }
 /* --- 32-bit integers ----------------------------------------------------- */
 static inline vi vi_set1(int32_t x) { return _mm256_set1_epi32(x); }
 static inline vi vi_add(vi a, vi b) { return _mm256_add_epi32(a, b); }
+static inline void vi_store(int32_t *p, vi a) { _mm256_storeu_si256((__m256i *)p, a); }
 /* Bit l: lane l is not zero. */
 static inline unsigned vi_nonzero_bits(vi a) { return (unsigned)_mm256_test_epi32_mask(a, a); }
 /* Bit l: lane l is negative. */
@@ -152,6 +153,20 @@ static inline void table_pairs(const float *rgba, vi i, vf e[8])
         e[2 * h] = _mm256_castsi256_ps(_mm512_cvtepi64_epi32(q));
         e[2 * h + 1] = _mm256_castsi256_ps(_mm512_cvtepi64_epi32(_mm512_srli_epi64(q, 32)));
     }
+}
+
+/* --- scatters ------------------------------------------------------------ */
+
+/* base[index[l]] = v[l] for the lanes l in bits (render_kernel.h's
+ * scatter_f and scatter_d, which without this store every lane). */
+#define SC_HAVE_SCATTER 1
+static inline void scatter_f(float *base, vi index, vf v, unsigned bits)
+{
+    _mm256_mask_i32scatter_ps(base, (__mmask8)bits, index, v, 4);
+}
+static inline void scatter_d(double *base, vi index, vd v, unsigned bits)
+{
+    _mm512_mask_i32scatter_pd(base, (__mmask8)bits, index, v, 8);
 }
 
 #include "render_kernel.h"

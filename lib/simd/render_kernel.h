@@ -29,20 +29,22 @@
  * of the AVX-512 time this way against 9 % with the walk.
  *
  * Adaptive SRC: packets, or vectors along one ray?  Segments end at
- * different samples in different rays, so in packets a classification
- * and composition step runs whenever any lane closes a segment -- on
- * ch2-anterior (S = 3, M = 3: 1.77 samples per segment, so 4.5 of 8 lanes
- * close one per step) in nearly every step, masked.  Along one ray the
- * vector is always full of that ray's samples and the scalar composer
- * scans them, but then the scan, the classification and the double
- * accumulation are scalar and serial.  Measured on ch2-anterior (AVX-512,
- * 2 threads, medians of 5-7): packets are 1.8-2.1x faster than along one
- * ray, and SRC in packets is still slower than TRC in packets (0.76-0.82x
- * of its speed).  That is Amdahl's law, not the lanes: SRC keeps 56 % of TRC's
- * classifications and all of its samples, and sampling alone is 40-55 %
- * of TRC's time, so even a free segment scan would leave SRC at most
- * about 1.3x faster than TRC.  Packets are the default; -DSRC_ALONG_RAY=1
- * builds the other one for measurement.
+ * different samples in different rays, so in packets that composite as
+ * they scan, a classification and composition step runs whenever any lane
+ * closes a segment -- on ch2-anterior (S = 3, M = 3: 1.77 samples per
+ * segment, so 4.5 of 8 lanes close one per step) in nearly every step,
+ * masked, which made SRC slower than TRC.  Along one ray the vector is
+ * always full of that ray's samples, but the scan, the classification and
+ * the double accumulation are scalar and serial (1.8-2.1x slower than
+ * packets).  So adaptive SRC runs in packets with the sampling, the
+ * segment scan and the composition decoupled (render_src_blocks): the
+ * closed segments of a block of samples are composited slot by slot, on
+ * nearly full vectors.  What that can gain is bounded by Amdahl's law:
+ * SRC keeps all of TRC's samples and 56 % of its classifications on
+ * ch2-anterior, and the sampling part (trilinear gathers, brick tests,
+ * empty-space events) is about 60 % of TRC's time on AVX-512, so SRC
+ * cannot be much more than ~1.2x faster than TRC there.
+ * -DSRC_ALONG_RAY=1 builds the along-the-ray variant for measurement.
  */
 #include "compose.h"
 
@@ -277,9 +279,13 @@ SC_INLINE vd segment_alpha(vf alpha_f, vd n, uint32_t max_n)
 {
     vd alpha = vf_to_vd(alpha_f);
     vd q = vd_sub(vd_set1(1.0), alpha), w = vd_set1(1.0);
-    uint32_t horner_max = max_n < 16 ? max_n : 16;
-    for (uint32_t i = 1; i < horner_max; i++)
+    /* A constant bound, so that the loop unrolls and i becomes an
+     * immediate; max_n stops it early. */
+    SC_UNROLL
+    for (uint32_t i = 1; i < 16; i++) {
+        if (i >= max_n) break;
         w = vd_blend(vd_gt(n, vd_set1((double)i)), vd_add(vd_set1(1.0), vd_mul(q, w)), w);
+    }
     vd sa = vd_mul(alpha, w);
     if (max_n > 16) {
         double a_l[SC_W], n_l[SC_W], sa_l[SC_W];
@@ -586,18 +592,78 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     }
 }
 
-/* --- Adaptive SRC in packets -------------------------------------------------- */
+/* --- Adaptive SRC in blocks ------------------------------------------------ */
 
-/* sc_src_push in every lane: each lane extends, closes or opens its own
- * segment; the classification and composition run when any lane closes
- * one, masked to those lanes. */
-static void render_src_packets(const sc_render_job *job, uint32_t x0, uint32_t y0,
-                               uint32_t x1, uint32_t y1, sc_counters *cnt)
+/* Samples per lane per block: long enough that each lane closes several
+ * segments per block (about 9 of 16 on ch2-anterior), so that the
+ * classification and composition run on nearly full vectors; short enough
+ * that the buffers stay in L1. */
+#ifndef SRC_BLOCK
+#define SRC_BLOCK 16
+#endif
+
+/* The closed segments of a block: slot s of lane l at [s * SC_W + l], in
+ * each lane's closing order.  A lane closes at most one segment per
+ * sample, so SRC_BLOCK slots suffice; the extra one takes the stores of
+ * lanes that close nothing at the last step (scatter_segment). */
+typedef struct segment_slots {
+    float rep[(SRC_BLOCK + 1) * SC_W];   /* the representative value */
+    double len[(SRC_BLOCK + 1) * SC_W];  /* its number of samples */
+} segment_slots;
+
+#ifndef SC_HAVE_SCATTER
+/* Stores v[l] at base[index[l]] for the lanes l in bits.  Without a
+ * scatter instruction every lane stores, which is branch-free; the callers
+ * point the other lanes at a free slot, where the store does no harm. */
+SC_INLINE void scatter_f(float *base, vi index, vf v, unsigned bits)
+{
+    int32_t at[SC_W];
+    float x[SC_W];
+    (void)bits;
+    vi_store(at, index);
+    vf_store(x, v);
+    SC_UNROLL
+    for (int l = 0; l < SC_W; l++) base[at[l]] = x[l];
+}
+SC_INLINE void scatter_d(double *base, vi index, vd v, unsigned bits)
+{
+    int32_t at[SC_W];
+    double x[SC_W];
+    (void)bits;
+    vi_store(at, index);
+    vd_store(x, v);
+    SC_UNROLL
+    for (int l = 0; l < SC_W; l++) base[at[l]] = x[l];
+}
+#endif
+
+/* Adaptive SRC with sampling, segment scan and composition decoupled.  In
+ * packets, segments end at different samples in different lanes, so a
+ * per-step composition would run masked at almost every step (see the
+ * top).  Here the packet's work is split into three passes over a block of
+ * up to SRC_BLOCK lattice steps:
+ *   1. sample: every lane takes the block's samples (and gradients) into a
+ *      buffer; the block ends early where any lane has an event (its next
+ *      sample lies in an empty brick, or it passed k1), as the packet loop
+ *      ends, so every live lane takes exactly the block's samples;
+ *   2. scan: sc_src_push's segment logic across lanes on the buffer; each
+ *      closed segment (representative value, length) goes to its lane's
+ *      next slot; the open segment carries over to the next block;
+ *   3. compose: slot s of every lane at once -- classification, eq. 7's
+ *      segment opacity and eq. 9 -- on full vectors but for lanes with
+ *      fewer segments; a lane stops at the segment that terminates it.
+ * Each ray sees the very operations of compose.h in the same order, so the
+ * result is the scalar one bit for bit.  Statistics too: a lane that
+ * terminates inside a block counts only the samples up to the one that
+ * closed its last segment, as sc_src_push would have taken them; the rest
+ * of its block (at most SRC_BLOCK - 1 samples) was read but is not counted
+ * (segcast.h, stats.samples). */
+static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0,
+                              uint32_t x1, uint32_t y1, sc_counters *cnt)
 {
     const sc_compose_params *pp = &job->params;
     const int use_g = pp->use_gradient;
     const uint32_t max_len = pp->max_length;
-    /* Only the representative's part of the segment state is kept. */
     const int need_sum = pp->representative == SEGCAST_REP_MEAN;
     const int need_last = pp->representative == SEGCAST_REP_LAST;
     vol_access va;
@@ -608,8 +674,18 @@ static void render_src_packets(const sc_render_job *job, uint32_t x0, uint32_t y
     const vd early_stop = vd_set1(pp->early_stop), max_len_d = vd_set1((double)max_len);
     const vf similarity = vf_set1(pp->similarity);
     const vf g_similarity = vf_set1(pp->gradient_similarity);
+    const vf one_f = vf_set1(1.0f), lanes_f = vf_set1((float)SC_W);
+    float ramp_l[SC_W];
+    for (int l = 0; l < SC_W; l++) ramp_l[l] = (float)l;
+    const vf ramp = vf_load(ramp_l);
     brick_access bricks;
     const brick_access *ba = brick_access_init(&bricks, job);
+    float values[SRC_BLOCK][SC_W], grads[SRC_BLOCK][SC_W];
+    unsigned closes[SRC_BLOCK];  /* bit l: lane l closed a segment at step j */
+    segment_slots slots;
+    /* Slots past a lane's count are read (masked out) in pass 3: keep them
+     * initialised. */
+    memset(&slots, 0, sizeof slots);
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
@@ -618,74 +694,112 @@ static void render_src_packets(const sc_render_job *job, uint32_t x0, uint32_t y
         packet_load(&p, &L);
         vd len = vd_load(L.len), sum = vd_load(L.sum);
         vf first = vf_load(L.first), last = vf_load(L.last), first_g = vf_load(L.first_g);
-        const vmd live = md_from_bits(L.live);
-        uint64_t steps = 0, closed = 0;
-        unsigned events;
-        for (;;) {
-            vd pos[3];
-            packet_position(&p, dt, pos);
-            cells c;
-            cells_at(&va, pos[0], pos[1], pos[2], &c);
-            if (ba) {
-                events = empty_bits(ba, &c) & L.live;
+        const unsigned live_bits = L.live;
+        const vmd live = md_from_bits(live_bits);
+        unsigned events = 0;
+        while (!events) {
+            /* Pass 1: sample. */
+            int steps = 0;
+            while (steps < SRC_BLOCK) {
+                vd pos[3];
+                packet_position(&p, dt, pos);
+                cells c;
+                cells_at(&va, pos[0], pos[1], pos[2], &c);
+                if (ba) {
+                    /* Lanes in empty space leave before they sample. */
+                    events = empty_bits(ba, &c) & live_bits;
+                    if (events) break;
+                }
+                vf_store(values[steps], sample_cells(&va, &c));
+                if (use_g) vf_store(grads[steps], gradient(&va, pos[0], pos[1], pos[2]));
+                p.k = vd_add(p.k, one);
+                steps++;
+                events = md_bits(md_and(live, vd_gt(p.k, p.kstop)));
                 if (events) break;
             }
-            vf v = sample_cells(&va, &c);
-            vf g = use_g ? gradient(&va, pos[0], pos[1], pos[2]) : vf_zero();
-            vd v_d = need_sum ? vf_to_vd(v) : zero;
-            vmd done = md_from_bits(0);
-            vd len2;
-            vf last2;
-            vd sum2;
-            vmd close, start;
-            if (max_len <= 1) {
-                /* Every sample opens and closes its own segment. */
-                len2 = one;
-                last2 = v;
-                sum2 = v_d;
-                first = v;
-                close = live;
-                start = md_from_bits(0);
-            } else {
-                vmd open = vd_gt(len, zero);
-                vmf similar_f = vf_le(vf_abs(vf_sub(v, first)), similarity);
-                if (use_g)
-                    similar_f = md_to_mf(md_and(mf_to_md(similar_f),
-                        mf_to_md(vf_le(vf_abs(vf_sub(g, first_g)), g_similarity))));
-                vmd similar = mf_to_md(similar_f);
-                vmd extend = md_and(open, similar), broken = md_andnot(similar, open);
-                len2 = vd_blend(extend, vd_add(len, one), len);
-                last2 = need_last ? vf_blend(md_to_mf(extend), v, last) : last;
-                sum2 = need_sum ? vd_blend(extend, vd_add(sum, v_d), sum) : sum;
-                close = md_and(live, md_or(broken, md_and(extend, vd_ge(len2, max_len_d))));
-                start = md_or(broken, md_not(open));
-            }
-            if (md_bits(close)) {
-                vf rep;
-                switch (pp->representative) {
-                case SEGCAST_REP_FIRST: rep = first; break;
-                case SEGCAST_REP_MEAN: rep = vd_to_vf(vd_div(sum2, len2)); break;
-                default: rep = last2; break;
+            /* Pass 2: scan, sc_src_push in every lane: each lane extends,
+             * closes or opens its own segment; a closed one goes to the
+             * lane's next slot instead of being composited here. */
+            vf count = vf_zero(); /* closed segments per lane */
+            for (int j = 0; j < steps; j++) {
+                vf v = vf_load(values[j]);
+                vf g = use_g ? vf_load(grads[j]) : vf_zero();
+                vd v_d = need_sum ? vf_to_vd(v) : zero;
+                vd len2, sum2;
+                vf last2;
+                vmd close, start;
+                if (max_len <= 1) {
+                    len2 = one;
+                    last2 = v;
+                    sum2 = v_d;
+                    first = v;
+                    close = live;
+                    start = md_from_bits(0);
+                } else {
+                    vmd open = vd_gt(len, zero);
+                    vmf similar_f = vf_le(vf_abs(vf_sub(v, first)), similarity);
+                    if (use_g)
+                        similar_f = md_to_mf(md_and(mf_to_md(similar_f),
+                            mf_to_md(vf_le(vf_abs(vf_sub(g, first_g)), g_similarity))));
+                    vmd similar = mf_to_md(similar_f);
+                    vmd extend = md_and(open, similar), broken = md_andnot(similar, open);
+                    len2 = vd_blend(extend, vd_add(len, one), len);
+                    last2 = need_last ? vf_blend(md_to_mf(extend), v, last) : last;
+                    sum2 = need_sum ? vd_blend(extend, vd_add(sum, v_d), sum) : sum;
+                    close = md_and(live, md_or(broken, md_and(extend, vd_ge(len2, max_len_d))));
+                    start = md_or(broken, md_not(open));
                 }
-                vf rgb[3];
-                vf alpha = classify(&cl, rep, rgb);
-                vd sa = vd_blend(close, segment_alpha(alpha, len2, max_len), zero);
-                packet_over(&p, sa, rgb);
-                done = md_and(close, vd_ge(p.a, early_stop));
-                closed += popcount(md_bits(close));
+                unsigned close_bits = md_bits(close);
+                closes[j] = close_bits;
+                if (close_bits) {
+                    vf rep;
+                    switch (pp->representative) {
+                    case SEGCAST_REP_FIRST: rep = first; break;
+                    case SEGCAST_REP_MEAN: rep = vd_to_vf(vd_div(sum2, len2)); break;
+                    default: rep = last2; break;
+                    }
+                    vi slot = vf_to_vi(vf_add(vf_mul(count, lanes_f), ramp));
+                    scatter_f(slots.rep, slot, rep, close_bits);
+                    scatter_d(slots.len, slot, len2, close_bits);
+                    count = vf_add(count, vf_blend(md_to_mf(close), one_f, vf_zero()));
+                }
+                len = vd_blend(start, one, vd_blend(close, zero, len2));
+                vmf start_f = md_to_mf(start);
+                first = vf_blend(start_f, v, first);
+                if (need_last) last = vf_blend(start_f, v, last2);
+                if (need_sum) sum = vd_blend(start, v_d, sum2);
+                if (use_g) first_g = vf_blend(start_f, vf_load(grads[j]), first_g);
             }
-            /* A broken segment's sample opens the next one; a full one
-             * leaves none open. */
-            len = vd_blend(start, one, vd_blend(close, zero, len2));
-            vmf start_f = md_to_mf(start);
-            first = vf_blend(start_f, v, first);
-            if (need_last) last = vf_blend(start_f, v, last2);
-            if (need_sum) sum = vd_blend(start, v_d, sum2);
-            if (use_g) first_g = vf_blend(start_f, g, first_g);
-            p.k = vd_add(p.k, one);
-            steps++;
-            events = md_bits(md_and(live, md_or(done, vd_gt(p.k, p.kstop))));
-            if (events) break;
+            /* Pass 3: compose slot s of every lane that has one. */
+            unsigned stopped = 0;   /* lanes terminated in this block */
+            uint64_t composed = 0;
+            int stop_slot[SC_W];
+            for (int s = 0;; s++) {
+                unsigned todo = mf_bits(vf_le(vf_set1((float)(s + 1)), count)) & ~stopped;
+                if (!todo) break;
+                vf rgb[3];
+                vf alpha = classify(&cl, vf_load(slots.rep + s * SC_W), rgb);
+                vd sa = segment_alpha(alpha, vd_load(slots.len + s * SC_W), max_len);
+                packet_over(&p, vd_blend(md_from_bits(todo), sa, zero), rgb);
+                composed += popcount(todo);
+                unsigned now = todo & md_bits(vd_ge(p.a, early_stop));
+                for (unsigned b = now; b; b &= b - 1) stop_slot[__builtin_ctz(b)] = s;
+                stopped |= now;
+            }
+            uint64_t samples = (uint64_t)steps * popcount(live_bits);
+            /* A terminated lane took its samples up to the one that
+             * closed its segment stop_slot (the close of that index). */
+            for (unsigned b = stopped; b; b &= b - 1) {
+                int l = __builtin_ctz(b), seen = 0, j = 0;
+                for (; j < steps; j++)
+                    if ((closes[j] >> l & 1u) && seen++ == stop_slot[l]) break;
+                samples -= (uint64_t)(steps - (j + 1));
+            }
+            cnt->samples += samples;
+            if (use_g) cnt->gradient_samples += 6 * samples;
+            cnt->tf_lookups += composed;
+            cnt->composites += composed;
+            events |= stopped;
         }
         packet_store(&p, &L);
         vd_store(L.len, len);
@@ -693,11 +807,6 @@ static void render_src_packets(const sc_render_job *job, uint32_t x0, uint32_t y
         vf_store(L.first, first);
         vf_store(L.last, last);
         vf_store(L.first_g, first_g);
-        uint64_t work = steps * popcount(L.live);
-        cnt->samples += work;
-        if (use_g) cnt->gradient_samples += 6 * work;
-        cnt->tf_lookups += closed;
-        cnt->composites += closed;
         for (; events; events &= events - 1)
             lane_event(job, &L, __builtin_ctz(events), &q, cnt);
     }
@@ -784,7 +893,7 @@ void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
     case SEGCAST_SRC_FIXED: render_trc_fixed(job, x0, y0, x1, y1, k); break;
     case SEGCAST_SRC:
         if (SRC_ALONG_RAY) render_src_along(job, x0, y0, x1, y1, k);
-        else render_src_packets(job, x0, y0, x1, y1, k);
+        else render_src_blocks(job, x0, y0, x1, y1, k);
         break;
     }
 }
