@@ -176,8 +176,10 @@ def test_gil_is_released_while_rendering():
 
     def worker():
         t0 = time.perf_counter()
+        # The scalar path, so the render stays long enough to measure.
         result["image"], result["stats"] = segcast.render(vol, tf, cam, 160, 160, method="trc",
-                                                          step=0.25, threads=1, skip=False)
+                                                          step=0.25, threads=1, skip=False,
+                                                          isa="scalar")
         result["span"] = (t0, time.perf_counter())
 
     th = threading.Thread(target=worker)
