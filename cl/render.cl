@@ -12,8 +12,14 @@
  * Change them together.  Floating-point contraction is off (the host
  * compiles -std=c99, which does not contract either), and the gradient's
  * float square root goes through double, which OpenCL rounds correctly (in
- * float it allows 3 ulp).  Empty-space skipping is not done here: every
- * lattice point is sampled (skipped_samples = 0).
+ * float it allows 3 ulp).
+ *
+ * Empty-space skipping tests each lattice point's brick in lib/accel.c's
+ * table (sc_accel_get_bricks: the brick of the sampler's cell), which is
+ * what sc_accel_next answers point by point, and skips as internal.h says:
+ * TRC passes the point, fixed SRC the segment that starts there, adaptive
+ * SRC first closes its open segment.  So images and counters, skipped
+ * samples included, stay the CPU's with skipping on.
  *
  * Build options (lib/opencl.c): SC_VOXEL, the OpenCL type of a voxel;
  * SC_VOXEL_PAIR, the integer type of two (render_packet.cl); SC_FP64, 1
@@ -43,8 +49,8 @@ typedef SC_VOXEL voxel;
 #define SC_MAX_LATTICE 4503599627370496.0
 #define SC_END_FIX_STEPS 8
 /* The per-ray counters in the counters buffer (lib/opencl.c RAY_COUNTERS):
- * samples, gradient_samples, tf_lookups, composites, terminated. */
-#define RAY_COUNTERS_CL 5
+ * samples, gradient_samples, tf_lookups, composites, terminated, skipped. */
+#define RAY_COUNTERS_CL 6
 /* lib/segment_weight.c */
 #define SC_SERIES_LIMIT 5e-6
 
@@ -65,11 +71,15 @@ typedef struct sc_job {
     int use_gradient, representative;
     real early_stop;
     float4 background;
+    /* accel.c's empty bricks; skipping == 0: none (empty is a dummy). */
+    __global const uchar *empty;
+    uint bricks_x, bricks_y, brick_log2;
+    int skipping;
 } sc_job;
 
 /* The per-ray work counters (sc_counters less rays and skipped_samples). */
 typedef struct sc_count {
-    ulong samples, gradient_samples, tf_lookups, composites, terminated;
+    ulong samples, gradient_samples, tf_lookups, composites, terminated, skipped;
 } sc_count;
 
 /* compose.h's sc_ray. */
@@ -243,6 +253,19 @@ static float gradient_magnitude(const sc_job *j, real x, real y, real z)
     return sqrt_f(gx * gx + gy * gy + gz * gz);
 }
 
+/* Whether the sample at (x, y, z) lies in an empty brick: the brick of the
+ * cell that sample_trilinear reads (sc_accel_get_bricks). */
+static inline int point_empty(const sc_job *j, real x, real y, real z)
+{
+    ulong i, jj, k, unused;
+    float w;
+    axis_cell(x, j->nx, 1, &i, &unused, &w);
+    axis_cell(y, j->ny, 1, &jj, &unused, &w);
+    axis_cell(z, j->nz, 1, &k, &unused, &w);
+    const uint b = j->brick_log2;
+    return j->empty[(i >> b) + j->bricks_x * ((jj >> b) + (ulong)j->bricks_y * (k >> b))] != 0;
+}
+
 /* --- Classification and composition (compose.h) ---------------------------- */
 
 static inline float classify(const sc_job *j, float v, float rgb[3])
@@ -363,7 +386,7 @@ static inline int src_push(sc_ray *r, const sc_job *j, float v, float g, sc_coun
     return 0;
 }
 
-/* --- The three methods (render_scalar.c, without skipping) ------------------ */
+/* --- The three methods (render_scalar.c) ------------------------------------ */
 
 static inline float sample_at(const sc_job *j, const sc_span *s, long i)
 {
@@ -372,9 +395,21 @@ static inline float sample_at(const sc_job *j, const sc_span *s, long i)
     return sample_trilinear(j, p[0], p[1], p[2]);
 }
 
+static inline int lattice_empty(const sc_job *j, const sc_span *s, long i)
+{
+    real p[3];
+    lattice_position(j, s, i, p);
+    return point_empty(j, p[0], p[1], p[2]);
+}
+
+/* TRC: an empty point composites nothing; it is passed. */
 static void ray_trc(const sc_job *j, const sc_span *s, sc_ray *r, sc_count *k)
 {
     for (long i = s->k0; i <= s->k1; i++) {
+        if (j->skipping && lattice_empty(j, s, i)) {
+            k->skipped++;
+            continue;
+        }
         float v = sample_at(j, s, i);
         k->samples++;
         if (trc_push(r, j, v, k)) break;
@@ -387,6 +422,12 @@ static void ray_fixed(const sc_job *j, const sc_span *s, sc_ray *r, sc_count *k)
     for (long start = s->k0; start <= s->k1; start += n) {
         long left = s->k1 - start + 1;
         uint len = left < n ? (uint)left : (uint)n;
+        /* An empty first sample: the whole segment is passed (its points
+         * count as skipped, as the CPU's jump to the next start). */
+        if (j->skipping && lattice_empty(j, s, start)) {
+            k->skipped += len;
+            continue;
+        }
         float v = sample_at(j, s, start);
         k->samples++;
         if (fixed_push(r, j, v, len, k)) break;
@@ -398,6 +439,19 @@ static void ray_src(const sc_job *j, const sc_span *s, sc_ray *r, sc_count *k)
     for (long i = s->k0; i <= s->k1; i++) {
         real p[3];
         lattice_position(j, s, i, p);
+        if (j->skipping && point_empty(j, p[0], p[1], p[2])) {
+            /* A skipped run ends the open segment.  If that stops the ray,
+             * the CPU has still counted the whole run as skipped. */
+            k->skipped++;
+            if (r->len > 0 && src_close(r, j, k)) {
+                while (i < s->k1 && lattice_empty(j, s, i + 1)) {
+                    k->skipped++;
+                    i++;
+                }
+                return;
+            }
+            continue;
+        }
         float v = sample_trilinear(j, p[0], p[1], p[2]);
         k->samples++;
         float g = 0.0f;
@@ -426,6 +480,8 @@ static void ray_src(const sc_job *j, const sc_span *s, sc_ray *r, sc_count *k)
     float similarity, uint max_length, int use_gradient,                         \
     float gradient_similarity, uint fixed_length, int representative,            \
     real early_stop, float4 background,                                          \
+    __global const uchar *empty, uint bricks_x, uint bricks_y, uint brick_log2,  \
+    int skipping,                                                                \
     uint y_offset, __global float4 *image, __global ulong *counters
 
 /* One pixel of the band of rows that starts at y_offset; image and
@@ -445,7 +501,7 @@ static inline void render_pixel(const sc_job *j, int method, uint y_offset,
     r.len = 0;
     r.first = r.first_gradient = r.last = 0.0f;
     r.sum = 0.0;
-    sc_count k = {0, 0, 0, 0, 0};
+    sc_count k = {0, 0, 0, 0, 0, 0};
     sc_span s;
     if (job_ray(j, x, y, &s)) {
         if (method == SC_TRC) ray_trc(j, &s, &r, &k);
@@ -468,6 +524,7 @@ static inline void render_pixel(const sc_job *j, int method, uint y_offset,
     c[2] = k.tf_lookups;
     c[3] = k.composites;
     c[4] = k.terminated;
+    c[5] = k.skipped;
 }
 
 /* The arguments gathered into the job `j` (used by cl/render_packet.cl
@@ -504,7 +561,12 @@ static inline void render_pixel(const sc_job *j, int method, uint y_offset,
     j.fixed_length = fixed_length;                                               \
     j.representative = representative;                                           \
     j.early_stop = early_stop;                                                   \
-    j.background = background
+    j.background = background;                                                   \
+    j.empty = empty;                                                             \
+    j.bricks_x = bricks_x;                                                       \
+    j.bricks_y = bricks_y;                                                       \
+    j.brick_log2 = brick_log2;                                                   \
+    j.skipping = skipping
 
 #define SC_KERNEL(name, method)                                                  \
     __kernel void name(SC_KERNEL_ARGS)                                           \

@@ -14,7 +14,13 @@
  * (which mirror the scalar CPU path) on its own ray, in the same order and
  * precision, and lanes that are not active keep their state through
  * select(); so the images and counters are the pixel kernel's, bit for
- * bit.  A packet steps while any lane is active.  Requires cl_khr_fp64
+ * bit.  A packet steps while any lane is active.
+ *
+ * Empty-space skipping (render.cl's point_empty) is tested per lane at the
+ * top of each step: lanes that stand on empty points move on, each to the
+ * end of its brick at once (brick_last8), while the others take their
+ * sample in the same step (letting them wait instead measured 5-8 % slower
+ * on ch2-anterior).  Requires cl_khr_fp64
  * (lib/opencl.c uses it only then) and is compiled after render.cl, whose
  * functions and macros it uses (the file names sort that way).
  */
@@ -56,9 +62,18 @@ typedef struct sc_packet {
     uv len;
     fv first, first_gradient, last;
     dv sum;
-    /* work counters, per lane */
-    lv samples, gradient_samples, tf_lookups, composites, terminated;
+    /* Work counters, per lane; the others follow from them at the end
+     * (registers are scarce): every TF lookup is composited, TRC and fixed
+     * SRC look up every sample, a gradient costs 6 samples, a lane that
+     * stopped has `done` set. */
+    lv samples, tf_lookups, skipped;
 } sc_packet;
+
+/* The cells of 8 sample positions (sample.c's axis_cell per axis). */
+typedef struct sc_cells8 {
+    lv i, j, k;
+    fv wx, wy, wz;
+} sc_cells8;
 
 static inline lv m64(iv m) { return convert_long8(m); }
 static inline iv m32(lv m) { return convert_int8(m); }
@@ -92,15 +107,31 @@ SC_INLINE void axis_cell8(dv x, uint n, lv *i0, fv *w)
     *w = convert_float8(x - f);
 }
 
-/* sample_trilinear, per lane: the reads one lane at a time, the lerps in
- * vectors. */
-SC_INLINE fv trilinear8(const sc_job *j, dv x, dv y, dv z)
+SC_INLINE void cells8(const sc_job *j, dv x, dv y, dv z, sc_cells8 *c)
 {
-    lv i, jj, k;
-    fv wx, wy, wz;
-    axis_cell8(x, j->nx, &i, &wx);
-    axis_cell8(y, j->ny, &jj, &wy);
-    axis_cell8(z, j->nz, &k, &wz);
+    axis_cell8(x, j->nx, &c->i, &c->wx);
+    axis_cell8(y, j->ny, &c->j, &c->wy);
+    axis_cell8(z, j->nz, &c->k, &c->wz);
+}
+
+/* point_empty, per lane, for the lanes of m. */
+SC_INLINE lv empty8(const sc_job *j, const sc_cells8 *c, lv m)
+{
+    const long b = j->brick_log2;
+    lv brick = (c->i >> b) + (long)j->bricks_x * ((c->j >> b) + (long)j->bricks_y * (c->k >> b));
+    uchar8 e;
+#define SC_EMPTY(l) e.l = j->empty[brick.l];
+    SC_EACH_LANE(SC_EMPTY)
+#undef SC_EMPTY
+    return m & convert_long8(e != (uchar8)(0));
+}
+
+/* sample_trilinear, per lane, at cells c: the reads one lane at a time,
+ * the lerps in vectors. */
+SC_INLINE fv sample_cells8(const sc_job *j, const sc_cells8 *c)
+{
+    const lv i = c->i, jj = c->j, k = c->k;
+    const fv wx = c->wx, wy = c->wy, wz = c->wz;
     const long nx = j->nx, ny = j->ny;
     const long oy = j->ny > 1 ? nx : 0, oz = j->nz > 1 ? nx * ny : 0;
     lv base = i + nx * (jj + ny * k);
@@ -132,6 +163,13 @@ SC_INLINE fv trilinear8(const sc_job *j, dv x, dv y, dv z)
     fv c0 = c00 + wy * (c10 - c00);
     fv c1 = c01 + wy * (c11 - c01);
     return c0 + wz * (c1 - c0);
+}
+
+SC_INLINE fv trilinear8(const sc_job *j, dv x, dv y, dv z)
+{
+    sc_cells8 c;
+    cells8(j, x, y, z, &c);
+    return sample_cells8(j, &c);
 }
 
 /* gradient_magnitude, per lane. */
@@ -226,10 +264,8 @@ SC_INLINE lv over8(sc_packet *P, lv m, fv r, fv g, fv b, dv sa, double early_sto
     P->c1 = select(P->c1, P->c1 + w * convert_double8(g), m);
     P->c2 = select(P->c2, P->c2 + w * convert_double8(b), m);
     P->a = select(P->a, P->a + w, m);
-    P->composites -= m;
     lv stop = m & (P->a >= early_stop);
     P->done |= stop;
-    P->terminated -= stop;
     return stop;
 }
 
@@ -245,54 +281,46 @@ SC_INLINE lv close8(const sc_job *j, sc_packet *P, iv m)
     P->len = select(P->len, (uv)(0), m);
     fv r, g, b;
     fv alpha = classify8(j, rep, &r, &g, &b);
-    P->tf_lookups -= m64(m);
+    P->tf_lookups -= m64(m); /* adaptive SRC only reads it */
     return over8(P, m64(m), r, g, b, segment_alpha8(alpha, n, m), j->early_stop);
 }
 
-/* One step of every active lane. */
-SC_INLINE void trc_step8(const sc_job *j, sc_packet *P)
+/* One step of every active lane, at its point's cells c. */
+SC_INLINE void trc_step8(const sc_job *j, sc_packet *P, const sc_cells8 *c)
 {
-    dv x, y, z;
-    positions8(j, P, P->k, &x, &y, &z);
-    fv v = trilinear8(j, x, y, z);
+    fv v = sample_cells8(j, c);
     P->samples -= P->active;
     fv r, g, b;
     fv alpha = classify8(j, v, &r, &g, &b);
-    P->tf_lookups -= P->active;
     lv stop = over8(P, P->active, r, g, b, convert_double8(alpha), j->early_stop);
-    P->k += 1;
+    P->k -= P->active; /* only theirs: skipping lanes have moved */
     P->active &= ~stop & (P->k <= P->k1);
 }
 
-SC_INLINE void fixed_step8(const sc_job *j, sc_packet *P)
+SC_INLINE void fixed_step8(const sc_job *j, sc_packet *P, const sc_cells8 *c)
 {
     const long n = j->fixed_length;
     lv left = P->k1 - P->k + 1;
     uv len = convert_uint8(select((lv)(n), left, left < n));
-    dv x, y, z;
-    positions8(j, P, P->k, &x, &y, &z);
-    fv v = trilinear8(j, x, y, z);
+    fv v = sample_cells8(j, c);
     P->samples -= P->active;
     fv r, g, b;
     fv alpha = classify8(j, v, &r, &g, &b);
-    P->tf_lookups -= P->active;
     lv stop = over8(P, P->active, r, g, b, segment_alpha8(alpha, len, m32(P->active)),
                     j->early_stop);
-    P->k += n;
+    P->k += select((lv)(0), (lv)(n), P->active);
     P->active &= ~stop & (P->k <= P->k1);
 }
 
 /* src_push, per lane. */
-SC_INLINE void src_step8(const sc_job *j, sc_packet *P)
+SC_INLINE void src_step8(const sc_job *j, sc_packet *P, const sc_cells8 *c, dv x, dv y,
+                         dv z)
 {
-    dv x, y, z;
-    positions8(j, P, P->k, &x, &y, &z);
-    fv v = trilinear8(j, x, y, z);
+    fv v = sample_cells8(j, c);
     P->samples -= P->active;
     fv g = (fv)(0.0f);
     if (j->use_gradient) {
         g = gradient8(j, x, y, z);
-        P->gradient_samples -= 6 * P->active;
     }
     iv act = m32(P->active);
     iv has = act & (P->len > 0u);
@@ -313,8 +341,77 @@ SC_INLINE void src_step8(const sc_job *j, sc_packet *P)
     P->first_gradient = select(P->first_gradient, g, open);
     P->sum = select(P->sum, convert_double8(v), m64(open));
     if (j->max_length <= 1 && any(open)) stop |= close8(j, P, open);
-    P->k += 1;
+    P->k -= P->active; /* only theirs: skipping lanes have moved */
     P->active &= ~stop & (P->k <= P->k1);
+}
+
+/* The lanes of `skip` stand on empty points: they pass them as the
+ * method says (render.cl's ray_trc, ray_fixed, ray_src). */
+/* The exit of one axis from the box of cells [lo, hi) of a brick, as
+ * accel.c's box_last: the ray parameter t at the face it moves towards,
+ * infinity when it never leaves on this axis (no motion, or the face is
+ * the volume's last cell, where the sampler clamps). */
+SC_INLINE dv axis_exit8(dv o, dv d, lv cell_lo, lv cell_hi, uint n)
+{
+    const double last = (double)(n - 1);
+    dv hi = convert_double8(cell_hi), lo = convert_double8(cell_lo);
+    dv t = (dv)(INFINITY);
+    t = select(t, (hi - o) / d, d > 0.0 && hi < last);
+    t = select(t, (lo - o) / d, d < 0.0 && lo > 0.0);
+    return t;
+}
+
+/* For the lanes of `skip`, which stand at point k in an empty brick: the
+ * last point of their span that lies in that same brick, k itself where
+ * that cannot be shown.  The points of one brick are one range of k
+ * (accel.c: each axis's cell is monotone in k), so when k and the guess
+ * both lie in the brick, so does every point between them: the guess from
+ * the ray's exit through the brick's faces is checked on its own cells,
+ * never trusted. */
+SC_INLINE lv brick_last8(const sc_job *j, const sc_packet *P, const sc_cells8 *c, lv skip)
+{
+    const long b = j->brick_log2;
+    lv bx = c->i >> b, by = c->j >> b, bz = c->k >> b;
+    dv t = fmin(axis_exit8(P->ox, P->dx, bx << b, (bx + 1) << b, j->nx),
+                fmin(axis_exit8(P->oy, P->dy, by << b, (by + 1) << b, j->ny),
+                     axis_exit8(P->oz, P->dz, bz << b, (bz + 1) << b, j->nz)));
+    /* The last point before the face, less one for the rounding of t. */
+    dv k_exit = t / j->dt;
+    lv before = k_exit < convert_double8(P->k1);
+    lv guess = select(P->k1, convert_long8(select((dv)(0.0), k_exit, before)) - 1, before);
+    guess = select(P->k, guess, skip & (guess > P->k));
+    dv x, y, z;
+    positions8(j, P, guess, &x, &y, &z);
+    sc_cells8 g;
+    cells8(j, x, y, z, &g);
+    lv same = (g.i >> b) == bx & (g.j >> b) == by & (g.k >> b) == bz;
+    return select(P->k, guess, same);
+}
+
+/* The lanes of `skip` stand on empty points: they pass the empty run up
+ * to the end of the brick as the method says (render.cl's ray_trc,
+ * ray_fixed, ray_src). */
+SC_INLINE void skip_step8(const sc_job *j, sc_packet *P, const sc_cells8 *c, int method,
+                          lv skip)
+{
+    lv last = brick_last8(j, P, c, skip);
+    if (method == SC_SRC_FIXED) {
+        /* Every segment that starts in [k, last]: the next start after
+         * last, the points up to it (or to the span's end) skipped. */
+        const long n = j->fixed_length;
+        lv next = P->k + ((last - P->k) / n + 1) * n;
+        lv end = select(next, P->k1 + 1, next > P->k1);
+        P->skipped += select((lv)(0), end - P->k, skip);
+        P->k = select(P->k, next, skip);
+    } else {
+        P->skipped += select((lv)(0), last - P->k + 1, skip);
+        /* Adaptive SRC closes the open segment first.  A lane that stops
+         * there stays active while its empty run lasts, to count the run
+         * as the CPU does; the caller then retires it (P->done). */
+        iv closing = m32(skip & ~P->done) & (P->len > 0u);
+        if (method == SC_SRC && any(closing)) close8(j, P, closing);
+        P->k = select(P->k, last + 1, skip);
+    }
 }
 
 /* The packet of 8 pixels from x0 in row y (band row band_y). */
@@ -351,12 +448,40 @@ static void render_packet(const sc_job *j, int method, uint y_offset,
     P.len = (uv)(0);
     P.first = P.first_gradient = P.last = (fv)(0.0f);
     P.sum = (dv)(0.0);
-    P.samples = P.gradient_samples = P.tf_lookups = P.composites = P.terminated = (lv)(0);
+    P.samples = P.tf_lookups = P.skipped = (lv)(0);
 
     while (any(P.active)) {
-        if (method == SC_TRC) trc_step8(j, &P);
-        else if (method == SC_SRC_FIXED) fixed_step8(j, &P);
-        else src_step8(j, &P);
+        dv x, y, z;
+        positions8(j, &P, P.k, &x, &y, &z);
+        sc_cells8 c;
+        cells8(j, x, y, z, &c);
+        if (j->skipping) {
+            lv skip = empty8(j, &c, P.active);
+            if (any(skip)) {
+                skip_step8(j, &P, &c, method, skip);
+                /* The other lanes sample at their unchanged point (cells
+                 * c); a lane that stopped while skipping and now stands on
+                 * a visible point retires. */
+                lv rest = P.active & ~skip & ~P.done;
+                lv later = skip & (P.k <= P.k1);
+                if (any(rest)) {
+                    P.active = rest;
+                    if (method == SC_TRC) trc_step8(j, &P, &c);
+                    else if (method == SC_SRC_FIXED) fixed_step8(j, &P, &c);
+                    else src_step8(j, &P, &c, x, y, z);
+                    P.active |= later;
+                } else {
+                    P.active = later;
+                }
+                continue;
+            }
+            /* A lane stopped while skipping, now at a visible point. */
+            P.active &= ~P.done;
+            if (!any(P.active)) break;
+        }
+        if (method == SC_TRC) trc_step8(j, &P, &c);
+        else if (method == SC_SRC_FIXED) fixed_step8(j, &P, &c);
+        else src_step8(j, &P, &c, x, y, z);
     }
     /* sc_ray_finish: a still open segment of a ray that did not stop. */
     iv finish = m32(vload8(0, has) & ~P.done) & (P.len > 0u);
@@ -370,11 +495,13 @@ static void render_packet(const sc_job *j, int method, uint y_offset,
     vstore8(P.c2 + t * (double)j->background.z, 0, c[2]);
     vstore8(P.a + t * (double)j->background.w, 0, c[3]);
     long n[RAY_COUNTERS_CL][SC_LANES];
+    lv lookups = method == SC_SRC ? P.tf_lookups : P.samples;
     vstore8(P.samples, 0, n[0]);
-    vstore8(P.gradient_samples, 0, n[1]);
-    vstore8(P.tf_lookups, 0, n[2]);
-    vstore8(P.composites, 0, n[3]);
-    vstore8(P.terminated, 0, n[4]);
+    vstore8(method == SC_SRC && j->use_gradient ? 6 * P.samples : (lv)(0), 0, n[1]);
+    vstore8(lookups, 0, n[2]);
+    vstore8(lookups, 0, n[3]);
+    vstore8(-P.done, 0, n[4]);
+    vstore8(P.skipped, 0, n[5]);
     for (int l = 0; l < SC_LANES && x0 + l < j->width; l++) {
         size_t pixel = (size_t)band_y * j->width + x0 + l;
         image[pixel] = (float4)((float)c[0][l], (float)c[1][l], (float)c[2][l],

@@ -3,10 +3,11 @@
  * compute kernels (cl/render.cl, cl/render_packet.cl) that replicate the
  * scalar CPU path bit for bit where the device computes IEEE double
  * (cl_khr_fp64): same rays, lattice, samples, classification, composition
- * and work counters.  Empty-space skipping is not done on the device:
- * skipped_samples stays 0, TRC and fixed SRC give the same image as the CPU
- * with skipping (it is exact there), adaptive SRC the CPU's image without
- * it (a skipped run would end a segment).
+ * and work counters.  Empty-space skipping too: when the job has an
+ * empty-brick table (sc_accel_get_bricks) it is uploaded and the kernels
+ * test each lattice point's brick, which skips exactly the CPU's points, so
+ * images and counters (skipped_samples included) match the CPU with
+ * skipping on as well as off.
  *
  * The ICD loader is opened at run time (dlopen), so libsegcast has no
  * link-time dependency on libOpenCL; <CL/cl.h> gives types and constants
@@ -129,7 +130,7 @@ typedef struct sc_cl_program {
 
 /* The per-ray work counters the kernel writes, in this order. */
 enum { RAY_SAMPLES, RAY_GRADIENT_SAMPLES, RAY_TF_LOOKUPS, RAY_COMPOSITES,
-       RAY_TERMINATED, RAY_COUNTERS };
+       RAY_TERMINATED, RAY_SKIPPED, RAY_COUNTERS };
 
 struct segcast_opencl {
     void *library;            /* dlopen handle of the ICD loader */
@@ -153,6 +154,11 @@ struct segcast_opencl {
     cl_mem table;
     float *table_copy;        /* what `table` holds, to compare content */
     uint32_t table_entries;
+    /* The empty-brick table (a 4-byte dummy when the job skips nothing),
+     * and its host copy, compared by content like the table. */
+    cl_mem empty;
+    uint8_t *empty_copy;
+    size_t empty_bytes;
     /* Per-frame buffers, grown as needed. */
     cl_mem image;             /* 4 floats per pixel */
     cl_mem counters;          /* RAY_COUNTERS ulongs per pixel */
@@ -450,6 +456,10 @@ static void release_device(struct segcast_opencl *cl)
         release_program(cl, &cl->programs[t]);
     release_mem(cl, &cl->volume);
     release_mem(cl, &cl->table);
+    release_mem(cl, &cl->empty);
+    sc_free(cl->empty_copy);
+    cl->empty_copy = NULL;
+    cl->empty_bytes = 0;
     release_mem(cl, &cl->image);
     release_mem(cl, &cl->counters);
     sc_free(cl->host_counters);
@@ -830,6 +840,49 @@ static segcast_status upload_table(segcast_context *ctx, struct segcast_opencl *
     return SEGCAST_OK;
 }
 
+/* The job's empty-brick table, when it has one (else 4 zero bytes that the
+ * kernels do not read), uploaded when its content changes: a new TF or step
+ * gives a new table for the same volume. */
+static segcast_status upload_empty(segcast_context *ctx, struct segcast_opencl *cl,
+                                   const sc_render_job *job, sc_accel_bricks *bricks)
+{
+    static const uint8_t none[4] = {0, 0, 0, 0};
+    memset(bricks, 0, sizeof *bricks);
+    const uint8_t *data = none;
+    size_t bytes = sizeof none;
+    if (job->accel) {
+        sc_accel_get_bricks(job, bricks);
+        if (bricks->bricks[0] > UINT32_MAX || bricks->bricks[1] > UINT32_MAX)
+            return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "segcast_render: opencl: brick grid: "
+                           "must fit 32 bits");
+        data = bricks->empty;
+        bytes = bricks->bricks[0] * bricks->bricks[1] * bricks->bricks[2];
+    }
+    if (cl->empty && cl->empty_bytes == bytes && memcmp(cl->empty_copy, data, bytes) == 0)
+        return SEGCAST_OK;
+    release_mem(cl, &cl->empty);
+    sc_free(cl->empty_copy);
+    cl->empty_copy = NULL;
+    cl->empty_bytes = 0;
+    uint8_t *copy = sc_malloc(bytes);
+    if (!copy)
+        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: opencl: "
+                       "empty-brick table of %zu bricks: out of memory", bytes);
+    memcpy(copy, data, bytes);
+    segcast_status st = make_buffer(ctx, cl, CL_MEM_READ_ONLY, bytes, "empty-brick table",
+                                    &cl->empty);
+    if (st == SEGCAST_OK)
+        st = write_buffer(ctx, cl, cl->empty, bytes, copy, "empty-brick table");
+    if (st != SEGCAST_OK) {
+        release_mem(cl, &cl->empty);
+        sc_free(copy);
+        return st;
+    }
+    cl->empty_copy = copy;
+    cl->empty_bytes = bytes;
+    return SEGCAST_OK;
+}
+
 /* The image and counter buffers, grown to the frame. */
 static segcast_status frame_buffers(segcast_context *ctx, struct segcast_opencl *cl,
                                     size_t pixels)
@@ -915,7 +968,7 @@ static void arg_real4(sc_args *a, const double v[3])
 }
 
 /* Sets every argument but the last three (y_offset, image, counters). */
-static void set_job_args(sc_args *a, const sc_render_job *job)
+static void set_job_args(sc_args *a, const sc_render_job *job, const sc_accel_bricks *bricks)
 {
     const struct segcast_opencl *cl = a->cl;
     const segcast_volume *v = job->volume;
@@ -957,9 +1010,14 @@ static void set_job_args(sc_args *a, const sc_render_job *job)
     cl_float4 bg;
     for (int i = 0; i < 4; i++) bg.s[i] = p->background[i];
     arg(a, sizeof bg, &bg);
+    arg(a, sizeof(cl_mem), &cl->empty);
+    arg_uint(a, (cl_uint)bricks->bricks[0]);
+    arg_uint(a, (cl_uint)bricks->bricks[1]);
+    arg_uint(a, bricks->log2_size);
+    arg_int(a, job->accel != NULL);
 }
 
-/* Pixels per launch at most: bounds the frame buffers (40 bytes of
+/* Pixels per launch at most: bounds the frame buffers (48 bytes of
  * counters and 16 of colour per pixel) and the time of one launch, which
  * display GPUs limit with a watchdog. */
 #define SC_BAND_PIXELS ((size_t)1 << 21)
@@ -998,6 +1056,8 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
     st = get_program(ctx, cl, job->volume->type, &program);
     if (st == SEGCAST_OK) st = upload_volume(ctx, cl, job->volume);
     if (st == SEGCAST_OK) st = upload_table(ctx, cl, &job->table);
+    sc_accel_bricks bricks;
+    if (st == SEGCAST_OK) st = upload_empty(ctx, cl, job, &bricks);
 
     /* Packets of rays on CPU devices (see cl/render_packet.cl); pixels
      * elsewhere.  $SEGCAST_OPENCL_PACKET = 0 or 1 overrides the choice (the
@@ -1023,7 +1083,7 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
 
     cl_kernel kernel = program->kernels[method];
     sc_args a = {cl, kernel, 0, CL_SUCCESS, 0};
-    set_job_args(&a, job);
+    set_job_args(&a, job, &bricks);
     const cl_uint band_arg = a.next;
     arg_uint(&a, 0);
     arg(&a, sizeof(cl_mem), &cl->image);
@@ -1097,6 +1157,7 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
             total.tf_lookups += c[RAY_TF_LOOKUPS];
             total.composites += c[RAY_COMPOSITES];
             total.terminated_rays += c[RAY_TERMINATED];
+            total.skipped_samples += c[RAY_SKIPPED];
         }
     }
     if (st != SEGCAST_OK) return st;

@@ -3,8 +3,8 @@
  * Every method (TRC; adaptive SRC with S, M, G and each representative;
  * fixed SRC) on the Shepp-Logan phantom and on the ch2 MRI head renders, on
  * the OpenCL device, an image within PSNR 60 dB of the scalar CPU path's
- * with the same work counters (the kernel does no empty-space skipping, so
- * both run with it off).  Also: every voxel type (NaN voxels included),
+ * with the same work counters, both with empty-space skipping off and both
+ * with it on (then skipped_samples must match too, and be > 0).  Also: every voxel type (NaN voxels included),
  * perspective and region renders, early ray termination and a background,
  * frames of several launches, the upload caches (a new TF, step or volume
  * is seen), two contexts rendering at once, device selection by index, name
@@ -41,6 +41,10 @@ typedef struct scene {
 
 static segcast_context *ctx;
 static int exact_counters = 1;
+/* Whether compare_backends renders with empty-space skipping (both
+ * backends), and the skipped samples it has seen. */
+static int skipping = 0;
+static uint64_t skipped_seen = 0;
 
 #define OK(expr)                                                                   \
     do {                                                                           \
@@ -146,8 +150,8 @@ static void free_scene(scene *s)
 
 /* --- The comparison ---------------------------------------------------------- */
 
-/* Renders with the scalar CPU path and with OpenCL (both without
- * empty-space skipping) and checks PSNR >= 60 dB and equal counters.
+/* Renders with the scalar CPU path and with OpenCL (both with empty-space
+ * skipping as `skipping` says) and checks PSNR >= 60 dB and equal counters.
  * Returns the PSNR. */
 static double compare_backends(segcast_context *c, const scene *sc,
                                const segcast_settings *base, const char *what)
@@ -155,7 +159,7 @@ static double compare_backends(segcast_context *c, const scene *sc,
     segcast_settings cpu = *base;
     cpu.backend = SEGCAST_BACKEND_CPU;
     cpu.isa = SEGCAST_ISA_SCALAR;
-    cpu.empty_space_skipping = 0;
+    cpu.empty_space_skipping = skipping;
     segcast_settings gpu = cpu;
     gpu.backend = SEGCAST_BACKEND_OPENCL;
     size_t floats = (size_t)4 * sc->width * sc->height;
@@ -202,9 +206,9 @@ static double compare_backends(segcast_context *c, const scene *sc,
     SAME(tf_lookups);
     SAME(composites);
     SAME(terminated_rays);
+    SAME(skipped_samples);
 #undef SAME
-    CHECK(sb.skipped_samples == 0, "%s %s: skipped_samples %llu", sc->name, what,
-          (unsigned long long)sb.skipped_samples);
+    skipped_seen += sb.skipped_samples;
     CHECK(sb.backend == SEGCAST_BACKEND_OPENCL && sb.isa == SEGCAST_ISA_SCALAR,
           "%s %s: stats backend %d isa %d", sc->name, what, (int)sb.backend, (int)sb.isa);
     CHECK(sb.device[0] != '\0' && strcmp(sb.device, "cpu") != 0, "%s %s: stats device \"%s\"",
@@ -458,6 +462,53 @@ static void test_opaque_stop(void)
     free_scene(&sc);
 }
 
+/* Adaptive SRC whose open segment is closed by a skipped run and stops the
+ * ray there: the CPU still counts the whole run as skipped (sc_accel_next
+ * answers the run before the close), so the kernels must count it after
+ * the ray has stopped.  A faint slab (value 2, within S of 0, so one
+ * segment spans it and the zeros after it) lies across the view between
+ * all-zero bricks; its mean representative stops the ray at early_stop
+ * 0.1 when the empty brick closes the segment. */
+static void test_skip_closes_and_stops(void)
+{
+    const size_t n = 48, dims[3] = {n, n, n};
+    const double spacing[3] = {1.0, 1.0, 1.0};
+    uint8_t *v = calloc(n * n * n, 1);
+    if (!v) {
+        CHECK(0, "out of memory");
+        return;
+    }
+    /* Slab y = 9..14: inside brick 1 (cells 8..15); bricks 0 and 2.. are
+     * all zero. */
+    for (size_t z = 0; z < n; z++)
+        for (size_t y = 9; y <= 14; y++)
+            for (size_t x = 0; x < n; x++) v[x + n * (y + n * z)] = 2;
+    scene sc;
+    memset(&sc, 0, sizeof sc);
+    sc.name = "faint slab";
+    sc.width = sc.height = 40;
+    OK(segcast_volume_create(ctx, v, SEGCAST_UINT8, dims, spacing, SEGCAST_VOLUME_COPY,
+                             &sc.volume));
+    free(v);
+    static const float table[16] = {0, 0, 0, 0, 1, 0.5f, 0.2f, 1, 1, 1, 1, 1, 1, 1, 1, 1};
+    OK(segcast_tf_create_table(ctx, table, 4, 0.0, 255.0, 1.0, &sc.tf));
+    static const char *const looks[2] = {"+y", "-y"};
+    for (int d = 0; d < 2 && sc.volume && sc.tf; d++) {
+        OK(segcast_camera_create_looking(ctx, sc.volume, looks[d], "+z", 0.0, &sc.camera));
+        segcast_settings s;
+        segcast_settings_default(&s);
+        s.method = SEGCAST_SRC;
+        s.similarity = 3.0;
+        s.max_length = 40;
+        s.representative = SEGCAST_REP_MEAN;
+        s.early_stop = 0.1;
+        if (sc.camera) compare_backends(ctx, &sc, &s, looks[d]);
+        segcast_camera_destroy(sc.camera);
+        sc.camera = NULL;
+    }
+    free_scene(&sc);
+}
+
 /* The float kernel, for devices without cl_khr_fp64, forced on this one by
  * $SEGCAST_OPENCL_FP32: still within 60 dB of the CPU. */
 static void test_float_kernel(void)
@@ -471,12 +522,15 @@ static void test_float_kernel(void)
     scene sc;
     if (make_phantom_scene(&sc, 64, 64)) {
         static const int picks[4] = {0, 2, 5, 9};
-        for (int m = 0; m < 4; m++) {
-            segcast_settings s;
-            variant_settings(&variants[picks[m]], 0.5, &s);
-            double psnr = compare_backends(ctx, &sc, &s, variants[picks[m]].name);
-            printf("     float kernel, %s: %.1f dB\n", variants[picks[m]].name, psnr);
-        }
+        for (skipping = 0; skipping <= 1; skipping++)
+            for (int m = 0; m < 4; m++) {
+                segcast_settings s;
+                variant_settings(&variants[picks[m]], 0.5, &s);
+                double psnr = compare_backends(ctx, &sc, &s, variants[picks[m]].name);
+                printf("     float kernel, %s, skipping %s: %.1f dB\n",
+                       variants[picks[m]].name, skipping ? "on" : "off", psnr);
+            }
+        skipping = 0;
     }
     free_scene(&sc);
     exact_counters = 1;
@@ -767,6 +821,15 @@ static void test_no_platform(void)
           WIFEXITED(status) ? WEXITSTATUS(status) : -1);
 }
 
+/* The scenes above skip empty space when asked to (else the comparisons
+ * with skipping on would test nothing), and never when not. */
+static void test_skipped_some(void)
+{
+    if (skipping) CHECK(skipped_seen > 0, "no sample was skipped with skipping on");
+    else CHECK(skipped_seen == 0, "%llu samples skipped with skipping off",
+               (unsigned long long)skipped_seen);
+}
+
 /* --- Main ---------------------------------------------------------------- */
 
 static void no_opencl_in_ci(void)
@@ -794,6 +857,8 @@ int main(int argc, char **argv)
             SKIP(test_types_projection_region, why);
             SKIP(test_region_faces, why);
             SKIP(test_opaque_stop, why);
+            SKIP(test_skip_closes_and_stops, why);
+            SKIP(test_skipped_some, why);
             SKIP(test_float_kernel, why);
             SKIP(test_many_bands, why);
             SKIP(test_upload_caches, why);
@@ -813,15 +878,22 @@ int main(int argc, char **argv)
      * default on PoCL) and one pixel per work-item (GPUs). */
     for (int packet = 1; packet >= 0; packet--) {
         setenv("SEGCAST_OPENCL_PACKET", packet ? "1" : "0", 1);
-        printf("     %s kernel:\n", packet ? "packet" : "pixel");
-        RUN(test_phantom_every_method);
-        if (probe) RUN(test_ch2_every_method);
-        else SKIP(test_ch2_every_method, why);
-        RUN(test_types_projection_region);
-        RUN(test_region_faces);
-        RUN(test_opaque_stop);
-        RUN(test_many_bands);
+        for (skipping = 0; skipping <= 1; skipping++) {
+            printf("     %s kernel, empty-space skipping %s:\n", packet ? "packet" : "pixel",
+                   skipping ? "on" : "off");
+            skipped_seen = 0;
+            RUN(test_phantom_every_method);
+            if (probe) RUN(test_ch2_every_method);
+            else SKIP(test_ch2_every_method, why);
+            RUN(test_types_projection_region);
+            RUN(test_region_faces);
+            RUN(test_opaque_stop);
+            RUN(test_skip_closes_and_stops);
+            RUN(test_many_bands);
+            RUN(test_skipped_some);
+        }
     }
+    skipping = 0;
     unsetenv("SEGCAST_OPENCL_PACKET");
     free(probe);
     RUN(test_float_kernel);
