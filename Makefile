@@ -134,10 +134,15 @@ venv: $(VENV)/.ok
 
 # --- the two commands of the README --------------------------------------------
 
+# make check: every test, then the same C and CLI tests under ASan+UBSan
+# (with allocation-failure injection), valgrind and TSan, then each fuzz
+# target for a short fixed time on the committed corpus (tests/sanitize.mk).
 check: $(B)/.deps-ok
 	$(MAKE) all tests
 	$(MAKE) $(VENV)/.ok
 	sh tests/run.sh
+	$(MAKE) check-sanitize
+	$(MAKE) check-fuzz
 
 demo: $(B)/.deps-ok
 	$(MAKE) all

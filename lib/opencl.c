@@ -486,7 +486,9 @@ void sc_opencl_context_free(struct segcast_opencl *cl)
     sc_free(cl);
 }
 
-/* Whether the device lists an extension (space-separated names). */
+/* Whether the device lists an extension (space-separated names): 1 or 0,
+ * and -1 when the list could not be allocated (which must not pass for
+ * "no", or a device with doubles would silently get the float kernel). */
 static int has_extension(const sc_cl_api *f, cl_device_id device, const char *name)
 {
     size_t size = 0;
@@ -494,7 +496,7 @@ static int has_extension(const sc_cl_api *f, cl_device_id device, const char *na
         size == 0)
         return 0;
     char *list = sc_malloc(size + 1);
-    if (!list) return 0;
+    if (!list) return -1;
     int found = 0;
     if (f->clGetDeviceInfo(device, CL_DEVICE_EXTENSIONS, size, list, NULL) == CL_SUCCESS) {
         list[size] = '\0';
@@ -555,7 +557,11 @@ static segcast_status open_device(segcast_context *ctx, struct segcast_opencl *c
      * the device has doubles: the path of devices without cl_khr_fp64,
      * tested on PoCL. */
     const char *fp32 = getenv("SEGCAST_OPENCL_FP32");
-    cl->fp64 = has_extension(f, cl->device, "cl_khr_fp64") && !(fp32 && fp32[0]);
+    int fp64 = has_extension(f, cl->device, "cl_khr_fp64");
+    if (fp64 < 0)
+        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: the OpenCL "
+                       "device's extension list: out of memory");
+    cl->fp64 = fp64 && !(fp32 && fp32[0]);
     cl->max_alloc = 0;
     f->clGetDeviceInfo(cl->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof cl->max_alloc,
                        &cl->max_alloc, NULL);
