@@ -104,7 +104,7 @@ $(B)/segcast: $(CLI_OBJ) $(B)/libsegcast.a
 # --- tests -----------------------------------------------------------------
 
 # C tests link the static library, so they may also test internals.
-$(B)/tests/%: tests/c/%.c tests/c/check.h $(B)/libsegcast.a
+$(B)/tests/%: tests/c/%.c $(wildcard tests/c/*.h) $(B)/libsegcast.a
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -Itests/c $(CFLAGS) $(LDFLAGS) -Wno-unused-function $< $(B)/libsegcast.a -o $@ $(LDLIBS_LIB)
 tests: $(CTEST_BIN)

@@ -27,9 +27,8 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <zlib.h>
+#include "ch2.h"
 
-#define CH2_PATH "/usr/share/mricron/templates/ch2.nii.gz"
 
 typedef struct scene {
     const char *name;
@@ -83,43 +82,11 @@ static int make_phantom_scene(scene *s, uint32_t size, uint32_t image)
     return s->volume && s->tf && s->camera;
 }
 
-/* ch2.nii.gz: NIfTI-1, a 348-byte header (dims int16[8] at 40, datatype
- * int16 at 70, vox_offset float at 108), uint8 voxels from vox_offset. */
+/* ch2's voxels and dims (tests/c/ch2.h reads them). */
 static uint8_t *load_ch2(size_t dims[3], char *why, size_t why_size)
 {
-    gzFile f = gzopen(CH2_PATH, "rb");
-    if (!f) {
-        snprintf(why, why_size, "%s: cannot open (Debian package mricron-data)", CH2_PATH);
-        return NULL;
-    }
-    unsigned char header[348];
-    uint8_t *voxels = NULL;
-    if (gzread(f, header, sizeof header) != (int)sizeof header) {
-        snprintf(why, why_size, "%s: short header", CH2_PATH);
-        goto done;
-    }
-    int16_t dim[8], datatype;
-    float vox_offset;
-    memcpy(dim, header + 40, sizeof dim);
-    memcpy(&datatype, header + 70, sizeof datatype);
-    memcpy(&vox_offset, header + 108, sizeof vox_offset);
-    if (dim[0] < 3 || dim[1] < 2 || dim[2] < 2 || dim[3] < 2 || datatype != 2 ||
-        !(vox_offset >= 348.0f) || vox_offset > 65536.0f) {
-        snprintf(why, why_size, "%s: not a uint8 3D NIfTI-1 file", CH2_PATH);
-        goto done;
-    }
-    for (int a = 0; a < 3; a++) dims[a] = (size_t)dim[a + 1];
-    size_t count = dims[0] * dims[1] * dims[2];
-    voxels = malloc(count);
-    if (!voxels || gzseek(f, (z_off_t)vox_offset, SEEK_SET) < 0 ||
-        gzread(f, voxels, (unsigned)count) != (int)count) {
-        snprintf(why, why_size, "%s: cannot read %zu voxels", CH2_PATH, count);
-        free(voxels);
-        voxels = NULL;
-    }
-done:
-    gzclose(f);
-    return voxels;
+    double spacing[3];
+    return ch2_load(dims, spacing, why, why_size);
 }
 
 /* ch2-anterior (SCENES.md) at a small image size. */

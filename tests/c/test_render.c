@@ -10,9 +10,8 @@
 
 #include <stdlib.h>
 #include <string.h>
-#include <zlib.h>
+#include "ch2.h"
 
-#define CH2_PATH "/usr/share/mricron/templates/ch2.nii.gz"
 
 /* SRC (S = 3, M = 3) against TRC at step 0.5.  Measured with the scalar
  * renderer: ch2-anterior (160 x 160) 64.3 dB, max error 0.011;
@@ -65,55 +64,20 @@ static segcast_volume *shepp_logan_128(void)
     return v;
 }
 
-/* The NIfTI-1 reader of the test: 348-byte header, dims int16[8] at 40,
- * datatype int16 at 70, pixdim float[8] at 76, vox_offset float at 108.
- * Only little-endian uint8 (datatype 2) 3D files, which ch2 is. */
+/* ch2 as a volume (tests/c/ch2.h reads it). */
 static segcast_volume *load_ch2(void)
 {
-    gzFile f = gzopen(CH2_PATH, "rb");
-    if (!f) return NULL;
-    size_t cap = 1 << 20, len = 0;
-    unsigned char *buf = malloc(cap);
-    for (;;) {
-        if (!buf) break;
-        if (len == cap) {
-            unsigned char *bigger = realloc(buf, cap * 2);
-            if (!bigger) {
-                free(buf);
-                buf = NULL;
-                break;
-            }
-            buf = bigger;
-            cap *= 2;
-        }
-        int got = gzread(f, buf + len, (unsigned)(cap - len));
-        if (got <= 0) break;
-        len += (size_t)got;
-    }
-    gzclose(f);
+    size_t dims[3];
+    double spacing[3];
+    char why[256];
+    uint8_t *voxels = ch2_load(dims, spacing, why, sizeof why);
+    CHECK(voxels != NULL, "%s", why);
+    if (!voxels) return NULL;
     segcast_volume *v = NULL;
-    int32_t sizeof_hdr;
-    int16_t dim[8], datatype;
-    float pixdim[8], vox_offset;
-    if (!buf || len < 352) goto done;
-    memcpy(&sizeof_hdr, buf, 4);
-    memcpy(dim, buf + 40, sizeof dim);
-    memcpy(&datatype, buf + 70, 2);
-    memcpy(pixdim, buf + 76, sizeof pixdim);
-    memcpy(&vox_offset, buf + 108, 4);
-    CHECK(sizeof_hdr == 348, "ch2: sizeof_hdr %d", (int)sizeof_hdr);
-    CHECK(dim[0] == 3 && datatype == 2, "ch2: dim[0] %d, datatype %d", dim[0], datatype);
-    if (sizeof_hdr != 348 || dim[0] != 3 || datatype != 2) goto done;
-    size_t dims[3] = {(size_t)dim[1], (size_t)dim[2], (size_t)dim[3]};
-    double spacing[3] = {pixdim[1], pixdim[2], pixdim[3]};
-    size_t offset = (size_t)vox_offset;
-    CHECK(offset + dims[0] * dims[1] * dims[2] <= len, "ch2: file too short");
-    if (offset + dims[0] * dims[1] * dims[2] > len) goto done;
-    segcast_status st = segcast_volume_create(ctx, buf + offset, SEGCAST_UINT8, dims,
-                                              spacing, SEGCAST_VOLUME_COPY, &v);
+    segcast_status st = segcast_volume_create(ctx, voxels, SEGCAST_UINT8, dims, spacing,
+                                              SEGCAST_VOLUME_COPY, &v);
     CHECK(st == SEGCAST_OK, "ch2 volume: %s", segcast_last_error(ctx));
-done:
-    free(buf);
+    free(voxels);
     return v;
 }
 
