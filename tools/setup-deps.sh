@@ -9,8 +9,14 @@ libclang-rt-14-dev valgrind"
 # A Python that can make a venv (Debian's python3 needs python3-venv).
 if ! command -v python3 >/dev/null 2>&1; then
     PKGS="$PKGS python3 python3-venv"
-elif ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then
-    PKGS="$PKGS python3-venv"
+else
+    python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || PKGS="$PKGS python3-venv"
+    # The bindings compile a cffi extension (API mode): they need Python.h.
+    python3 -c 'import os, sysconfig; raise SystemExit(not os.path.exists(os.path.join(
+        sysconfig.get_paths()["include"], "Python.h")))' >/dev/null 2>&1 || PKGS="$PKGS python3-dev"
+fi
+if ! command -v python3 >/dev/null 2>&1; then
+    PKGS="$PKGS python3-dev"
 fi
 
 missing=""
