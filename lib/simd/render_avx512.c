@@ -89,42 +89,9 @@ static inline vmf md_to_mf(vmd m) { return m; }
 
 /* --- gathers ------------------------------------------------------------- */
 
-/* The voxel pairs (v[off], v[off + 1]) of one row, as floats, for each
- * voxel type.  The sampler clamps the cell to n - 2, so off + 1 is inside
- * the volume; only 8-bit voxels need care not to read past its ends: a
- * 32-bit load at off - 2 (at 0 for the first two voxels) ends at off + 1
- * and a per-lane shift brings the pair down (a flat volume of >= 8 voxels
- * holds the first 4 bytes). */
-static inline void pairs_u8(const void *data, vi off, vf *lo, vf *hi)
-{
-    vi start = _mm256_max_epi32(_mm256_sub_epi32(off, _mm256_set1_epi32(2)),
-                                _mm256_setzero_si256());
-    vi shift = _mm256_slli_epi32(_mm256_sub_epi32(off, start), 3);
-    vi g = _mm256_srlv_epi32(_mm256_i32gather_epi32((const int *)data, start, 1), shift);
-    vi byte = _mm256_set1_epi32(0xff);
-    *lo = _mm256_cvtepi32_ps(_mm256_and_si256(g, byte));
-    *hi = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(g, 8), byte));
-}
-/* The same for off >= 2 (given as off - 2): the 32 bits at off - 2 end
- * at off + 1, whose upper half is the pair. */
-static inline void pairs_u8_from2(const void *data, vi off_minus_2, vf *lo, vf *hi)
-{
-    vi g = _mm256_srli_epi32(_mm256_i32gather_epi32((const int *)data, off_minus_2, 1), 16);
-    *lo = _mm256_cvtepi32_ps(_mm256_and_si256(g, _mm256_set1_epi32(0xff)));
-    *hi = _mm256_cvtepi32_ps(_mm256_srli_epi32(g, 8));
-}
-static inline void pairs_u16(const void *data, vi off, vf *lo, vf *hi)
-{
-    vi g = _mm256_i32gather_epi32((const int *)data, off, 2);
-    *lo = _mm256_cvtepi32_ps(_mm256_and_si256(g, _mm256_set1_epi32(0xffff)));
-    *hi = _mm256_cvtepi32_ps(_mm256_srli_epi32(g, 16));
-}
-static inline void pairs_i16(const void *data, vi off, vf *lo, vf *hi)
-{
-    vi g = _mm256_i32gather_epi32((const int *)data, off, 2);
-    *lo = _mm256_cvtepi32_ps(_mm256_srai_epi32(_mm256_slli_epi32(g, 16), 16));
-    *hi = _mm256_cvtepi32_ps(_mm256_srai_epi32(g, 16));
-}
+/* Voxel pairs for uint8, uint16, int16 (shared with AVX2); float32: */
+#include "gather256.h"
+
 static inline void pairs_f32(const void *data, vi off, vf *lo, vf *hi)
 {
     /* One 64-bit gather fetches both floats of a pair. */
