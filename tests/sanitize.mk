@@ -97,9 +97,11 @@ $(B)/fuzz/fuzz_api: tests/fuzz/fuzz_api.c fuzz-api-lib
 	  -Iinclude $< $(FUZZ_LIB_B)/libsegcast.a -o $@ -lm -lpthread -ldl
 
 # Ends with a summary line (one count per target), the closing line that
-# CI reads.
+# CI reads.  A fixed seed makes a CI run replay the same inputs (a slower
+# machine runs a prefix of them), so CI does not pass or fail by chance;
+# `make fuzz` keeps libFuzzer's random seed for exploration.
 check-fuzz: $(B)/.deps-ok
-	$(MAKE) fuzz FUZZ_SECONDS=20
+	$(MAKE) fuzz FUZZ_SECONDS=20 FUZZ_FLAGS=-seed=1
 	@echo "fuzz: $(words $(FUZZ_TARGETS)) passed, 0 failed"
 
 TSAN_B := build/tsan

@@ -30,7 +30,7 @@ fuzz: fuzz-build
 	@for t in $(FUZZ_TARGETS); do \
 	  mkdir -p $(B)/fuzz/corpus-$$t; \
 	  echo "fuzz_$$t: $(FUZZ_SECONDS) s"; \
-	  $(B)/fuzz/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 \
+	  $(B)/fuzz/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 $(FUZZ_FLAGS) \
 	    -max_len=4096 -artifact_prefix=$(B)/fuzz/$$t- -print_final_stats=1 \
 	    $(B)/fuzz/corpus-$$t tests/fuzz/corpus/$$t || exit 1; \
 	done
