@@ -46,31 +46,14 @@ static inline vi vd_to_vi(vd a) { return _mm512_cvttpd_epi32(a); }
 static inline vd vf_to_vd(vf a) { return _mm512_cvtps_pd(a); }
 
 /* --- floats -------------------------------------------------------------- */
-static inline vf vf_set1(float x) { return _mm256_set1_ps(x); }
-static inline vf vf_zero(void) { return _mm256_setzero_ps(); }
-static inline vf vf_load(const float *p) { return _mm256_loadu_ps(p); }
-static inline void vf_store(float *p, vf a) { _mm256_storeu_ps(p, a); }
-static inline vf vf_add(vf a, vf b) { return _mm256_add_ps(a, b); }
-static inline vf vf_sub(vf a, vf b) { return _mm256_sub_ps(a, b); }
-static inline vf vf_mul(vf a, vf b) { return _mm256_mul_ps(a, b); }
-static inline vf vf_min(vf a, vf b) { return _mm256_min_ps(a, b); }
-static inline vf vf_max(vf a, vf b) { return _mm256_max_ps(a, b); }
-static inline vf vf_sqrt(vf a) { return _mm256_sqrt_ps(a); }
-static inline vf vf_abs(vf a)
-{
-    return _mm256_castsi256_ps(
-        _mm256_and_si256(_mm256_castps_si256(a), _mm256_set1_epi32(0x7fffffff)));
-}
+/* vf_set1 ... vf_abs, vi_to_vf ... vi_store and the integer-voxel gathers:
+ * shared with the other 8-lane file. */
+#include "avx256.h"
 static inline vf vf_blend(vmf m, vf a, vf b) { return _mm256_mask_blend_ps(m, b, a); }
 static inline vmf vf_le(vf a, vf b) { return _mm256_cmp_ps_mask(a, b, _CMP_LE_OQ); }
 static inline vmf vf_isnan(vf a) { return _mm256_cmp_ps_mask(a, a, _CMP_UNORD_Q); }
-static inline vf vi_to_vf(vi a) { return _mm256_cvtepi32_ps(a); }
-static inline vi vf_to_vi(vf a) { return _mm256_cvttps_epi32(a); }
 
-/* --- 32-bit integers ----------------------------------------------------- */
-static inline vi vi_set1(int32_t x) { return _mm256_set1_epi32(x); }
-static inline vi vi_add(vi a, vi b) { return _mm256_add_epi32(a, b); }
-static inline void vi_store(int32_t *p, vi a) { _mm256_storeu_si256((__m256i *)p, a); }
+/* --- 32-bit integers (the rest: avx256.h) -------------------------------- */
 /* Bit l: lane l is not zero. */
 static inline unsigned vi_nonzero_bits(vi a) { return (unsigned)_mm256_test_epi32_mask(a, a); }
 /* Bit l: lane l is negative. */
@@ -89,9 +72,7 @@ static inline vmf md_to_mf(vmd m) { return m; }
 
 /* --- gathers ------------------------------------------------------------- */
 
-/* Voxel pairs for uint8, uint16, int16 (shared with AVX2); float32: */
-#include "gather256.h"
-
+/* Voxel pairs of float32 (the integer types: avx256.h). */
 static inline void pairs_f32(const void *data, vi off, vf *lo, vf *hi)
 {
     /* One 64-bit gather fetches both floats of a pair. */
