@@ -135,16 +135,45 @@ extern "C" {
 
 /* ===========================================================================
  * Stable API
+ *
+ * The ABI promise.  Everything outside the SEGCAST_EXPERIMENTAL section at
+ * the end keeps working, unchanged, for every program linked against
+ * libsegcast.so.0: a minor version only adds.  `make check` holds the
+ * library to it (tests/abi: abidiff against the 0.1 baseline, a program
+ * built with the 0.1 header run against this library).
+ *
+ * How the two public structs grow.  segcast_settings and segcast_stats
+ * start with a `size` field, the sizeof of the struct in the header the
+ * caller was compiled with.  The library reads a shorter (older) settings
+ * struct with the defaults for the fields it lacks, and writes a stats
+ * struct only up to its size; fields are only ever appended.  settings.size
+ * is filled by segcast_settings_default, stats.size by the caller
+ * (SEGCAST_STATS_INIT).  Since segcast_settings_default cannot know the
+ * caller's header, it is versioned by symbol (lib/segcast.map): each
+ * release that grows a struct adds a version node, and the entry points of
+ * older nodes keep their frozen layouts.  The 0.1 structs had no size
+ * field, so a program built against 0.1 binds to segcast_settings_default,
+ * segcast_render and segcast_composite @SEGCAST_0, which read and write the
+ * 0.1 layouts (lib/compat_0_1.c).
+ *
+ * Why a size field and not opaque settings with setters by enum (zstd's
+ * ZSTD_CCtx_setParameter, Open VKL): the settings stay a plain value that
+ * the caller copies, compares, keeps per view and fills in one place; there
+ * is no handle to create, free or share between threads, and no setter call
+ * that can fail one field at a time.  Every binding (cffi, ctypes) maps the
+ * struct directly.  The cost, that the library must know the caller's
+ * struct size, is paid once per growth in lib/segcast.map and checked by
+ * the tests; the ABI of everything else is untouched.
  * ======================================================================== */
 
 /* --- Version -------------------------------------------------------------- */
 
 #define SEGCAST_VERSION_MAJOR 0
-#define SEGCAST_VERSION_MINOR 1
+#define SEGCAST_VERSION_MINOR 2
 #define SEGCAST_VERSION_PATCH 0
 #define SEGCAST_VERSION_NUMBER \
     (SEGCAST_VERSION_MAJOR * 10000 + SEGCAST_VERSION_MINOR * 100 + SEGCAST_VERSION_PATCH)
-#define SEGCAST_VERSION_STRING "0.1.0"
+#define SEGCAST_VERSION_STRING "0.2.0"
 
 /* The version of the library at run time: "MAJOR.MINOR.PATCH". */
 SEGCAST_API const char *segcast_version(void);
@@ -165,8 +194,10 @@ typedef enum segcast_status {
     SEGCAST_ERROR_BACKEND = 6,        /* the OpenCL backend failed; the message
                                          names the CL error (and build log) */
     SEGCAST_ERROR_THREAD = 7,         /* a worker thread could not be started */
-    SEGCAST_ERROR_NOT_FOUND = 8       /* an unknown name (preset, phantom,
+    SEGCAST_ERROR_NOT_FOUND = 8,      /* an unknown name (preset, phantom,
                                          device) */
+    SEGCAST_ERROR_CANCELLED = 9       /* settings.progress returned non-zero
+                                         (since 0.2) */
 } segcast_status;
 
 /* A constant name for a status, "SEGCAST_OK" ...; "SEGCAST_ERROR_UNKNOWN"
@@ -343,7 +374,17 @@ typedef enum segcast_isa {
     SEGCAST_ISA_AVX512 = 4
 } segcast_isa;
 
+/* Progress of a render: called with the fraction of the image done, in
+ * [0, 1]; a non-zero return cancels the render (SEGCAST_ERROR_CANCELLED).
+ * See segcast_settings.progress. */
+typedef int (*segcast_progress_fn)(void *user, double fraction);
+
 typedef struct segcast_settings {
+    size_t size;                  /* sizeof(segcast_settings) as the caller
+                                     was compiled; set by
+                                     segcast_settings_default, never by
+                                     hand (see "How the two public structs
+                                     grow" above).  Since 0.2 */
     segcast_method method;        /* default SEGCAST_SRC */
     double step;                  /* sample distance in voxels: dt = step *
                                      the smallest spacing (world units);
@@ -381,14 +422,38 @@ typedef struct segcast_settings {
     int use_region;
     size_t region_lo[3];
     size_t region_hi[3];
+    /* --- since 0.2 --- */
+    /* Progress and cancellation (NULL = none, the default).  segcast_render
+     * calls progress(progress_user, fraction) from the thread that called
+     * segcast_render, never from a worker and never two at a time: once
+     * with 0 before the first pixel, then after finished tiles (CPU) or
+     * bands of rows (OpenCL), at least SEGCAST_PROGRESS_INTERVAL_MS apart,
+     * and once with 1 when the image is complete.  fraction is the share
+     * of tiles (CPU) or rows (OpenCL) done.  A non-zero return cancels: no
+     * new tile or band starts, those under way finish (so cancelling takes
+     * at most about one tile or band; the CPU tile is tile_size pixels
+     * square, an OpenCL band about 2^21 pixels), and segcast_render returns
+     * SEGCAST_ERROR_CANCELLED with rgba defined: the finished tiles (bands)
+     * as rendered, every other pixel the background.  The stats are then
+     * not written.  The callback may not call segcast_render on the same
+     * context.  segcast_composite does not call it. */
+    segcast_progress_fn progress;
+    void *progress_user;
 } segcast_settings;
 
-/* Fills *settings with the defaults above.  Always start from these. */
+#define SEGCAST_PROGRESS_INTERVAL_MS 2
+
+/* Fills *settings with the defaults above, size included.  Always start
+ * from these. */
 SEGCAST_API void segcast_settings_default(segcast_settings *settings);
 
 /* --- Statistics ----------------------------------------------------------- */
 
 typedef struct segcast_stats {
+    size_t size;              /* set by the caller: sizeof(segcast_stats),
+                                 e.g. segcast_stats stats =
+                                 SEGCAST_STATS_INIT;  the library writes
+                                 no byte past it.  Since 0.2 */
     uint64_t rays;            /* rays cast (pixels) */
     uint64_t samples;         /* volume samples taken (trilinear), or sample
                                  values read by segcast_composite.  Counted
@@ -411,12 +476,23 @@ typedef struct segcast_stats {
     char device[128];         /* "cpu" or the OpenCL platform: device */
 } segcast_stats;
 
+/* The initialiser of a stats struct: its size, every counter 0.  (Designated
+ * in C, so that -Wmissing-field-initializers stays quiet.) */
+#ifdef __cplusplus
+#define SEGCAST_STATS_INIT { sizeof(segcast_stats) }
+#else
+#define SEGCAST_STATS_INIT { .size = sizeof(segcast_stats) }
+#endif
+
 /* --- Rendering ------------------------------------------------------------ */
 
 /* Renders width x height pixels into rgba (premultiplied RGBA float32,
  * rgba[4 * (y * width + x) + c], row 0 at the top), which must hold
- * rgba_floats >= 4 * width * height floats.  stats may be NULL.  Only the
- * render writes rgba: on failure its content is unspecified. */
+ * rgba_floats >= 4 * width * height floats.  stats may be NULL; else
+ * stats->size must be at least the 0.2 size (SEGCAST_ERROR_INVALID_ARGUMENT
+ * otherwise).  Only the render writes rgba: when argument checks fail it
+ * is untouched, after SEGCAST_ERROR_CANCELLED it is defined (see
+ * settings.progress), after other failures its content is unspecified. */
 SEGCAST_API segcast_status segcast_render(segcast_context *ctx,
     const segcast_volume *volume, const segcast_tf *tf,
     const segcast_camera *camera, const segcast_settings *settings,
@@ -487,17 +563,11 @@ SEGCAST_API segcast_isa segcast_isa_best(void);
  * time: the library has no link-time dependency on libOpenCL.  count 0 and
  * SEGCAST_ERROR_UNSUPPORTED (with the reason in ctx) when none.
  *
- * Environment variables of the OpenCL backend:
- *   SEGCAST_OPENCL_DEVICE  the device when settings.opencl_device is NULL
- *                          (index or case-insensitive name substring);
- *   SEGCAST_CL_DIR         a folder of .cl files that replace the embedded
- *                          kernels (development);
- *   SEGCAST_OPENCL_PACKET  1: the packet kernel (8 rays per work-item, the
- *                          default on CPU devices with fp64), 0: one pixel
- *                          per work-item (the default on GPUs);
- *   SEGCAST_OPENCL_FP32    non-empty: float accumulators even where cl_khr_fp64
- *                          exists (then images are close, not bit-equal).
- * With cl_khr_fp64 the kernels reproduce the scalar CPU path bit for bit. */
+ * The environment variable SEGCAST_OPENCL_DEVICE names the device when
+ * settings.opencl_device is NULL (index or case-insensitive name
+ * substring).  The kernel-selection variables are experimental (see the
+ * end of this header).  With cl_khr_fp64 the kernels reproduce the scalar
+ * CPU path bit for bit. */
 SEGCAST_API segcast_status segcast_opencl_device_count(segcast_context *ctx,
     size_t *count);
 /* "platform: device" of device i, NUL-terminated, truncated to size. */
@@ -509,3 +579,39 @@ SEGCAST_API segcast_status segcast_opencl_device_name(segcast_context *ctx,
 #endif
 
 #endif /* SEGCAST_H */
+
+/* ===========================================================================
+ * Experimental API: define SEGCAST_EXPERIMENTAL before including segcast.h.
+ *
+ * Outside the ABI promise (the model of zstd's ZSTD_STATIC_LINKING_ONLY):
+ * what is here may change or go in any minor version, is not in
+ * tests/abi/symbols.txt and is not compared by the ABI gate.  Its
+ * functions are exported by libsegcast.a only, never by libsegcast.so, so
+ * no binary can come to depend on them through the soname; link the static
+ * library to use them.  What belongs here: knobs of one backend's current
+ * implementation and entry points for the project's own tools (bench),
+ * whose shape follows the implementation rather than the paper.
+ *
+ * Environment variables of the OpenCL backend's kernel choice (read at
+ * each render):
+ *   SEGCAST_CL_DIR         a folder of .cl files that replace the embedded
+ *                          kernels (development);
+ *   SEGCAST_OPENCL_PACKET  1: the packet kernel (8 rays per work-item, the
+ *                          default on CPU devices with fp64), 0: one pixel
+ *                          per work-item (the default on GPUs);
+ *   SEGCAST_OPENCL_FP32    non-empty: float accumulators even where
+ *                          cl_khr_fp64 exists (then images are close, not
+ *                          bit-equal).
+ * ======================================================================== */
+#if defined(SEGCAST_EXPERIMENTAL) && !defined(SEGCAST_H_EXPERIMENTAL)
+#define SEGCAST_H_EXPERIMENTAL
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SEGCAST_EXPERIMENTAL */

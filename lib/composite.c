@@ -49,7 +49,7 @@ static void composite_ray(const sc_compose_params *p, const float *v, const floa
 }
 
 segcast_status segcast_composite(segcast_context *ctx,
-    const segcast_tf *tf, const segcast_settings *settings,
+    const segcast_tf *tf, const segcast_settings *given,
     const float *samples, const float *gradients, size_t rays,
     size_t samples_per_ray, float *rgba, size_t rgba_floats,
     segcast_stats *stats)
@@ -57,7 +57,11 @@ segcast_status segcast_composite(segcast_context *ctx,
     static const char fn[] = "segcast_composite";
     double t0 = sc_now_ms();
     if (!tf) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: tf: is NULL", fn);
-    segcast_status st = sc_settings_check(ctx, fn, settings);
+    segcast_settings full;
+    const segcast_settings *settings = &full;
+    segcast_status st = sc_settings_read(ctx, fn, given, &full);
+    if (st != SEGCAST_OK) return st;
+    st = sc_stats_check(ctx, fn, stats);
     if (st != SEGCAST_OK) return st;
     if (!samples) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: samples: is NULL", fn);
     if (settings->gradient_similarity >= 0.0 && !gradients)
@@ -97,14 +101,16 @@ segcast_status segcast_composite(segcast_context *ctx,
     sc_table_free(&table);
 
     if (stats) {
-        memset(stats, 0, sizeof *stats);
-        sc_counters_to_stats(&k, stats);
-        stats->render_ms = t2 - t1;
-        stats->setup_ms = t1 - t0;
-        stats->backend = SEGCAST_BACKEND_CPU;
-        stats->isa = SEGCAST_ISA_SCALAR;
-        stats->threads = 1;
-        strcpy(stats->device, "cpu");
+        segcast_stats result;
+        memset(&result, 0, sizeof result);
+        sc_counters_to_stats(&k, &result);
+        result.render_ms = t2 - t1;
+        result.setup_ms = t1 - t0;
+        result.backend = SEGCAST_BACKEND_CPU;
+        result.isa = SEGCAST_ISA_SCALAR;
+        result.threads = 1;
+        strcpy(result.device, "cpu");
+        sc_stats_write(stats, &result);
     }
     sc_clear(ctx);
     return SEGCAST_OK;

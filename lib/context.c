@@ -30,6 +30,7 @@ const char *segcast_status_name(segcast_status status)
     case SEGCAST_ERROR_BACKEND: return "SEGCAST_ERROR_BACKEND";
     case SEGCAST_ERROR_THREAD: return "SEGCAST_ERROR_THREAD";
     case SEGCAST_ERROR_NOT_FOUND: return "SEGCAST_ERROR_NOT_FOUND";
+    case SEGCAST_ERROR_CANCELLED: return "SEGCAST_ERROR_CANCELLED";
     }
     /* Not a status: callers may pass any integer through the enum. */
     return "SEGCAST_ERROR_UNKNOWN";

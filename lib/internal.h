@@ -159,6 +159,39 @@ void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
  * name goes into the message. */
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
                                  const segcast_settings *s);
+/* Reads the caller's settings, of any size a header had (settings->size),
+ * into a full struct *out, the defaults standing in for the fields the
+ * caller's header lacked, and validates them (sc_settings_check). */
+segcast_status sc_settings_read(segcast_context *ctx, const char *caller,
+                                const segcast_settings *given, segcast_settings *out);
+/* stats == NULL, or stats->size at least the first sized layout (0.2). */
+segcast_status sc_stats_check(segcast_context *ctx, const char *caller,
+                              const segcast_stats *stats);
+/* Copies *full into the caller's *dst up to dst->size bytes, which it keeps. */
+void sc_stats_write(segcast_stats *dst, const segcast_stats *full);
+
+/* --- Progress and cancellation (progress.c) ------------------------------- */
+
+/* The progress state of one render.  Every call of the callback happens in
+ * the thread that called segcast_render; `cancelled` is also read by the
+ * workers (atomically). */
+typedef struct sc_progress {
+    segcast_progress_fn fn;  /* NULL: no callback, never cancelled */
+    void *user;
+    double last_ms;          /* time of the last call */
+    int cancelled;           /* set once the callback returned non-zero */
+} sc_progress;
+
+/* Starts a render: the call with fraction 0. */
+void sc_progress_begin(sc_progress *p, const segcast_settings *s);
+/* After a tile (band): calls with done / total (kept below 1) when the
+ * interval has passed.  Returns nonzero once the render is cancelled. */
+int sc_progress_step(sc_progress *p, uint64_t done, uint64_t total);
+/* The image is complete: the call with fraction 1.  Returns nonzero when
+ * the render was (or is now) cancelled. */
+int sc_progress_end(sc_progress *p);
+/* Whether the render is cancelled; from any thread. */
+int sc_progress_cancelled(const sc_progress *p);
 
 /* --- Rendering (render.c, camera.c, sample.c) ----------------------------- */
 
@@ -192,7 +225,13 @@ typedef struct sc_render_job {
     uint32_t tile_size;
     uint32_t threads;            /* resolved (>= 1) */
     const void *accel;           /* sc_accel_prepare; NULL: no skipping */
+    sc_progress *progress;       /* the callback's state (never NULL) */
 } sc_render_job;
+
+/* Sets pixels [x0, x1) x [y0, y1) of job->rgba to the background: what a
+ * cancelled render leaves where it did not render. */
+void sc_job_fill_background(const sc_render_job *job, uint32_t x0, uint32_t y0,
+                            uint32_t x1, uint32_t y1);
 
 /* The span of pixel (x, y): camera ray, box clipping with t >= 0 and the
  * region's half-open faces.  Returns 1 when it has at least one sample. */

@@ -23,8 +23,10 @@
  * its id changes and the corrected table when its content changes; launch
  * the first kernel of a program once on an empty work-group (PoCL compiles
  * it then) -- all of that is setup_ms.  The frame is render_ms: launches of
- * at most SC_BAND_PIXELS pixels, the image read straight into the caller's
- * buffer, the per-ray counters summed on the host in pixel order.
+ * at most SC_BAND_PIXELS pixels (SC_PROGRESS_BAND_PIXELS with a progress
+ * callback, which is called, and may cancel, between them), the image read
+ * straight into the caller's buffer, the per-ray counters summed on the
+ * host in pixel order.
  *
  * Two kernels per method.  GPUs run one work-item per pixel (render.cl).
  * CPU devices run one work-item per packet of 8 rays written with vector
@@ -1027,6 +1029,10 @@ static void set_job_args(sc_args *a, const sc_render_job *job, const sc_accel_br
  * counters and 16 of colour per pixel) and the time of one launch, which
  * display GPUs limit with a watchdog. */
 #define SC_BAND_PIXELS ((size_t)1 << 21)
+/* With a progress callback: bands small enough that one takes well under
+ * 100 ms even on a CPU device at a fine step, and a launch costs little
+ * next to it (256 x 256 pixels).  Banding changes no pixel. */
+#define SC_PROGRESS_BAND_PIXELS ((size_t)1 << 16)
 
 /* The host copy of the counters, grown to the band. */
 static segcast_status host_counters(segcast_context *ctx, struct segcast_opencl *cl,
@@ -1077,7 +1083,8 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
     const size_t gx = st == SEGCAST_OK ? program->group[method][0] : 1;
     const size_t gy = st == SEGCAST_OK ? program->group[method][1] : 1;
     const uint32_t width = job->width, height = job->height;
-    uint32_t band_rows = (uint32_t)(SC_BAND_PIXELS / width);
+    uint32_t band_rows = (uint32_t)((job->progress->fn ? SC_PROGRESS_BAND_PIXELS
+                                                       : SC_BAND_PIXELS) / width);
     band_rows -= band_rows % (uint32_t)gy;
     if (band_rows < gy) band_rows = (uint32_t)gy;
     if (band_rows > height) band_rows = height;
@@ -1164,6 +1171,11 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
             total.composites += c[RAY_COMPOSITES];
             total.terminated_rays += c[RAY_TERMINATED];
             total.skipped_samples += c[RAY_SKIPPED];
+        }
+        /* Cancellation between bands: the one in flight has been read. */
+        if (sc_progress_step(job->progress, y0 + rows, height)) {
+            sc_job_fill_background(job, 0, y0 + rows, width, height);
+            break;
         }
     }
     if (st != SEGCAST_OK) return st;

@@ -165,29 +165,45 @@ typedef struct sc_tile_work {
     uint32_t tiles_x;
     size_t tile_count;
     size_t next;             /* atomic: the next tile to hand out */
+    size_t done;             /* atomic: tiles finished */
     int stop;                /* atomic: a thread failed to start */
     sc_counters *counters;   /* one per tile, summed in tile order */
 } sc_tile_work;
 
-static void run_tiles(sc_tile_work *w)
+static void tile_rect(const sc_tile_work *w, size_t t, uint32_t r[4])
 {
     const sc_render_job *job = w->job;
     const uint32_t ts = job->tile_size;
+    r[0] = (uint32_t)(t % w->tiles_x) * ts;
+    r[1] = (uint32_t)(t / w->tiles_x) * ts;
+    r[2] = job->width - r[0] > ts ? r[0] + ts : job->width;
+    r[3] = job->height - r[1] > ts ? r[1] + ts : job->height;
+}
+
+/* Takes tiles until none is left or the render stops.  A tile once taken
+ * is always finished, so after the join the tiles [0, next) are rendered
+ * and the others untouched.  Only the calling thread (caller != 0) reports
+ * progress. */
+static void run_tiles(sc_tile_work *w, int caller)
+{
+    const sc_render_job *job = w->job;
     for (;;) {
-        if (__atomic_load_n(&w->stop, __ATOMIC_RELAXED)) return;
+        if (__atomic_load_n(&w->stop, __ATOMIC_RELAXED) ||
+            sc_progress_cancelled(job->progress))
+            return;
         size_t t = __atomic_fetch_add(&w->next, 1, __ATOMIC_RELAXED);
         if (t >= w->tile_count) return;
-        uint32_t x0 = (uint32_t)(t % w->tiles_x) * ts;
-        uint32_t y0 = (uint32_t)(t / w->tiles_x) * ts;
-        uint32_t x1 = job->width - x0 > ts ? x0 + ts : job->width;
-        uint32_t y1 = job->height - y0 > ts ? y0 + ts : job->height;
-        w->fn(job, x0, y0, x1, y1, &w->counters[t]);
+        uint32_t r[4];
+        tile_rect(w, t, r);
+        w->fn(job, r[0], r[1], r[2], r[3], &w->counters[t]);
+        size_t done = __atomic_add_fetch(&w->done, 1, __ATOMIC_RELAXED);
+        if (caller) sc_progress_step(job->progress, done, w->tile_count);
     }
 }
 
 static void *tile_thread(void *arg)
 {
-    run_tiles(arg);
+    run_tiles(arg, 0);
     return NULL;
 }
 
@@ -224,8 +240,17 @@ static segcast_status render_tiles(segcast_context *ctx, const sc_render_job *jo
         }
         started++;
     }
-    if (create_error == 0) run_tiles(&w);
+    if (create_error == 0) run_tiles(&w, 1);
     for (uint32_t i = 0; i < started; i++) pthread_join(threads[i], NULL);
+    if (create_error == 0 && sc_progress_cancelled(job->progress)) {
+        /* The tiles never taken get the background (segcast.h). */
+        size_t rendered = w.next < w.tile_count ? w.next : w.tile_count;
+        for (size_t t = rendered; t < w.tile_count; t++) {
+            uint32_t r[4];
+            tile_rect(&w, t, r);
+            sc_job_fill_background(job, r[0], r[1], r[2], r[3]);
+        }
+    }
     if (create_error != 0) {
         sc_free(w.counters);
         return sc_fail(ctx, SEGCAST_ERROR_THREAD, "%s: thread %u of %u: pthread_create "
@@ -237,6 +262,15 @@ static segcast_status render_tiles(segcast_context *ctx, const sc_render_job *jo
     for (size_t t = 0; t < w.tile_count; t++) sc_counters_add(total, &w.counters[t]);
     sc_free(w.counters);
     return SEGCAST_OK;
+}
+
+void sc_job_fill_background(const sc_render_job *job, uint32_t x0, uint32_t y0,
+                            uint32_t x1, uint32_t y1)
+{
+    for (uint32_t y = y0; y < y1; y++)
+        for (uint32_t x = x0; x < x1; x++)
+            for (int c = 0; c < 4; c++)
+                job->rgba[4 * ((size_t)y * job->width + x) + c] = job->params.background[c];
 }
 
 /* --- segcast_render ----------------------------------------------------- */
@@ -304,7 +338,12 @@ segcast_status segcast_render(segcast_context *ctx,
         return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: rgba_floats %zu: must be "
                        ">= 4 * %u * %u = %llu", fn, rgba_floats, (unsigned)width,
                        (unsigned)height, (unsigned long long)need);
-    segcast_status st = sc_settings_check(ctx, fn, settings);
+    /* From here on, the caller's settings as this library's full struct. */
+    segcast_settings full;
+    segcast_status st = sc_settings_read(ctx, fn, settings, &full);
+    if (st != SEGCAST_OK) return st;
+    settings = &full;
+    st = sc_stats_check(ctx, fn, stats);
     if (st != SEGCAST_OK) return st;
 
     sc_render_job job;
@@ -374,7 +413,12 @@ segcast_status segcast_render(segcast_context *ctx,
     segcast_stats result;
     memset(&result, 0, sizeof result);
     result.setup_ms = setup_ms;
-    if (settings->backend == SEGCAST_BACKEND_OPENCL) {
+    sc_progress progress;
+    job.progress = &progress;
+    sc_progress_begin(&progress, settings);
+    if (sc_progress_cancelled(&progress)) {
+        sc_job_fill_background(&job, 0, 0, width, height);
+    } else if (settings->backend == SEGCAST_BACKEND_OPENCL) {
         result.backend = SEGCAST_BACKEND_OPENCL;
         result.isa = SEGCAST_ISA_SCALAR;
         double start = sc_now_ms();
@@ -396,7 +440,10 @@ segcast_status segcast_render(segcast_context *ctx,
     }
     sc_table_free(&job.table);
     if (st != SEGCAST_OK) return st;
-    if (stats) *stats = result;
+    if (sc_progress_end(&progress))
+        return sc_fail(ctx, SEGCAST_ERROR_CANCELLED, "%s: cancelled by settings->progress",
+                       fn);
+    if (stats) sc_stats_write(stats, &result);
     sc_clear(ctx);
     return SEGCAST_OK;
 }

@@ -1,16 +1,25 @@
 /*
- * settings.c -- render settings: defaults, validation, translation into
- * composer parameters, and the work counters.
+ * settings.c -- render settings: defaults, the sized reading of a caller's
+ * struct, validation, translation into composer parameters, and the work
+ * counters with their sized writing.
  */
 #include "internal.h"
 
 #include <math.h>
 #include <string.h>
 
+/* The sizes of the structs in the first header that had a size field
+ * (0.2): the end of their last 0.2 field, which stays where it is when
+ * later versions append fields.  (segcast.h, "How the two public structs
+ * grow".) */
+#define SC_SETTINGS_SIZE_0_2 (offsetof(segcast_settings, progress_user) + sizeof(void *))
+#define SC_STATS_SIZE_0_2 (offsetof(segcast_stats, device) + 128)
+
 void segcast_settings_default(segcast_settings *settings)
 {
     if (!settings) return;
     memset(settings, 0, sizeof *settings);
+    settings->size = sizeof *settings;
     settings->method = SEGCAST_SRC;
     settings->step = 0.5;
     /* S = 3 and M = 3: the paper's recommendation for quality (8-bit data). */
@@ -28,6 +37,58 @@ void segcast_settings_default(segcast_settings *settings)
     settings->empty_space_skipping = 1;
     settings->opencl_device = NULL;
     settings->use_region = 0;
+    settings->progress = NULL;
+    settings->progress_user = NULL;
+}
+
+/* Whether bytes [from, size) of p are all zero. */
+static int zero_tail(const void *p, size_t from, size_t size)
+{
+    const unsigned char *b = p;
+    for (size_t i = from; i < size; i++)
+        if (b[i]) return 0;
+    return 1;
+}
+
+segcast_status sc_settings_read(segcast_context *ctx, const char *caller,
+                                const segcast_settings *given, segcast_settings *out)
+{
+    if (!caller) caller = "segcast";
+    if (!given)
+        return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: settings: is NULL", caller);
+    segcast_settings_default(out);
+    size_t size = given->size;
+    /* A larger struct comes from a newer header: fine as long as it sets
+     * none of the fields this library does not know (the rule of Linux's
+     * copy_struct_from_user), so a program that uses no new setting runs. */
+    if (size < SC_SETTINGS_SIZE_0_2 || size > 4 * sizeof *out ||
+        (size > sizeof *out && !zero_tail(given, sizeof *out, size)))
+        return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: settings->size %zu: "
+                       "must be sizeof(segcast_settings) (%zu here), as "
+                       "segcast_settings_default sets it%s", caller, size, sizeof *out,
+                       size > sizeof *out ? "; a newer header's settings may only be "
+                       "used with their new fields at their defaults" : "");
+    /* Fields past the caller's size keep their defaults. */
+    memcpy(out, given, size < sizeof *out ? size : sizeof *out);
+    out->size = sizeof *out;
+    return sc_settings_check(ctx, caller, out);
+}
+
+segcast_status sc_stats_check(segcast_context *ctx, const char *caller,
+                              const segcast_stats *stats)
+{
+    if (stats && stats->size < SC_STATS_SIZE_0_2)
+        return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: stats->size %zu: must be "
+                       "sizeof(segcast_stats) (%zu here); initialise stats with "
+                       "SEGCAST_STATS_INIT", caller, stats->size, sizeof *stats);
+    return SEGCAST_OK;
+}
+
+void sc_stats_write(segcast_stats *dst, const segcast_stats *full)
+{
+    size_t size = dst->size;
+    memcpy(dst, full, size < sizeof *full ? size : sizeof *full);
+    dst->size = size;
 }
 
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,

@@ -145,7 +145,7 @@ static uint64_t on_off_exact(const segcast_volume *v, const segcast_tf *tf,
     const segcast_method methods[] = {SEGCAST_TRC, SEGCAST_SRC_FIXED};
     uint64_t skipped = 0;
     for (size_t m = 0; m < 2; m++) {
-        segcast_stats a, b;
+        segcast_stats a = SEGCAST_STATS_INIT, b = SEGCAST_STATS_INIT;
         if (render(v, tf, cam, methods[m], isa, 0, step, off, &a) != SEGCAST_OK ||
             render(v, tf, cam, methods[m], isa, 1, step, on, &b) != SEGCAST_OK)
             return 0;
@@ -219,7 +219,7 @@ static void test_adaptive_src_close(void)
     if (!v || !tf || !cam) return;
     for (size_t i = 0; i < ISA_COUNT; i++) {
         if (!segcast_isa_supported(isas[i])) continue;
-        segcast_stats a, b;
+        segcast_stats a = SEGCAST_STATS_INIT, b = SEGCAST_STATS_INIT;
         render(v, tf, cam, SEGCAST_SRC, isas[i], 0, 0.5, off, &a);
         render(v, tf, cam, SEGCAST_SRC, isas[i], 1, 0.5, on, &b);
         double psnr = 0.0, max_error = 1.0;
@@ -247,7 +247,7 @@ static void test_tf_change_rebuilds(void)
     for (size_t i = 0; i < ISA_COUNT; i++) {
         if (!segcast_isa_supported(isas[i])) continue;
         const segcast_isa isa = isas[i];
-        segcast_stats off, on;
+        segcast_stats off = SEGCAST_STATS_INIT, on = SEGCAST_STATS_INIT;
         for (int round = 0; round < 2; round++) {
             /* Everything visible: nothing to skip, the same image. */
             render(v, all, cam, SEGCAST_TRC, isa, 0, 0.5, ref, &off);

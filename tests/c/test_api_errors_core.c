@@ -28,11 +28,11 @@ static void test_version_and_status_names(void)
     const char *names[] = {"SEGCAST_OK", "SEGCAST_ERROR_NULL_ARGUMENT",
         "SEGCAST_ERROR_INVALID_ARGUMENT", "SEGCAST_ERROR_LIMIT", "SEGCAST_ERROR_OUT_OF_MEMORY",
         "SEGCAST_ERROR_UNSUPPORTED", "SEGCAST_ERROR_BACKEND", "SEGCAST_ERROR_THREAD",
-        "SEGCAST_ERROR_NOT_FOUND"};
-    for (int s = 0; s <= 8; s++)
+        "SEGCAST_ERROR_NOT_FOUND", "SEGCAST_ERROR_CANCELLED"};
+    for (int s = 0; s <= 9; s++)
         CHECK(strcmp(segcast_status_name((segcast_status)s), names[s]) == 0, "status %d: %s", s,
               segcast_status_name((segcast_status)s));
-    CHECK(strcmp(segcast_status_name((segcast_status)9), "SEGCAST_ERROR_UNKNOWN") == 0, "9");
+    CHECK(strcmp(segcast_status_name((segcast_status)10), "SEGCAST_ERROR_UNKNOWN") == 0, "10");
     CHECK(strcmp(segcast_status_name((segcast_status)-1), "SEGCAST_ERROR_UNKNOWN") == 0, "-1");
     CHECK(strcmp(segcast_status_name((segcast_status)1000000), "SEGCAST_ERROR_UNKNOWN") == 0, "big");
 }

@@ -348,7 +348,7 @@ static void test_render_errors(void)
                 SEGCAST_ERROR_INVALID_ARGUMENT, "SEGCAST_ISA");
     setenv("SEGCAST_ISA", "scalar", 1);
     CHECK(segcast_isa_best() == SEGCAST_ISA_SCALAR, "SEGCAST_ISA=scalar not honoured");
-    segcast_stats stats;
+    segcast_stats stats = SEGCAST_STATS_INIT;
     CHECK_STATUS(segcast_render(ctx, v, tf, cam, &s, 8, 8, img, n, &stats), SEGCAST_OK);
     CHECK(stats.isa == SEGCAST_ISA_SCALAR, "isa used %d", (int)stats.isa);
     unsetenv("SEGCAST_ISA");

@@ -72,7 +72,7 @@ static void test_src_m1_is_trc(void)
     float trc[4 * RAYS], src[4 * RAYS];
     for (size_t i = 0; i < RAYS * SPR; i++) v[i] = (float)(255.0 * uniform01());
     segcast_settings s = settings_for(SEGCAST_TRC, 0.5);
-    segcast_stats st_trc, st_src;
+    segcast_stats st_trc = SEGCAST_STATS_INIT, st_src = SEGCAST_STATS_INIT;
     CHECK_STATUS(run(tf, &s, v, NULL, RAYS, SPR, trc, &st_trc), SEGCAST_OK);
     s.method = SEGCAST_SRC;
     s.max_length = 1;
@@ -113,7 +113,7 @@ static void test_src_equal_runs_match_trc(void)
         }
     float trc[4 * RAYS], src[4 * RAYS];
     segcast_settings s = settings_for(SEGCAST_TRC, 0.25);
-    segcast_stats st_trc, st_src;
+    segcast_stats st_trc = SEGCAST_STATS_INIT, st_src = SEGCAST_STATS_INIT;
     CHECK_STATUS(run(tf, &s, v, NULL, RAYS, SPR, trc, &st_trc), SEGCAST_OK);
     s.method = SEGCAST_SRC;
     s.similarity = 3.0;
@@ -154,7 +154,7 @@ static void test_fixed_equals_trc_at_n_dt(void)
     float fixed[4 * RAYS], trc[4 * RAYS];
     segcast_settings s = settings_for(SEGCAST_SRC_FIXED, 1.0);
     s.fixed_length = n;
-    segcast_stats st_fixed, st_trc;
+    segcast_stats st_fixed = SEGCAST_STATS_INIT, st_trc = SEGCAST_STATS_INIT;
     CHECK_STATUS(run(tf, &s, v, NULL, RAYS, N, fixed, &st_fixed), SEGCAST_OK);
     s = settings_for(SEGCAST_TRC, (double)n);
     CHECK_STATUS(run(tf, &s, every, NULL, RAYS, segs, trc, &st_trc), SEGCAST_OK);
@@ -170,7 +170,7 @@ static void test_fixed_equals_trc_at_n_dt(void)
      * Only sample 6 is visible (a = 0.5): the result is 0.5, not 0.875. */
     const float w[7] = {0.0f, 3.0f, 3.0f, 0.0f, 3.0f, 3.0f, 1.0f};
     float out[4];
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     s = settings_for(SEGCAST_SRC_FIXED, 1.0);
     s.fixed_length = 3;
     CHECK_STATUS(run(tf, &s, w, NULL, 1, 7, out, &st), SEGCAST_OK);
@@ -228,7 +228,7 @@ static void test_faint_long_ray(void)
         segcast_settings s = settings_for((segcast_method)m, step);
         s.similarity = 0.0;
         float out[4];
-        segcast_stats st;
+        segcast_stats st = SEGCAST_STATS_INIT;
         CHECK_STATUS(run(tf, &s, v, NULL, 1, N, out, &st), SEGCAST_OK);
         CHECK_NEAR(out[3], want, 1e-5, "1e5 faint samples: opacity");
         CHECK_NEAR(out[1], 0.5 * want, 1e-5, "1e5 faint samples: colour");
@@ -249,7 +249,7 @@ static void test_opaque_sample_stops(void)
         segcast_settings s = settings_for((segcast_method)m, 1.0);
         s.similarity = 0.0; /* SRC: every sample its own segment here */
         float out_v[4], out_w[4], out_cut[4];
-        segcast_stats st, st_cut;
+        segcast_stats st = SEGCAST_STATS_INIT, st_cut = SEGCAST_STATS_INIT;
         CHECK_STATUS(run(tf, &s, v, NULL, 1, 10, out_v, &st), SEGCAST_OK);
         CHECK_STATUS(run(tf, &s, w, NULL, 1, 10, out_w, NULL), SEGCAST_OK);
         CHECK_STATUS(run(tf, &s, v, NULL, 1, 4, out_cut, &st_cut), SEGCAST_OK);
@@ -276,7 +276,7 @@ static void test_early_stop_threshold(void)
     float v[20];
     for (int i = 0; i < 20; i++) v[i] = 5.0f;
     float out[4];
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     segcast_settings s = settings_for(SEGCAST_TRC, 1.0);
     s.early_stop = 0.5;
     CHECK_STATUS(run(tf, &s, v, NULL, 1, 20, out, &st), SEGCAST_OK);
@@ -327,7 +327,7 @@ static void test_representatives(void)
         s.similarity = 5.0;
         s.representative = (segcast_representative)rep;
         float out[4];
-        segcast_stats st;
+        segcast_stats st = SEGCAST_STATS_INIT;
         CHECK_STATUS(run(tf, &s, v, NULL, 1, 3, out, &st), SEGCAST_OK);
         double x = rep_value[rep] / 100.0, sa = 1.0 - pow(1.0 - x, 3);
         CHECK_NEAR(out[3], sa, 1e-6, "representative: opacity");
@@ -341,7 +341,7 @@ static void test_representatives(void)
     segcast_settings s = settings_for(SEGCAST_SRC, 1.0);
     s.similarity = 5.0;
     float out[4];
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     CHECK_STATUS(run(tf, &s, w, NULL, 1, 3, out, &st), SEGCAST_OK);
     double sa1 = 1.0 - pow(0.89, 2), sa2 = 0.16;
     CHECK_NEAR(out[3], sa1 + (1.0 - sa1) * sa2, 1e-6, "two segments: opacity");
@@ -360,7 +360,7 @@ static void test_gradient_criterion(void)
     s.max_length = 10;
     s.gradient_similarity = 2.0;
     float out[4], out_nog[4];
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     CHECK_STATUS(run(tf, &s, v, g, 1, 4, out, &st), SEGCAST_OK);
     CHECK(st.composites == 2, "G = 2 splits {0, 1} | {5, 5.5}: %llu composites",
           (unsigned long long)st.composites);
@@ -436,7 +436,7 @@ static void test_stats_exact(void)
     const float v[18] = {10, 10, 10, 10, 10, 10,
                          10, 20, 30, 40, 50, 60,
                          10, 11, 20, 21, 22, 90};
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     float out[12];
     segcast_settings s = settings_for(SEGCAST_TRC, 1.0);
     memset(&st, 0xff, sizeof st);

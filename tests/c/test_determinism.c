@@ -236,7 +236,7 @@ static void check_invariance(segcast_backend backend, segcast_isa isa)
     float base[4 * ODD_W * ODD_H], image[4 * ODD_W * ODD_H];
     const char *isa_name = backend == SEGCAST_BACKEND_OPENCL ? "opencl" : segcast_isa_name(isa);
     for (size_t n = 0; n < SCENE_COUNT; n++) {
-        segcast_stats base_stats, stats;
+        segcast_stats base_stats = SEGCAST_STATS_INIT, stats = SEGCAST_STATS_INIT;
         segcast_status st = render(&scenes[n], backend, isa, 1, 0, ODD_W, ODD_H, base,
                                    &base_stats);
         CHECK(st == SEGCAST_OK, "%s %s: %s: %s", scenes[n].name, isa_name,
@@ -271,7 +271,7 @@ static void test_cpu_bits_independent_of_threads_tiles_runs(void)
 static void test_auto_isa_is_the_best_isa(void)
 {
     float a[4 * ODD_W * ODD_H], b[4 * ODD_W * ODD_H];
-    segcast_stats stats;
+    segcast_stats stats = SEGCAST_STATS_INIT;
     const scene *sc = &scenes[1];
     CHECK_STATUS(render(sc, SEGCAST_BACKEND_CPU, SEGCAST_ISA_AUTO, 2, 0, ODD_W, ODD_H, a,
                         &stats), SEGCAST_OK);

@@ -86,7 +86,7 @@ static void check_background_only(const segcast_volume *v, const segcast_camera 
         segcast_settings_default(&s);
         s.method = methods[m];
         memcpy(s.background, bg, sizeof bg);
-        segcast_stats st;
+        segcast_stats st = SEGCAST_STATS_INIT;
         float *img = render(v, cam, &s, 9, 7, &st);
         if (!img) continue;
         CHECK(st.samples == 0, "%s, method %d: %llu samples", what, m,
@@ -185,7 +185,7 @@ static void test_anisotropic_spacing_same_object(void)
         segcast_settings s;
         counting_settings(&s);
         s.method = methods[m];
-        segcast_stats a, b;
+        segcast_stats a = SEGCAST_STATS_INIT, b = SEGCAST_STATS_INIT;
         float *ia = render(fine, cam, &s, 48, 40, &a);
         float *ib = render(coarse, cam, &s, 48, 40, &b);
         if (ia && ib) {
@@ -228,8 +228,7 @@ static uint64_t samples_of(const segcast_volume *v, const double eye[3], const d
     if (!cam) return 0;
     segcast_settings s;
     counting_settings(&s);
-    segcast_stats st;
-    memset(&st, 0, sizeof st);
+    segcast_stats st = SEGCAST_STATS_INIT;
     float *img = render(v, cam, &s, w, h, &st);
     free(img);
     segcast_camera_destroy(cam);
@@ -316,8 +315,7 @@ static uint64_t region_ray(const segcast_volume *v, const double eye[3],
         memcpy(s.region_lo, lo, sizeof s.region_lo);
         memcpy(s.region_hi, hi, sizeof s.region_hi);
     }
-    segcast_stats st;
-    memset(&st, 0, sizeof st);
+    segcast_stats st = SEGCAST_STATS_INIT;
     free(render(v, cam, &s, 1, 1, &st));
     segcast_camera_destroy(cam);
     return st.samples;
@@ -375,7 +373,7 @@ static void test_camera_inside_sees_only_in_front(void)
                 CHECK_STATUS(segcast_camera_create_perspective(ctx, eye, center, up, 60, &cam),
                              SEGCAST_OK);
             if (!cam) continue;
-            segcast_stats st;
+            segcast_stats st = SEGCAST_STATS_INIT;
             float *img = render(v, cam, &s, 8, 8, &st);
             if (img) {
                 double max_alpha = 0;
@@ -429,7 +427,7 @@ static void test_nan_voxels_give_no_nan_pixel(void)
         if (variant == 3) s.representative = SEGCAST_REP_MEAN;
         if (variant == 4) s.gradient_similarity = 2.0;
         if (variant >= 1 && variant <= 4) s.similarity = 400; /* long segments */
-        segcast_stats st;
+        segcast_stats st = SEGCAST_STATS_INIT;
         float *img = render(v, cam, &s, 20, 20, &st);
         if (!img) continue;
         int nans = 0;
@@ -468,7 +466,7 @@ static void check_homogeneous(double sx, double unit, segcast_method method)
     const double eye[3] = {-10 - dt / 2, 2, 2}, center[3] = {0, 2, 2}, up[3] = {0, 0, 1};
     segcast_camera *cam = ortho(eye, center, up, 1.0);
     if (v && tf && cam) {
-        segcast_stats st;
+        segcast_stats st = SEGCAST_STATS_INIT;
         float *img = render_tf(v, tf, cam, &s, 1, 1, &st);
         if (img) {
             double want = 1.0 - pow(1.0 - a, 10.0 / unit);
@@ -520,7 +518,7 @@ static void test_standard_camera_right_is_minus_x(void)
     CHECK(eye[1] > N - 1, "the eye (y = %g) is not outside on the +y side", eye[1]);
     segcast_settings s;
     segcast_settings_default(&s);
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     float *img = render(v, cam, &s, N, N, &st);
     if (img) {
         double sum = 0, sx = 0, sy = 0;

@@ -120,7 +120,7 @@ static void test_volume_of_max_dim_along_one_axis(void)
                  SEGCAST_OK);
     segcast_settings s;
     segcast_settings_default(&s);
-    segcast_stats stats;
+    segcast_stats stats = SEGCAST_STATS_INIT;
     for (int m = 0; m < 3; m++) {
         s.method = (segcast_method)m;
         s.early_stop = 1.0;
@@ -226,7 +226,7 @@ static void test_volume_of_max_voxels(void)
         segcast_settings s;
         segcast_settings_default(&s);
         s.empty_space_skipping = 0;
-        segcast_stats stats;
+        segcast_stats stats = SEGCAST_STATS_INIT;
         CHECK_STATUS(render_checked(volume, cam, &s, 16, 16, &stats, "2^34 voxels"),
                      SEGCAST_OK);
         segcast_camera_destroy(cam);
@@ -326,7 +326,7 @@ static void test_image_sizes(void)
         s.method = SEGCAST_TRC;
         s.background[0] = 0.125f;
         s.background[3] = 0.25f;
-        segcast_stats stats;
+        segcast_stats stats = SEGCAST_STATS_INIT;
         double t0 = (double)clock() / CLOCKS_PER_SEC;
         st = segcast_render(ctx, volume, tf, cam, &s, w, h, big, floats, &stats);
         double cpu_s = (double)clock() / CLOCKS_PER_SEC - t0;

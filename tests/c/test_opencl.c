@@ -132,9 +132,7 @@ static double compare_backends(segcast_context *c, const scene *sc,
     size_t floats = (size_t)4 * sc->width * sc->height;
     float *a = malloc(floats * sizeof *a), *b = malloc(floats * sizeof *b);
     double psnr = 0.0, max_error = 1.0;
-    segcast_stats sa, sb;
-    memset(&sa, 0, sizeof sa);
-    memset(&sb, 0, sizeof sb);
+    segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
     if (!a || !b) {
         CHECK(0, "%s: out of memory", what);
         goto done;
@@ -639,7 +637,7 @@ static void test_device_selection(void)
     }
     char name[128];
     OK(segcast_opencl_device_name(ctx, 0, name, sizeof name));
-    segcast_stats stats;
+    segcast_stats stats = SEGCAST_STATS_INIT;
     OK(render_on(&sc, "0", &stats));
     CHECK(strcmp(stats.device, name) == 0, "device \"0\" gave \"%s\", device 0 is \"%s\"",
           stats.device, name);
@@ -702,7 +700,7 @@ static void test_kernel_dir(void)
     CHECK(f != NULL, "cannot write %s", other);
     if (f) fclose(f);
     setenv("SEGCAST_CL_DIR", dir, 1);
-    segcast_stats stats;
+    segcast_stats stats = SEGCAST_STATS_INIT;
     CHECK_STATUS(render_on(&sc, NULL, &stats), SEGCAST_ERROR_BACKEND);
     const char *m = segcast_last_error(ctx);
     CHECK(strstr(m, "CL_BUILD_PROGRAM_FAILURE") && strstr(m, "undeclared_name"),

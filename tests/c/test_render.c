@@ -101,7 +101,7 @@ static void compare_src_trc(const char *scene, const segcast_volume *v,
     segcast_settings_default(&s);
     s.step = 0.5;
     s.method = SEGCAST_TRC;
-    segcast_stats trc_stats, src_stats;
+    segcast_stats trc_stats = SEGCAST_STATS_INIT, src_stats = SEGCAST_STATS_INIT;
     float *trc = render(v, cam, &s, size, size, &trc_stats);
     s.method = SEGCAST_SRC;
     s.similarity = 3.0;
@@ -186,7 +186,7 @@ static void test_threads_and_tiles_bit_identical(void)
         if (s.method == SEGCAST_SRC) s.gradient_similarity = 2.0;
         s.threads = 1;
         s.tile_size = 32;
-        segcast_stats ref_stats;
+        segcast_stats ref_stats = SEGCAST_STATS_INIT;
         float *ref = render(v, cam, &s, w, h, &ref_stats);
         if (!ref) continue;
         CHECK(ref_stats.rays == (uint64_t)w * h, "rays %llu",
@@ -197,7 +197,7 @@ static void test_threads_and_tiles_bit_identical(void)
             for (int z = 0; z < 3; z++) {
                 s.threads = threads[t];
                 s.tile_size = tiles[z];
-                segcast_stats st;
+                segcast_stats st = SEGCAST_STATS_INIT;
                 float *img = render(v, cam, &s, w, h, &st);
                 if (!img) continue;
                 CHECK(memcmp(img, ref, sizeof(float) * 4 * w * h) == 0,
@@ -238,7 +238,7 @@ static void check_halves(const segcast_volume *v, const segcast_camera *cam, int
     segcast_settings s;
     segcast_settings_default(&s);
     s.method = SEGCAST_TRC;
-    segcast_stats whole_stats, lo_stats, hi_stats;
+    segcast_stats whole_stats = SEGCAST_STATS_INIT, lo_stats = SEGCAST_STATS_INIT, hi_stats = SEGCAST_STATS_INIT;
     float *whole = render(v, cam, &s, w, h, &whole_stats);
     s.use_region = 1;
     for (int a = 0; a < 3; a++) {
@@ -333,7 +333,7 @@ static void test_empty_space_skipping_exact(void)
         segcast_settings_default(&s);
         s.method = methods[m];
         s.empty_space_skipping = 0;
-        segcast_stats off, on;
+        segcast_stats off = SEGCAST_STATS_INIT, on = SEGCAST_STATS_INIT;
         float *plain = render(v, cam, &s, 96, 96, &off);
         s.empty_space_skipping = 1;
         float *skipping = render(v, cam, &s, 96, 96, &on);

@@ -217,7 +217,7 @@ static void compare_one(const config *c, const scene *sc, segcast_isa isa,
 {
     static float ref[4 * W * H], img[4 * W * H];
     segcast_settings s;
-    segcast_stats sa, sb;
+    segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
     settings_for(c, sc, SEGCAST_ISA_SCALAR, &s);
     segcast_status st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, ref,
                                        4 * W * H, &sa);
@@ -354,7 +354,7 @@ static segcast_status render_isa(segcast_isa isa, segcast_stats *stats)
 /* $SEGCAST_ISA overrides AUTO, and only AUTO. */
 static void test_environment_override(void)
 {
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     for (int i = SEGCAST_ISA_SCALAR; i <= SEGCAST_ISA_AVX512; i++) {
         segcast_isa isa = (segcast_isa)i;
         if (!segcast_isa_supported(isa)) continue;
@@ -386,7 +386,7 @@ static void test_environment_override(void)
 /* settings.isa chooses the renderer and stats.isa reports it. */
 static void test_settings_isa(void)
 {
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     for (int i = SEGCAST_ISA_SCALAR; i <= SEGCAST_ISA_AVX512; i++) {
         segcast_isa isa = (segcast_isa)i;
         if (!segcast_isa_supported(isa)) continue;
@@ -400,7 +400,7 @@ static void test_settings_isa(void)
 /* An ISA the CPU or OS cannot run is refused, never run. */
 static void test_unsupported_isa(void)
 {
-    segcast_stats st;
+    segcast_stats st = SEGCAST_STATS_INIT;
     for (size_t i = 0; i < sizeof simd_isas / sizeof simd_isas[0]; i++) {
         if (segcast_isa_supported(simd_isas[i])) continue;
         CHECK_STATUS(render_isa(simd_isas[i], &st), SEGCAST_ERROR_UNSUPPORTED);

@@ -412,7 +412,7 @@ static void fuzz_misuse(input *in)
     segcast_settings s;
     make_settings(in, &s, volume);
     float rgba[4 * 4];
-    segcast_stats stats;
+    segcast_stats stats = SEGCAST_STATS_INIT;
     check_status(segcast_render(c, mask & 128 ? NULL : volume, tf, camera,
                                 mask & 256 ? NULL : &s, 2, 2, mask & 512 ? NULL : rgba,
                                 16, mask & 1024 ? NULL : &stats), "render");

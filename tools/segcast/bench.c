@@ -472,7 +472,7 @@ static int reference_get(segcast_context *ctx, const scene *sc, uint32_t threads
     set.step = SCENE_STEP_REFERENCE;
     set.threads = threads;
     set_scene_background(&set);
-    segcast_stats stats;
+    segcast_stats stats = SEGCAST_STATS_INIT;
     double t0 = scene_clock_ms();
     segcast_status st = segcast_render(ctx, sc->volume, sc->tf, sc->camera, &set,
                                        sc->width, sc->height, ref->rgba, floats, &stats);
@@ -881,6 +881,7 @@ static int bench_one(segcast_context *ctx, const scene *sc, const bench_config *
     segcast_settings set;
     config_settings(c, &set);
     memset(r, 0, sizeof *r);
+    r->stats.size = sizeof r->stats;
     r->sc = sc;
     r->config = *c;
     segcast_status st = c->method == BENCH_SAMPLE

@@ -517,7 +517,7 @@ int cmd_render(int argc, char **argv)
             cli_error_msg(err);
             goto done;
         }
-        segcast_stats stats;
+        segcast_stats stats = SEGCAST_STATS_INIT;
         segcast_status st = segcast_render(ctx, vol, tf, cam, &o.settings, o.width,
                                            o.height, rgba, floats, &stats);
         segcast_camera_destroy(cam);
