@@ -54,6 +54,7 @@ help:
 	@echo "make report     docs/report.md: speed against error, plots"
 	@echo "make fuzz       each fuzz target for a minute"
 	@echo "make check-sanitize  the C and CLI tests under ASan+UBSan"
+	@echo "make check-abi  abidiff and struct layouts against tests/abi baselines"
 	@echo "make install    PREFIX=$(PREFIX) DESTDIR=$(DESTDIR)"
 
 lib: $(B)/libsegcast.so.$(SOMAJOR) $(B)/libsegcast.so $(B)/libsegcast.a $(B)/segcast.pc
@@ -141,6 +142,7 @@ check: $(B)/.deps-ok
 	$(MAKE) all tests
 	$(MAKE) $(VENV)/.ok
 	sh tests/run.sh
+	$(MAKE) check-abi
 	$(MAKE) check-sanitize
 	$(MAKE) check-fuzz
 
@@ -150,7 +152,8 @@ demo: $(B)/.deps-ok
 
 # --- further targets (their recipes live beside their code) -------------------
 
--include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk
+-include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk \
+  tests/abi/abi.mk
 
 # --- install -------------------------------------------------------------------
 

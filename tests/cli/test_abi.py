@@ -1,10 +1,13 @@
 """The exported ABI of build/libsegcast.so.0 is exactly the committed list.
 
-tests/abi/symbols.txt holds one segcast_* function name per line, sorted:
-every SEGCAST_API function of include/segcast.h.  A change to the public
+tests/abi/symbols.txt holds one exported function per line, sorted, as
+`nm -D` names it: name@@VERSION for the version a program links against
+now, name@VERSION for an older version kept for old programs
+(lib/segcast.map, lib/compat_0_1.c).  The names with @@ are exactly the
+SEGCAST_API functions of include/segcast.h.  A change to the public
 functions must change the header, this list and the library together; a
 symbol that leaks out of the library (a helper without `static`, an
-sc_* internal) fails here.
+sc_* internal, an experimental function) fails here.
 """
 import os
 import re
@@ -32,7 +35,7 @@ def committed_list():
 
 
 def exported_symbols():
-    """(name, type) of every defined dynamic symbol, version suffix dropped."""
+    """(name@[@]version, type) of every defined dynamic symbol."""
     if shutil.which("nm") is None:
         pytest.fail("nm (binutils) is not installed")
     assert LIBRARY.exists(), f"{LIBRARY} is not built (make lib)"
@@ -44,28 +47,31 @@ def exported_symbols():
         if len(fields) < 3:
             continue
         kind, name = fields[-2], fields[-1]
-        symbols.append((name.split("@")[0], kind))
+        symbols.append((name, kind))
     return symbols
 
 
 def version_nodes():
-    """The version node names of the linker script (SEGCAST_0), which nm
+    """The version node names of the linker script (SEGCAST_0, SEGCAST_0.2), which nm
     lists as absolute symbols."""
-    return set(re.findall(r"^\s*(\w+)\s*\{", MAP.read_text(), re.M))
+    return set(re.findall(r"^\s*([\w.]+)\s*\{", MAP.read_text(), re.M))
 
 
 def test_list_is_sorted_unique_segcast_names():
     names = committed_list()
     assert names, "tests/abi/symbols.txt is empty"
     assert names == sorted(set(names)), "symbols.txt must be sorted, one name each"
-    bad = [n for n in names if not re.fullmatch(r"segcast_[a-z0-9_]+", n)]
-    assert not bad, f"not segcast_* names: {bad}"
+    bad = [n for n in names if not re.fullmatch(r"segcast_[a-z0-9_]+@@?SEGCAST_[0-9.]+", n)]
+    assert not bad, f"not segcast_*@[@]SEGCAST_* names: {bad}"
+    current = {n.split("@")[0] for n in names if "@@" in n}
+    orphans = [n for n in names if "@@" not in n and n.split("@")[0] not in current]
+    assert not orphans, f"old versions without a current one: {orphans}"
 
 
 def test_list_matches_the_header():
     text = HEADER.read_text()
     declared = set(re.findall(r"SEGCAST_API[^;(]*?\b(segcast_\w+)\s*\(", text))
-    listed = set(committed_list())
+    listed = {n.split("@")[0] for n in committed_list() if "@@" in n}
     assert declared - listed == set(), f"declared, not listed: {sorted(declared - listed)}"
     assert listed - declared == set(), f"listed, not declared: {sorted(listed - declared)}"
 
@@ -83,5 +89,5 @@ def test_nothing_else_is_exported():
     nodes = version_nodes()
     leaked = [(n, k) for n, k in exported_symbols()
               if not (n.startswith("segcast_") and k in FUNCTION_TYPES)
-              and not (k == "A" and n in nodes)]
+              and not (k == "A" and n.split("@")[0] in nodes)]
     assert not leaked, f"exported symbols that are not segcast_* functions: {leaked}"
