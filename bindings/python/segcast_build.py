@@ -1,10 +1,11 @@
 """cffi build script of the segcast bindings (API mode, out of line).
 
 The cdef is generated from include/segcast.h itself by ``cdef_from_header``:
-comments and preprocessor lines are dropped, the ``extern "C"`` block of
-``#ifdef __cplusplus`` is skipped, the ``SEGCAST_API`` marker is removed, and
-each object-like ``#define`` becomes a declaration whose value the C compiler
-supplies (``#define NAME ...`` for integer constants, ``static const double``
+comments and preprocessor lines are dropped, the ``#ifdef __cplusplus``
+blocks and the ``SEGCAST_EXPERIMENTAL`` section (outside the ABI promise,
+not declared by the header the module is compiled against) are skipped, the
+``SEGCAST_API`` marker is removed, and each object-like ``#define`` with a
+constant value becomes a declaration whose value the C compiler supplies (``#define NAME ...`` for integer constants, ``static const double``
 or ``static const char *const`` for the others).  Since the module is then
 compiled against the same header, any difference between the two (a field,
 an enum value, a signature) is a build or import error, never silent memory
@@ -46,8 +47,10 @@ def cdef_from_header(text):
             directive = stripped[1:].strip()
             if directive.startswith("if"):
                 depth += 1
-                # C++ only: the extern "C" braces.
-                if skip_depth is None and "__cplusplus" in directive:
+                # C++ only (the extern "C" braces), and the experimental
+                # section, which the module's compilation does not enable.
+                if skip_depth is None and ("__cplusplus" in directive
+                                           or "SEGCAST_EXPERIMENTAL" in directive):
                     skip_depth = depth
             elif directive.startswith("endif"):
                 if skip_depth == depth:
@@ -56,9 +59,9 @@ def cdef_from_header(text):
             elif skip_depth is None and directive.startswith("define"):
                 m = _DEFINE.match("#" + directive)
                 name, function_like, body = m.group(1), m.group(2), m.group(3).strip()
-                # Include guard, the visibility marker, and function-like
-                # macros are not constants.
-                if function_like or not body or name == "SEGCAST_API":
+                # Include guard, the visibility marker, function-like
+                # macros and initialisers ({ ... }) are not constants.
+                if function_like or not body or body.startswith("{") or name == "SEGCAST_API":
                     continue
                 if body.startswith('"'):
                     constants.append("static const char *const %s;" % name)
@@ -80,6 +83,7 @@ void segcast_py_segment_weight(const double *alpha, const double *n, double *out
 void segcast_py_segment_weightf(const float *alpha, const float *n, float *out, size_t count);
 void segcast_py_segment_opacity(const double *alpha, const double *n, double *out, size_t count);
 void segcast_py_segment_opacityf(const float *alpha, const float *n, float *out, size_t count);
+extern "Python" int segcast_py_progress(void *user, double fraction);
 """
 
 HELPERS_SOURCE = """

@@ -39,10 +39,19 @@ def test_every_function_of_the_header_is_bound():
         assert callable(getattr(lib, name)), name
 
 
+def stable_part(text):
+    """The header without its SEGCAST_EXPERIMENTAL section, which the
+    bindings do not declare (outside the ABI promise)."""
+    start = text.index("#if defined(SEGCAST_EXPERIMENTAL)")
+    end = text.index("#endif /* SEGCAST_EXPERIMENTAL */")
+    return text[:start] + text[end:]
+
+
 def test_every_constant_of_the_header_is_bound():
-    text = header_text()
+    text = stable_part(header_text())
     for name, body in re.findall(r"^#define (SEGCAST_[A-Z_]+)[ \t]+(.+)$", text, flags=re.M):
-        if name in ("SEGCAST_API",):
+        # The visibility marker, and initialisers ({ ... }) are not values.
+        if name in ("SEGCAST_API",) or body.startswith("{"):
             continue
         value = getattr(lib, name)
         if body.startswith('"'):
@@ -51,6 +60,7 @@ def test_every_constant_of_the_header_is_bound():
     assert lib.SEGCAST_MIN_STEP == 1.0 / 1024.0 and lib.SEGCAST_MAX_THREADS == 256
     # Enums and structs come from the header too (checked by the compiler).
     assert lib.SEGCAST_ERROR_NOT_FOUND == 8 and lib.SEGCAST_SRC_FIXED == 2
+    assert lib.SEGCAST_ERROR_CANCELLED == 9
     assert ffi.sizeof("segcast_settings") > 100 and ffi.sizeof("segcast_stats") > 128
 
 
@@ -69,6 +79,15 @@ def test_cdef_is_generated_from_the_header():
     generated = builder["cdef_from_header"](extra)
     assert "\nint segcast_test_probe(double x);" in generated
     cffi.FFI().cdef(generated)
+    # The experimental section stays out (the module is not compiled with
+    # SEGCAST_EXPERIMENTAL), and so does the stats initialiser.
+    marker = "#define SEGCAST_H_EXPERIMENTAL\n"
+    assert marker in header_text()
+    extra = header_text().replace(marker, marker + "int segcast_experimental_probe(void);\n")
+    generated = builder["cdef_from_header"](extra)
+    assert "segcast_experimental_probe" not in generated
+    assert "SEGCAST_STATS_INIT" not in generated and "SEGCAST_H_EXPERIMENTAL" not in generated
+    assert "typedef int (*segcast_progress_fn)(void *user, double fraction);" in generated
 
 
 def test_built_from_this_trees_library_and_header():

@@ -60,7 +60,7 @@ except ImportError:  # pragma: no cover - built by other means
 __all__ = [
     "__version__", "Error", "NullArgumentError", "InvalidArgumentError",
     "LimitError", "OutOfMemoryError", "UnsupportedError", "BackendError",
-    "ThreadError", "NotFoundError", "segment_weight", "segment_opacity",
+    "ThreadError", "NotFoundError", "CancelledError", "segment_weight", "segment_opacity",
     "TransferFunction", "Volume", "Camera", "composite", "render", "phantom",
     "phantom_names", "image_compare", "isa_supported", "isa_best",
     "opencl_devices",
@@ -116,6 +116,13 @@ class NotFoundError(Error, ValueError):
     """SEGCAST_ERROR_NOT_FOUND: an unknown preset, phantom or device name."""
 
 
+class CancelledError(Error):
+    """SEGCAST_ERROR_CANCELLED: render's progress callable returned True.
+    `image` holds the cancelled image: the finished tiles as rendered, every
+    other pixel the background."""
+    image = None
+
+
 _ERRORS = {
     lib.SEGCAST_ERROR_NULL_ARGUMENT: NullArgumentError,
     lib.SEGCAST_ERROR_INVALID_ARGUMENT: InvalidArgumentError,
@@ -125,6 +132,7 @@ _ERRORS = {
     lib.SEGCAST_ERROR_BACKEND: BackendError,
     lib.SEGCAST_ERROR_THREAD: ThreadError,
     lib.SEGCAST_ERROR_NOT_FOUND: NotFoundError,
+    lib.SEGCAST_ERROR_CANCELLED: CancelledError,
 }
 
 
@@ -529,6 +537,12 @@ def _settings(method, S, M, n, step, representative, early_stop, G, background):
     return s
 
 
+def _new_stats():
+    st = ffi.new("segcast_stats *")
+    st.size = ffi.sizeof("segcast_stats")
+    return st
+
+
 def _stats(st):
     return {
         "rays": st.rays, "samples": st.samples, "gradient_samples": st.gradient_samples,
@@ -583,7 +597,7 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
     settings = _settings(method, S, M, n, step, representative, early_stop, G, background)
     rays, per_ray = samples.shape
     rgba = np.empty((rays, 4), np.float32)
-    stats = ffi.new("segcast_stats *")
+    stats = _new_stats()
     ctx = _context()
     _check(lib.segcast_composite(ctx, tf._handle, settings, _pointer("float *", samples),
                                  grad_ptr, rays, per_ray, _pointer("float *", rgba),
@@ -591,9 +605,52 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
     return rgba, _stats(stats)
 
 
+# --- Progress and cancellation ------------------------------------------------
+#
+# Every render installs settings.progress, even without a progress= callable:
+# the library calls it only from the thread that called segcast_render, so
+# when that is the main thread, the interpreter runs its pending signal
+# handlers there (a Ctrl-C raises KeyboardInterrupt inside the callback),
+# and the callback turns any exception into a cancel that render re-raises
+# once the library has returned.  The render's state lives in a thread-local,
+# since cffi's onerror hook (an exception raised before the callback's own
+# try) is not told the callback's arguments.
+
+def _progress_error(exc_type, exc_value, traceback):
+    state = getattr(_local, "progress", None)
+    if state is not None and state.error is None:
+        state.error = exc_value
+    return 1
+
+
+@ffi.def_extern(onerror=_progress_error)
+def segcast_py_progress(user, fraction):
+    state = _local.progress
+    try:
+        if state.callable is not None and state.callable(fraction):
+            return 1
+        return 0
+    except BaseException as e:  # KeyboardInterrupt included: cancel, re-raise later
+        if state.error is None:
+            state.error = e
+        return 1
+
+
+class _Progress:
+    """One render's progress callable and the exception that cancelled it."""
+
+    def __init__(self, progress):
+        if progress is not None and not callable(progress):
+            raise TypeError("render: progress must be callable(fraction) or None, got %s"
+                            % type(progress).__name__)
+        self.callable = progress
+        self.error = None
+
+
 def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, step=0.5,
            representative="last", early_stop=1.0, backend="cpu", threads=None, G=None,
-           background=None, isa=None, device=None, skip=True, tile_size=None, region=None):
+           background=None, isa=None, device=None, skip=True, tile_size=None, region=None,
+           progress=None):
     """Renders `volume` through `camera` with transfer function `tf`
     (segcast_render) into width x height pixels.
 
@@ -605,9 +662,19 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
     region ((x0, y0, z0), (x1, y1, z1)) renders only a sub-box of voxel
     indices (see segcast_settings.region).
 
+    progress: None, or callable(fraction) called from the rendering thread
+    at most every few milliseconds with the fraction of the image done
+    (0 first, 1 last; segcast_settings.progress); returning True cancels
+    the render, which raises CancelledError (its .image the defined
+    partial image: finished tiles as rendered, the rest the background).
+    An exception raised by progress, or a KeyboardInterrupt (Ctrl-C) while
+    render runs in the main thread, cancels the render the same way and
+    then propagates from render.
+
     Returns (image, stats): image an (height, width, 4) float32 array of
     premultiplied RGBA, row 0 at the top; stats a dict of the C statistics.
-    The GIL is released while it renders."""
+    The GIL is released while it renders (and taken for each progress
+    call)."""
     if not isinstance(volume, Volume):
         raise TypeError("render: volume must be a segcast.Volume, got %s" % type(volume).__name__)
     if not isinstance(tf, TransferFunction):
@@ -633,11 +700,30 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
         s.use_region = 1
         s.region_lo = [int(v) for v in lo]
         s.region_hi = [int(v) for v in hi]
+    state = _Progress(progress)
+    s.progress = lib.segcast_py_progress
     image = np.empty((height, width, 4), np.float32)
-    stats = ffi.new("segcast_stats *")
+    stats = _new_stats()
     ctx = _context()
-    _check(lib.segcast_render(ctx, volume._handle, tf._handle, camera._handle, s, width, height,
-                              _pointer("float *", image), image.size, stats), ctx)
+    if getattr(_local, "progress", None) is not None:
+        # The thread's context is rendering: the library forbids reentry.
+        raise RuntimeError("render: called from inside a progress callable of this thread")
+    _local.progress = state
+    try:
+        status = lib.segcast_render(ctx, volume._handle, tf._handle, camera._handle, s, width,
+                                    height, _pointer("float *", image), image.size, stats)
+    finally:
+        _local.progress = None
+    if state.error is not None:
+        if hasattr(state.error, "add_note"):  # Python 3.11
+            state.error.add_note("segcast.render: cancelled by this exception, raised "
+                                 "during its progress callback")
+        raise state.error
+    try:
+        _check(status, ctx)
+    except CancelledError as e:
+        e.image = image
+        raise
     return image, _stats(stats)
 
 
