@@ -605,13 +605,7 @@ SEGCAST_API segcast_status segcast_opencl_device_name(segcast_context *ctx,
  * ======================================================================== */
 #if defined(SEGCAST_EXPERIMENTAL) && !defined(SEGCAST_H_EXPERIMENTAL)
 #define SEGCAST_H_EXPERIMENTAL
-
-#ifdef __cplusplus
-extern "C" {
-#endif
-
-#ifdef __cplusplus
-}
-#endif
-
+/* No functions yet.  The first candidate is an entry point for `make
+ * bench`'s sampling microbenchmark (it uses lib/internal.h today), declared
+ * here without SEGCAST_API so that only libsegcast.a exports it. */
 #endif /* SEGCAST_EXPERIMENTAL */

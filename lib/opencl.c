@@ -23,10 +23,10 @@
  * its id changes and the corrected table when its content changes; launch
  * the first kernel of a program once on an empty work-group (PoCL compiles
  * it then) -- all of that is setup_ms.  The frame is render_ms: launches of
- * at most SC_BAND_PIXELS pixels (SC_PROGRESS_BAND_PIXELS with a progress
- * callback, which is called, and may cancel, between them), the image read
- * straight into the caller's buffer, the per-ray counters summed on the
- * host in pixel order.
+ * at most SC_BAND_PIXELS pixels (with a progress callback, which is called
+ * and may cancel between them, bands sized to take about
+ * SC_PROGRESS_BAND_MS each), the image read straight into the caller's
+ * buffer, the per-ray counters summed on the host in pixel order.
  *
  * Two kernels per method.  GPUs run one work-item per pixel (render.cl).
  * CPU devices run one work-item per packet of 8 rays written with vector
@@ -1029,10 +1029,13 @@ static void set_job_args(sc_args *a, const sc_render_job *job, const sc_accel_br
  * counters and 16 of colour per pixel) and the time of one launch, which
  * display GPUs limit with a watchdog. */
 #define SC_BAND_PIXELS ((size_t)1 << 21)
-/* With a progress callback: bands small enough that one takes well under
- * 100 ms even on a CPU device at a fine step, and a launch costs little
- * next to it (256 x 256 pixels).  Banding changes no pixel. */
-#define SC_PROGRESS_BAND_PIXELS ((size_t)1 << 16)
+/* With a progress callback, the rows of the next band are chosen from the
+ * time the last band took, so that one band (the granularity of a cancel)
+ * takes about this long whatever the device and step, while a launch still
+ * costs little next to it; the first band is SC_PROGRESS_FIRST_PIXELS.
+ * Banding changes no pixel. */
+#define SC_PROGRESS_BAND_MS 20.0
+#define SC_PROGRESS_FIRST_PIXELS ((size_t)1 << 12)
 
 /* The host copy of the counters, grown to the band. */
 static segcast_status host_counters(segcast_context *ctx, struct segcast_opencl *cl,
@@ -1049,6 +1052,17 @@ static segcast_status host_counters(segcast_context *ctx, struct segcast_opencl 
     }
     *out = cl->host_counters;
     return SEGCAST_OK;
+}
+
+/* A band height near `rows`: a multiple of the work-group's rows, at least
+ * one group, at most max_rows. */
+static uint32_t band_rows_for(double rows, size_t gy, uint32_t max_rows)
+{
+    if (!(rows < (double)max_rows)) return max_rows;
+    uint32_t r = (uint32_t)rows;
+    r -= r % (uint32_t)gy;
+    if (r < gy) r = (uint32_t)gy;
+    return r < max_rows ? r : max_rows;
 }
 
 segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
@@ -1083,12 +1097,14 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
     const size_t gx = st == SEGCAST_OK ? program->group[method][0] : 1;
     const size_t gy = st == SEGCAST_OK ? program->group[method][1] : 1;
     const uint32_t width = job->width, height = job->height;
-    uint32_t band_rows = (uint32_t)((job->progress->fn ? SC_PROGRESS_BAND_PIXELS
-                                                       : SC_BAND_PIXELS) / width);
-    band_rows -= band_rows % (uint32_t)gy;
-    if (band_rows < gy) band_rows = (uint32_t)gy;
-    if (band_rows > height) band_rows = height;
-    size_t band_pixels = (size_t)band_rows * width;
+    uint32_t max_rows = (uint32_t)(SC_BAND_PIXELS / width);
+    max_rows -= max_rows % (uint32_t)gy;
+    if (max_rows < gy) max_rows = (uint32_t)gy;
+    if (max_rows > height) max_rows = height;
+    size_t band_pixels = (size_t)max_rows * width;
+    uint32_t band_rows = max_rows;
+    if (job->progress->fn)
+        band_rows = band_rows_for((double)SC_PROGRESS_FIRST_PIXELS / width, gy, max_rows);
     if (st == SEGCAST_OK) st = frame_buffers(ctx, cl, band_pixels);
     cl_ulong *counts = NULL;
     if (st == SEGCAST_OK) st = host_counters(ctx, cl, band_pixels, &counts);
@@ -1128,8 +1144,9 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
     sc_counters total;
     memset(&total, 0, sizeof total);
     total.rays = (uint64_t)width * height;
-    for (uint32_t y0 = 0; y0 < height && st == SEGCAST_OK; y0 += band_rows) {
-        uint32_t rows = height - y0 < band_rows ? height - y0 : band_rows;
+    for (uint32_t y0 = 0, rows = 0; y0 < height && st == SEGCAST_OK; y0 += rows) {
+        rows = height - y0 < band_rows ? height - y0 : band_rows;
+        double band_start = sc_now_ms();
         size_t pixels = (size_t)rows * width;
         const size_t items_x = (width + lanes - 1) / lanes;
         const size_t global[2] = {(items_x + gx - 1) / gx * gx, (rows + gy - 1) / gy * gy};
@@ -1176,6 +1193,12 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
         if (sc_progress_step(job->progress, y0 + rows, height)) {
             sc_job_fill_background(job, 0, y0 + rows, width, height);
             break;
+        }
+        if (job->progress->fn) {
+            double ms = sc_now_ms() - band_start;
+            double scale = ms > 0.0 ? SC_PROGRESS_BAND_MS / ms : 2.0;
+            if (scale > 2.0) scale = 2.0; /* grow gently: the next band may be denser */
+            band_rows = band_rows_for((double)rows * scale, gy, max_rows);
         }
     }
     if (st != SEGCAST_OK) return st;
