@@ -426,17 +426,19 @@ typedef struct segcast_settings {
     /* Progress and cancellation (NULL = none, the default).  segcast_render
      * calls progress(progress_user, fraction) from the thread that called
      * segcast_render, never from a worker and never two at a time: once
-     * with 0 before the first pixel, then after finished tiles (CPU) or
-     * bands of rows (OpenCL), at least SEGCAST_PROGRESS_INTERVAL_MS apart,
-     * and once with 1 when the image is complete.  fraction is the share
-     * of tiles (CPU) or rows (OpenCL) done.  A non-zero return cancels: no
-     * new tile or band starts, those under way finish (so cancelling takes
-     * at most about one tile or band; the CPU tile is tile_size pixels
-     * square, an OpenCL band about 2^21 pixels), and segcast_render returns
-     * SEGCAST_ERROR_CANCELLED with rgba defined: the finished tiles (bands)
-     * as rendered, every other pixel the background.  The stats are then
-     * not written.  The callback may not call segcast_render on the same
-     * context.  segcast_composite does not call it. */
+     * with 0 before the first pixel, then after the caller's finished
+     * tiles (CPU) or after bands of rows (OpenCL) once
+     * SEGCAST_PROGRESS_INTERVAL_MS have passed since the last call, and
+     * once with 1 when the image is complete.  fraction is the share of
+     * tiles (CPU) or rows (OpenCL) done.  A non-zero return cancels: no
+     * new tile or band starts, those under way finish (so a cancel takes
+     * effect within about one tile or band: the CPU tile is tile_size
+     * pixels square; with a callback, OpenCL bands are sized to take about
+     * 20 ms each), and segcast_render returns SEGCAST_ERROR_CANCELLED with
+     * rgba defined: the finished tiles (bands) as rendered, every other
+     * pixel the background.  The stats are then not written.  The callback
+     * may not call segcast_render on the same context.  segcast_composite
+     * does not call it. */
     segcast_progress_fn progress;
     void *progress_user;
 } segcast_settings;
