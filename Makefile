@@ -50,6 +50,8 @@ help:
 	@echo "make            build build/libsegcast.so.0, .a, segcast.pc, build/segcast"
 	@echo "make demo       render the default scene to demo.png, print times and error"
 	@echo "make check      build and run every test (C, CLI, Python)"
+	@echo "make check-nvptx  the OpenCL kernels compiled for NVIDIA GPUs (nvptx64)"
+	@echo "make gpu-bench  the GPU benchmark (docs/gpu.md)"
 	@echo "make bench      the standard scenes: speed next to error (tools/bench)"
 	@echo "make report     docs/report.md: speed against error, plots"
 	@echo "make fuzz       each fuzz target for a minute"
@@ -139,6 +141,7 @@ venv: $(VENV)/.ok
 # target for a short fixed time on the committed corpus (tests/sanitize.mk).
 check: $(B)/.deps-ok
 	$(MAKE) all tests
+	$(MAKE) check-nvptx
 	$(MAKE) $(VENV)/.ok
 	sh tests/run.sh
 	$(MAKE) check-sanitize
@@ -151,6 +154,7 @@ demo: $(B)/.deps-ok
 # --- further targets (their recipes live beside their code) -------------------
 
 -include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk
+-include tests/gpu/gpu.mk
 
 # --- install -------------------------------------------------------------------
 

@@ -286,5 +286,13 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
                                 segcast_stats *stats);
 /* Frees the context's OpenCL state (called by segcast_context_destroy). */
 void sc_opencl_context_free(struct segcast_opencl *cl);
+/* What the backend compiles, for the nvptx check (tests/gpu): option set
+ * `index` (0, 1, ... as clBuildProgram gets it) into out, returning 1, or
+ * 0 past the last; the kernel sources' file names in program order (NULL
+ * past the last); the kernel names (NULL past the last), *per_pixel 1 for
+ * the one-work-item-per-pixel kernels that GPUs run. */
+int sc_opencl_program_options(unsigned index, char *out, size_t size);
+const char *sc_opencl_source_name(unsigned index);
+const char *sc_opencl_kernel_name(unsigned index, int *per_pixel);
 
 #endif /* SEGCAST_INTERNAL_H */

@@ -655,6 +655,43 @@ static const char *voxel_cl_type(segcast_dtype type, int pair)
     return "uchar";
 }
 
+/* The clBuildProgram options of the program for a voxel type on a device
+ * with (fp64 = 1) or without doubles.  The only place they are made:
+ * sc_opencl_program_options hands the same strings to the nvptx check. */
+#define SC_OPTIONS_SIZE 256
+static void program_options(segcast_dtype type, int fp64, char *out, size_t size)
+{
+    /* Without doubles, unsuffixed literals must be float too. */
+    snprintf(out, size, "-cl-std=CL1.2 -DSC_VOXEL=%s -DSC_VOXEL_PAIR=%s -DSC_FP64=%d%s",
+             voxel_cl_type(type, 0), voxel_cl_type(type, 1), fp64,
+             fp64 ? "" : " -cl-single-precision-constant");
+}
+
+/* Every program get_program can build: each voxel type, with doubles and
+ * without.  A new build option belongs in program_options and, when it
+ * takes more than one value at run time, in this enumeration. */
+int sc_opencl_program_options(unsigned index, char *out, size_t size)
+{
+    const unsigned types = SEGCAST_FLOAT32 - SEGCAST_UINT8 + 1;
+    if (index >= 2 * types) return 0;
+    program_options((segcast_dtype)(SEGCAST_UINT8 + index % types), index < types, out, size);
+    return 1;
+}
+
+const char *sc_opencl_source_name(unsigned index)
+{
+    for (unsigned i = 0; sc_cl_names[i]; i++)
+        if (i == index) return sc_cl_names[i];
+    return NULL;
+}
+
+const char *sc_opencl_kernel_name(unsigned index, int *per_pixel)
+{
+    if (index >= SC_KERNELS) return NULL;
+    if (per_pixel) *per_pixel = index < 3;
+    return kernel_names[index];
+}
+
 /* The build log, cut to what the context message can hold. */
 static void append_build_log(struct segcast_opencl *cl, cl_program program,
                              char *log, size_t size)
@@ -702,11 +739,8 @@ static segcast_status get_program(segcast_context *ctx, struct segcast_opencl *c
         }
     }
 
-    char options[256];
-    /* Without doubles, unsuffixed literals must be float too. */
-    snprintf(options, sizeof options, "-cl-std=CL1.2 -DSC_VOXEL=%s -DSC_VOXEL_PAIR=%s "
-             "-DSC_FP64=%d%s", voxel_cl_type(type, 0), voxel_cl_type(type, 1), cl->fp64,
-             cl->fp64 ? "" : " -cl-single-precision-constant");
+    char options[SC_OPTIONS_SIZE];
+    program_options(type, cl->fp64, options, sizeof options);
     uint64_t key = 14695981039346656037ull;
     for (size_t i = 0; i < count && st == SEGCAST_OK; i++)
         key = hash_bytes(key, sources[i], strlen(sources[i]) + 1);

@@ -34,7 +34,7 @@ done
 
 pydirs=""
 # PYDIRS narrows the pytest part (make check-sanitize: tests/cli only).
-for d in ${PYDIRS-tests/python tests/cli}; do
+for d in ${PYDIRS-tests/python tests/cli tests/gpu}; do
     ls "$d"/test_*.py >/dev/null 2>&1 && pydirs="$pydirs $d"
 done
 if [ -n "$pydirs" ]; then

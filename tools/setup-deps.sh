@@ -3,9 +3,11 @@
 # they are missing.  As root with apt-get it installs them; otherwise it
 # prints the exact command to run and fails.
 set -u
+# libclc-14: the OpenCL builtins as nvptx bitcode, so that make check-nvptx
+# makes complete PTX (ptxas can count registers) at half the compile time.
 PKGS="gcc make pkg-config libpng-dev zlib1g-dev ocl-icd-libopencl1 ocl-icd-opencl-dev
 opencl-headers pocl-opencl-icd clinfo mricron-data groff-base mandoc clang
-libclang-rt-14-dev valgrind"
+libclang-rt-14-dev libclc-14 valgrind"
 # A Python that can make a venv (Debian's python3 needs python3-venv).
 if ! command -v python3 >/dev/null 2>&1; then
     PKGS="$PKGS python3 python3-venv"
