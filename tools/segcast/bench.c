@@ -676,7 +676,10 @@ static void bench_usage(FILE *f)
 "  --cache-dir DIR     reference cache (default " DEFAULT_CACHE_DIR " when\n"
 "                      ./build exists, else none)\n"
 "  --no-cache          always recompute the reference, store nothing\n"
-"  --no-reference      skip the reference and the error columns\n");
+"  --no-reference      skip the reference and the error columns\n"
+"  --against-cpu       errors against the CPU render (first ISA) of the same\n"
+"                      scene and method instead of the reference: how far\n"
+"                      OpenCL devices and other ISAs are from it\n");
 }
 
 typedef struct bench_options {
@@ -693,6 +696,7 @@ typedef struct bench_options {
     uint32_t width, height;
     const char *json_path, *images_dir, *cache_dir;
     int use_reference;
+    int against_cpu; /* errors against the CPU image of the same method */
     char scene_buf[1024], list_buf[1024];
 } bench_options;
 
@@ -803,6 +807,8 @@ static int bench_parse(int argc, char **argv, bench_options *o)
             o->cache_dir = NULL;
         } else if (strcmp(arg, "--no-reference") == 0) {
             o->use_reference = 0;
+        } else if (strcmp(arg, "--against-cpu") == 0) {
+            o->against_cpu = 1;
         } else if ((v = option_value(argc, argv, &i, "--scene", &missing))) {
             int n = split_list(v, o->scene_buf, sizeof o->scene_buf, o->scene_names,
                                BENCH_MAX_SCENES);
@@ -855,6 +861,17 @@ static int bench_parse(int argc, char **argv, bench_options *o)
     }
     if (o->all && o->scene_count)
         return usage_error(cmd, "%s: give --scene or --all, not both", "--all");
+    if (o->against_cpu) {
+        /* The CPU rows run first, so that each later row has its image. */
+        int cpu = -1;
+        for (int b = 0; b < o->backend_count; b++)
+            if (o->backends[b] == SEGCAST_BACKEND_CPU) cpu = b;
+        if (cpu < 0)
+            return usage_error(cmd, "%s: needs cpu among --backend", "--against-cpu");
+        o->backends[cpu] = o->backends[0];
+        o->backends[0] = SEGCAST_BACKEND_CPU;
+        o->use_reference = 0;
+    }
     for (int s = 0; s < o->scene_count; s++)
         if (!scene_find(o->scene_names[s]))
             return usage_error(cmd, "--scene %s: unknown scene (segcast bench --list)",
@@ -906,8 +923,30 @@ static int bench_one(segcast_context *ctx, const scene *sc, const bench_config *
     return 0;
 }
 
+/* --against-cpu: the first CPU row of a method keeps its image; later rows
+ * of the method (OpenCL, other ISAs) get their errors against it. */
+static int against_cpu(const scene *sc, const bench_config *c, const float *rgba,
+                       float **cpu_image, bench_result *r)
+{
+    size_t floats = (size_t)4 * sc->width * sc->height;
+    if (*cpu_image) {
+        segcast_image_compare(rgba, *cpu_image, sc->width, sc->height, &r->rmse, &r->psnr,
+                              &r->max_error);
+        r->have_error = 1;
+        return 0;
+    }
+    if (c->backend != SEGCAST_BACKEND_CPU) return 0;
+    *cpu_image = malloc(floats * sizeof(float));
+    if (!*cpu_image) {
+        cli_error("bench", "%s: out of memory for the CPU image", sc->def->name);
+        return -1;
+    }
+    memcpy(*cpu_image, rgba, floats * sizeof(float));
+    return 0;
+}
+
 static int write_json(const char *path, const bench_result *results, const reference *refs,
-                      const int *result_ref, int count)
+                      const int *result_ref, int count, int against_cpu)
 {
     char tmp[4200];
     snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
@@ -919,7 +958,8 @@ static int write_json(const char *path, const bench_result *results, const refer
     fprintf(f, "{\"tool\": \"segcast bench\", \"segcast_version\": ");
     json_string(f, segcast_version());
     fprintf(f, ", \"timing\": \"median and min-max of repeat renders after one warm-up; "
-               "render only (stats.render_ms)\",\n  \"results\": [\n");
+               "render only (stats.render_ms)\",\n  \"errors_against\": \"%s\",\n"
+               "  \"results\": [\n", against_cpu ? "cpu" : "reference");
     for (int i = 0; i < count; i++) {
         json_result(f, &results[i], result_ref[i] >= 0 ? &refs[result_ref[i]] : NULL);
         fputs(i + 1 < count ? ",\n" : "\n", f);
@@ -964,6 +1004,8 @@ int cmd_bench(int argc, char **argv)
     reference *refs = calloc((size_t)ndefs, sizeof *refs);
     segcast_context *ctx = NULL;
     float *rgba = NULL;
+    /* --against-cpu: the CPU image of each method, of the current scene. */
+    float *cpu_images[BENCH_MAX_CHOICES] = {NULL};
     int count = 0, failed = 0, table_started = 0;
     if (!results || !result_ref || !scenes || !refs ||
         segcast_context_create(&ctx) != SEGCAST_OK) {
@@ -980,6 +1022,10 @@ int cmd_bench(int argc, char **argv)
             break;
         }
         free(rgba);
+        for (int m = 0; m < BENCH_MAX_CHOICES; m++) {
+            free(cpu_images[m]);
+            cpu_images[m] = NULL;
+        }
         rgba = malloc((size_t)4 * sc->width * sc->height * sizeof(float));
         if (!rgba) {
             cli_error("bench", "%s: out of memory for the image", defs[s]->name);
@@ -1016,6 +1062,11 @@ int cmd_bench(int argc, char **argv)
                                         o.use_reference ? &refs[s] : NULL, r);
                     if (got < 0) failed = 1;
                     if (got != 0) continue;
+                    if (o.against_cpu && c.method != BENCH_SAMPLE &&
+                        against_cpu(sc, &c, rgba, &cpu_images[m], r) != 0) {
+                        failed = 1;
+                        continue;
+                    }
                     result_ref[count] = o.use_reference ? s : -1;
                     count++;
                     if (!table_started) {
@@ -1042,7 +1093,8 @@ int cmd_bench(int argc, char **argv)
         refs[s].rgba = NULL;
     }
     if (!failed && count == 0) fprintf(stderr, "segcast: bench: nothing could be run here\n");
-    if (!failed && o.json_path && write_json(o.json_path, results, refs, result_ref, count) != 0)
+    if (!failed && o.json_path && write_json(o.json_path, results, refs, result_ref, count,
+                                          o.against_cpu) != 0)
         failed = 1;
 
     for (int s = 0; scenes && refs && s < ndefs; s++) {
@@ -1050,6 +1102,7 @@ int cmd_bench(int argc, char **argv)
         free(refs[s].rgba);
     }
     free(rgba);
+    for (int m = 0; m < BENCH_MAX_CHOICES; m++) free(cpu_images[m]);
     free(results);
     free(result_ref);
     free(scenes);
