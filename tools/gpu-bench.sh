@@ -86,6 +86,7 @@ mkdir -p "$out" || { say "--out $out: cannot create it" >&2; exit 1; }
 out=$(cd "$out" && pwd) || exit 1
 [ -n "$debs" ] && debs=$(cd "$debs" && pwd)
 cd "$(dirname "$0")/.." || exit 1
+case $B in /*) BDIR=$B ;; *) BDIR=$(pwd)/$B ;; esac
 LOG=$out/gpu-bench.log
 : >"$LOG" || exit 1
 log() { "$@" >>"$LOG" 2>&1; }
@@ -116,7 +117,7 @@ apt)
             fail "apt-get install failed (no network? make gpu-bench-debs here, then --debs)"
     fi ;;
 debs)
-    ROOT=$(pwd)/$B/gpu-bench-root
+    ROOT=$BDIR/gpu-bench-root
     rm -rf "$ROOT" && mkdir -p "$ROOT" || fail "cannot create $ROOT"
     n=0
     for f in "$debs"/*.deb; do
@@ -186,8 +187,8 @@ if [ -n "$nvcl" ]; then
         icd=/etc/OpenCL/vendors/nvidia.icd
         say "registered $nvcl in $icd"
     else # not root: a vendors directory of our own (ocl-icd and Khronos loaders read it)
-        mkdir -p "$B/gpu-bench-icd" && echo "$nvcl" >"$B/gpu-bench-icd/nvidia.icd"
-        OCL_ICD_VENDORS=$(pwd)/$B/gpu-bench-icd
+        mkdir -p "$BDIR/gpu-bench-icd" && echo "$nvcl" >"$BDIR/gpu-bench-icd/nvidia.icd"
+        OCL_ICD_VENDORS=$BDIR/gpu-bench-icd
         export OCL_ICD_VENDORS
         icd=$OCL_ICD_VENDORS/nvidia.icd
         say "registered $nvcl in $icd (OCL_ICD_VENDORS)"
@@ -238,7 +239,7 @@ methods=$("$SEGCAST" render --help | sed -n 's/^ *--method M  *\([a-z|-]*\).*/\1
 # driver's program build and the uploads, which the bench's warm-up hides.
 cold_ms=""
 if [ -r "$TEMPLATES/ch2.nii.gz" ]; then
-    cold=$(timeout 120 "$SEGCAST" render "$TEMPLATES/ch2.nii.gz" --backend opencl --method trc \
+    cold=$(timeout 150 "$SEGCAST" render "$TEMPLATES/ch2.nii.gz" --backend opencl --method trc \
            --look -y --up +z --view-height 192 --size "${size:-512x512}" --stats \
            -o "$out/ch2-anterior-trc-gpu.png" 2>&1 >/dev/null)
     printf 'first GPU render: %s\n' "$cold" >>"$LOG"
