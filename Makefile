@@ -89,7 +89,17 @@ $(B)/libsegcast.so: $(B)/libsegcast.so.$(SOMAJOR)
 $(B)/libsegcast.a: $(LIB_OBJ)
 	rm -f $@
 	$(AR) rcs $@ $(LIB_OBJ)
-$(B)/segcast.pc: tools/segcast.pc.in include/segcast.h
+# segcast.pc names the install paths, so it is remade whenever PREFIX,
+# LIBDIR or INCDIR differ from those it was made with (`make` then `make
+# install PREFIX=X` must not install a .pc that points at /usr/local): the
+# stamp below is rewritten only when they change.
+PC_VARS := $(PREFIX)|$(LIBDIR)|$(INCDIR)|$(VERSION)
+$(B)/segcast.pc.vars: FORCE
+	@mkdir -p $(@D)
+	@[ "$$(cat $@ 2>/dev/null)" = '$(PC_VARS)' ] || printf '%s\n' '$(PC_VARS)' > $@
+FORCE:
+.PHONY: FORCE
+$(B)/segcast.pc: tools/segcast.pc.in $(B)/segcast.pc.vars
 	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' \
 	    -e 's|@INCDIR@|$(INCDIR)|g' -e 's|@VERSION@|$(VERSION)|g' $< > $@
 
@@ -165,6 +175,7 @@ install: all
 	install -m 755 $(B)/segcast $(DESTDIR)$(BINDIR)/
 	for f in man/*.1; do [ -e "$$f" ] && install -m 644 $$f $(DESTDIR)$(MANDIR)/man1/; done; true
 	for f in man/*.3; do [ -e "$$f" ] && install -m 644 $$f $(DESTDIR)$(MANDIR)/man3/; done; true
+	sh tools/man-links.sh man $(DESTDIR)$(MANDIR)/man3
 
 clean:
 	rm -rf $(B)

@@ -145,6 +145,9 @@ extern "C" {
 #define SEGCAST_VERSION_NUMBER \
     (SEGCAST_VERSION_MAJOR * 10000 + SEGCAST_VERSION_MINOR * 100 + SEGCAST_VERSION_PATCH)
 #define SEGCAST_VERSION_STRING "0.1.0"
+/* The release date of this version (ISO 8601); the man pages carry it too
+ * (tests/cli/test_install.py keeps them equal). */
+#define SEGCAST_VERSION_DATE "2026-12-14"
 
 /* The version of the library at run time: "MAJOR.MINOR.PATCH". */
 SEGCAST_API const char *segcast_version(void);

@@ -1,5 +1,5 @@
 /*
- * image_compare.c -- the error metrics of the standard scenes (SCENES.md):
+ * image_compare.c -- the error metrics of the standard scenes (docs/scenes.md):
  * RMSE, PSNR and maximum absolute error over the RGB channels of two
  * premultiplied RGBA images composited over black.
  */

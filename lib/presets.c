@@ -12,7 +12,7 @@
 #define COUNT(a) (sizeof(a) / sizeof((a)[0]))
 
 /* "mri-soft": the transfer function of the standard scenes, exactly as in
- * shared/bench/SCENES.md.  Air, noise and CSF below 50 are transparent;
+ * docs/scenes.md.  Air, noise and CSF below 50 are transparent;
  * grey and white matter (about 100..200 in the Colin27 T1) rise from 0.10
  * to 0.40 per mm so that the cortex shows with some depth; fat and bright
  * tissue above 200 stay at 0.40.  Colour goes from a reddish brown at 50 to

@@ -59,7 +59,7 @@ static segcast_volume *make_volume(segcast_context *ctx)
     return volume;
 }
 
-/* The standard scenes' mri-soft, given as control points (SCENES.md). */
+/* The standard scenes' mri-soft, given as control points (docs/scenes.md). */
 static segcast_tf *make_tf(segcast_context *ctx)
 {
     static const double opacity[] = {0, 0, 50, 0, 100, 0.10, 200, 0.40, 255, 0.40};

@@ -89,7 +89,7 @@ static uint8_t *load_ch2(size_t dims[3], char *why, size_t why_size)
     return ch2_load(dims, spacing, why, why_size);
 }
 
-/* ch2-anterior (SCENES.md) at a small image size. */
+/* ch2-anterior (docs/scenes.md) at a small image size. */
 static int make_ch2_scene(scene *s, uint32_t image, char *why, size_t why_size)
 {
     memset(s, 0, sizeof *s);

@@ -1,5 +1,5 @@
 /* test_tf.c -- transfer functions: tables, control points, presets (mri-soft
- * against SCENES.md), the opacity-corrected classification table and its
+ * against docs/scenes.md), the opacity-corrected classification table and its
  * interpolation, reference counting. */
 #include "check.h"
 #include "compose.h"
@@ -35,7 +35,7 @@ static void test_table_copied_and_queried(void)
     segcast_tf_release(tf);
 }
 
-/* SCENES.md: opacity 0 at v <= 50, 0.10 at 100, 0.40 at 200 and above;
+/* docs/scenes.md: opacity 0 at v <= 50, 0.10 at 100, 0.40 at 200 and above;
  * colour (0.8, 0.4, 0.3) at 50 -> (1.0, 1.0, 0.9) at 255, constant outside. */
 static void expect_mri_soft(double v, double out[4])
 {
@@ -58,7 +58,7 @@ static void test_mri_soft_matches_scenes(void)
     segcast_tf_info(tf, NULL, &k, &lo, &hi, &unit);
     CHECK(k == 256 && lo == 0.0 && hi == 255.0 && unit == 1.0, "mri-soft shape %zu %g %g %g",
           k, lo, hi, unit);
-    /* The values SCENES.md names, literally. */
+    /* The values docs/scenes.md names, literally. */
     CHECK_NEAR(entry(tf, 50)[3], 0.0, TOL, "a(50)");
     CHECK_NEAR(entry(tf, 75)[3], 0.05, TOL, "a(75)");
     CHECK_NEAR(entry(tf, 100)[3], 0.10, TOL, "a(100)");

@@ -92,7 +92,7 @@ def test_transfer_function_from_points_and_preset():
     preset = segcast.TransferFunction.preset("mri-soft")
     assert preset.domain == (0.0, 255.0) and preset.unit == 1.0 and preset.table.shape == (256, 4)
     np.testing.assert_allclose(tf.table, preset.table, atol=1e-6)
-    # The documented points of mri-soft (segcast.h, SCENES.md).
+    # The documented points of mri-soft (segcast.h, docs/scenes.md).
     t = preset.table
     assert t[50, 3] == 0 and t[0, 3] == 0
     assert t[100, 3] == pytest.approx(0.10, abs=1e-6)

@@ -1,5 +1,5 @@
 # tools/bench/bench.mk -- `make bench` (included by the Makefile): the
-# standard scenes of /work/shared/bench/SCENES.md, speed next to error.
+# standard scenes of docs/scenes.md, speed next to error.
 #
 # Writes build/bench/bench.md (the table, with date, CPU model and git
 # revision, and the goals worked out) and build/bench/bench.json (every

@@ -3,7 +3,7 @@
 bench, tools/bench/vtk_bench.py) into build/bench/bench.json and the markdown
 table build/bench/bench.md, with the date, the CPU model and the git revision,
 and the project's speed goals worked out from the figures of this one run
-(ratios measured on one machine in one run, SCENES.md).  Python standard
+(ratios measured on one machine in one run, docs/scenes.md).  Python standard
 library only.
 
 usage: make_table.py --json OUT.json --md OUT.md [--note TEXT ...] IN.json...
@@ -223,7 +223,7 @@ def main():
           f"- versions: " + ", ".join(f"{k} {v}" for k, v in sorted(versions.items())),
           "- timing: median and min-max of the timed renders after one warm-up, render call "
           "only (segcast stats.render_ms; VTK Render()); errors on RGB over black against the "
-          "scene's reference, segcast TRC at step 1/16 (SCENES.md)",
+          "scene's reference, segcast TRC at step 1/16 (docs/scenes.md)",
           "- the method `sample` is the sampling microbenchmark: TRC's rays and lattice, "
           "trilinear sampling only (its error columns are empty)", ""]
     md += [f"- note: {n}" for n in args.note]

@@ -2,7 +2,7 @@
 """vtk_bench.py -- VTK's CPU ray caster on the scene ch2-anterior, side by side
 with segcast (make bench; runs in build/bench-venv: vtk, numpy).
 
-The very scene of /work/shared/bench/SCENES.md, set up the VTK way:
+The very scene of docs/scenes.md, set up the VTK way:
 vtkFixedPointVolumeRayCastMapper, the TF mri-soft as a vtkPiecewiseFunction
 (opacity per ScalarOpacityUnitDistance 1.0 mm, so VTK corrects opacity for
 the step exactly as segcast does) and a vtkColorTransferFunction, linear
@@ -43,7 +43,7 @@ import numpy as np  # noqa: E402
 import vtk  # noqa: E402
 from vtk.util import numpy_support  # noqa: E402
 
-# mri-soft (SCENES.md): opacity per 1 mm, colour constant outside its points.
+# mri-soft (docs/scenes.md): opacity per 1 mm, colour constant outside its points.
 MRI_SOFT_OPACITY = [(0.0, 0.0), (50.0, 0.0), (100.0, 0.10), (200.0, 0.40), (255.0, 0.40)]
 MRI_SOFT_COLOR = [(50.0, (0.8, 0.4, 0.3)), (255.0, (1.0, 1.0, 0.9))]
 

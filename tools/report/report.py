@@ -9,7 +9,7 @@ segment weight W(A, n) of eq. 7 in ulp.  Writes docs/report.md and the PNGs
 in docs/report/; every number and every conclusion in the text comes from
 this run (the template only words them).
 
-Scenes, metrics and timing protocol: /work/shared/bench/SCENES.md (see
+Scenes, metrics and timing protocol: docs/scenes.md (see
 measure.py).  Run it through `make report`, which builds the library and the
 bindings into build/report-venv first.
 """
@@ -384,7 +384,7 @@ def write_report(path, ctx):
           ctx["elapsed_s"] / 60, ctx["load"][0], ctx["load"][1], mach["cores"],
           ": other processes were running, so absolute times are high and noisy; the ratios "
           "are taken within this run" if max(ctx["load"]) > mach["cores"] else ""))
-    w("- Protocol (SCENES.md): one warm-up render, then %d timed renders, interleaved "
+    w("- Protocol (docs/scenes.md): one warm-up render, then %d timed renders, interleaved "
       "round-robin with the other configurations of the same comparison; a time is the "
       "median of the library's render_ms (the render call only) with [min-max]; all CPU "
       "threads (%d). Error: RGB over black against TRC at step 1/16 on the same view and "

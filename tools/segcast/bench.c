@@ -1,8 +1,8 @@
 /*
  * bench.c -- `segcast demo` and `segcast bench`: speed next to error on the
- * standard scenes (scenes.c, /work/shared/bench/SCENES.md).
+ * standard scenes (scenes.c, docs/scenes.md).
  *
- * Timing protocol (SCENES.md): one warm-up render, then the median and
+ * Timing protocol (docs/scenes.md): one warm-up render, then the median and
  * min-max of --repeat (default 5) renders; a frame's time is the render
  * itself (stats.render_ms), the classification and empty-space setup
  * (stats.setup_ms) and the scene load are reported separately.  Errors are
@@ -184,7 +184,7 @@ static void json_number(FILE *f, double v)
     else fputs("null", f);
 }
 
-/* SCENES.md: black background.  Opaque black leaves RGB (and so every
+/* docs/scenes.md: black background.  Opaque black leaves RGB (and so every
  * error figure) as over a transparent one and makes the PNGs look like the
  * scenes' definition, and like VTK's window. */
 static void set_scene_background(segcast_settings *set)
@@ -653,7 +653,7 @@ static void bench_usage(FILE *f)
 {
     fprintf(f,
 "usage: segcast bench [--scene NAME[,NAME...]|--all] [--method LIST] [options]\n"
-"Renders standard scenes (SCENES.md) with the timing protocol: one warm-up,\n"
+"Renders standard scenes (docs/scenes.md) with the timing protocol: one warm-up,\n"
 "then the median and min-max of --repeat renders (the render itself; setup\n"
 "and load reported separately), next to the error against the scene's\n"
 "reference (TRC at step 1/16, cached in --cache-dir).  Prints a markdown\n"

@@ -1,5 +1,5 @@
 /*
- * scenes.c -- the table of standard scenes (/work/shared/bench/SCENES.md).
+ * scenes.c -- the table of standard scenes (docs/scenes.md).
  *
  * Camera of every scene: orthographic, centred on the volume centre
  * ((nx-1)/2, (ny-1)/2, (nz-1)/2) * spacing in world coordinates, looking
@@ -7,8 +7,8 @@
  * diagonal from the centre), so that `segcast render --look L --up U
  * --view-height H` gives the very same image.
  *
- * ch2 scenes (SCENES.md): along -y with view-up +z, so the image's right is
- * -x and row 0 the top; view height 192 mm (VTK's parallel scale 96).
+ * ch2 scenes (docs/scenes.md): along -y with view-up +z, so the image's right
+ * is -x and row 0 the top; view height 192 mm (VTK's parallel scale 96).
  * Phantoms (our choice): the same anterior view (-y, up +z), with the view
  * height fitting the cube's face plus 10 %, so that the whole phantom is
  * seen and nothing touches the border.  For the Shepp-Logan head z is the

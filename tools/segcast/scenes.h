@@ -1,5 +1,5 @@
 /*
- * scenes.h -- the standard scenes of /work/shared/bench/SCENES.md as data.
+ * scenes.h -- the standard scenes of docs/scenes.md as data.
  *
  * Every speed figure of the project names one of these scenes, so that
  * figures stay comparable across changes, backends and other renderers.  A
