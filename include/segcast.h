@@ -91,6 +91,10 @@
  *   shorter; only the segment's FIRST sample is taken and classified, so
  *   fixed SRC of length n at step dt equals TRC at step n*dt on the samples
  *   t_0, t_n, t_2n, ..., with the exact opacity correction for n samples.
+ *   Its representative is therefore always the first sample:
+ *   SEGCAST_REP_FIRST and the default SEGCAST_REP_LAST (read as "the
+ *   method's own") are accepted, SEGCAST_REP_MEAN is refused
+ *   (SEGCAST_ERROR_INVALID_ARGUMENT) rather than ignored.
  *
  * Early ray termination.  After each composition, a ray stops when
  * A >= early_stop.  early_stop = 1 disables it in effect: a ray that reaches
@@ -116,6 +120,12 @@
  * that take a context also leave a message there (which argument, which
  * limit) for segcast_last_error().  The library never prints, aborts, exits
  * or leaks; on failure no output handle is created and *out is set to NULL.
+ *
+ * NULL context.  Every function that takes a segcast_context accepts NULL
+ * for it, and then does the same work and returns the same status; it only
+ * leaves no message, and what a context caches (the empty-space grid of the
+ * last volume, OpenCL devices and compiled programs) lasts for that one call
+ * (so repeated OpenCL renders without a context recompile their kernels).
  */
 #ifndef SEGCAST_H
 #define SEGCAST_H
@@ -325,6 +335,8 @@ typedef enum segcast_method {
     SEGCAST_SRC_FIXED = 2   /* segments of n samples, one sample each */
 } segcast_method;
 
+/* The representative of an adaptive SRC segment.  Fixed SRC always takes
+ * the first sample: it accepts LAST (the default) and FIRST, not MEAN. */
 typedef enum segcast_representative {
     SEGCAST_REP_LAST = 0,   /* the segment's last sample (the paper, eq. 4) */
     SEGCAST_REP_FIRST = 1,  /* its first sample, V */

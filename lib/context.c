@@ -47,11 +47,18 @@ segcast_status segcast_context_create(segcast_context **out)
     return SEGCAST_OK;
 }
 
+void sc_context_release(segcast_context *ctx)
+{
+    sc_opencl_context_free(ctx->opencl);
+    sc_accel_cache_free(ctx->accel_cache);
+    ctx->opencl = NULL;
+    ctx->accel_cache = NULL;
+}
+
 void segcast_context_destroy(segcast_context *ctx)
 {
     if (!ctx) return;
-    sc_opencl_context_free(ctx->opencl);
-    sc_accel_cache_free(ctx->accel_cache);
+    sc_context_release(ctx);
     sc_free(ctx);
 }
 

@@ -154,12 +154,24 @@ static segcast_status resolve(segcast_context *ctx, segcast_isa requested,
     return SEGCAST_OK;
 }
 
+int sc_simd_takes_volume(const size_t dims[3])
+{
+    for (int a = 0; a < 3; a++)
+        if (dims[a] < 2) return 0;
+    /* Each dim is at most SEGCAST_MAX_DIM = 2^16: the product fits. */
+    uint64_t n = (uint64_t)dims[0] * dims[1] * dims[2];
+    return n < ((uint64_t)1 << 31) - 8;
+}
+
 segcast_status sc_dispatch_tile_fn(segcast_context *ctx, segcast_isa requested,
-                                   sc_tile_fn *fn, segcast_isa *used)
+                                   const segcast_volume *volume, sc_tile_fn *fn,
+                                   segcast_isa *used)
 {
     const sc_isa_entry *entry;
     segcast_status st = resolve(ctx, requested, &entry);
     if (st != SEGCAST_OK) return st;
+    if (entry->isa != SEGCAST_ISA_SCALAR && !sc_simd_takes_volume(volume->dims))
+        entry = find_built(SEGCAST_ISA_SCALAR);
     *fn = entry->tile;
     *used = entry->isa;
     return SEGCAST_OK;

@@ -41,6 +41,10 @@ segcast_status sc_fail(segcast_context *ctx, segcast_status status,
                        const char *fmt, ...) SC_PRINTF(3, 4);
 /* Clears the message at the start of a successful call. */
 void sc_clear(segcast_context *ctx);
+/* Frees what a context caches (OpenCL state, the empty-space grid), not the
+ * context: the end of a scratch context on the stack, which stands in for
+ * a NULL one (segcast.h, "Errors"). */
+void sc_context_release(segcast_context *ctx);
 
 /* Every allocation of the library goes through these (alloc.c), so that a
  * test build can make the n-th allocation fail and check that each failure
@@ -216,10 +220,18 @@ void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k);
 
 /* The one dispatch point (dispatch.c): resolves AUTO (and $SEGCAST_ISA),
- * checks support, and returns the tile function and the ISA used.
+ * checks support, and returns the tile function and the ISA used for this
+ * volume (a volume the SIMD renderers do not take is rendered by the
+ * scalar one, and *used says so: stats.isa names the code that ran).
  * SEGCAST_ERROR_UNSUPPORTED when the requested ISA cannot run here. */
 segcast_status sc_dispatch_tile_fn(segcast_context *ctx, segcast_isa requested,
-                                   sc_tile_fn *fn, segcast_isa *used);
+                                   const segcast_volume *volume, sc_tile_fn *fn,
+                                   segcast_isa *used);
+/* Whether the SIMD renderers take a volume of these dims: their gathers
+ * use 32-bit element offsets, so more than 2^31 - 8 voxels do not fit, and
+ * a dimension of 1 leaves no sample to take.  The SIMD tile functions hand
+ * any other volume to the scalar renderer themselves. */
+int sc_simd_takes_volume(const size_t dims[3]);
 
 /* --- Empty-space skipping (accel.c) -------------------------------------- */
 

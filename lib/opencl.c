@@ -1201,7 +1201,7 @@ segcast_status segcast_opencl_device_count(segcast_context *ctx, size_t *count)
     sc_cl_device *list = NULL;
     size_t n = 0;
     segcast_status st = with_devices(ctx, fn, &list, &n, &scratch);
-    sc_opencl_context_free(scratch.opencl);
+    sc_context_release(&scratch);
     sc_free(list);
     if (st != SEGCAST_OK) return st;
     *count = n;
@@ -1223,7 +1223,7 @@ segcast_status segcast_opencl_device_name(segcast_context *ctx, size_t index,
     sc_cl_device *list = NULL;
     size_t n = 0;
     segcast_status st = with_devices(ctx, fn, &list, &n, &scratch);
-    sc_opencl_context_free(scratch.opencl);
+    sc_context_release(&scratch);
     if (st == SEGCAST_OK && index >= n)
         st = sc_fail(ctx, SEGCAST_ERROR_NOT_FOUND, "%s: index %zu: there are %zu OpenCL "
                      "devices", fn, index, n);

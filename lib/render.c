@@ -280,8 +280,16 @@ segcast_status segcast_render(segcast_context *ctx,
     segcast_stats *stats)
 {
     static const char fn[] = "segcast_render";
-    /* The context owns the caches of a render (tables, OpenCL state). */
-    if (!ctx) return SEGCAST_ERROR_NULL_ARGUMENT;
+    if (!ctx) {
+        /* segcast.h, "Errors": without a context the render keeps its
+         * caches (empty-space grid, OpenCL state) for this call only. */
+        segcast_context scratch;
+        memset(&scratch, 0, sizeof scratch);
+        segcast_status st = segcast_render(&scratch, volume, tf, camera, settings, width,
+                                           height, rgba, rgba_floats, stats);
+        sc_context_release(&scratch);
+        return st;
+    }
     if (!volume) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: volume: is NULL", fn);
     if (!tf) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: tf: is NULL", fn);
     if (!camera) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: camera: is NULL", fn);
@@ -315,7 +323,7 @@ segcast_status segcast_render(segcast_context *ctx,
     sc_tile_fn tile_fn = NULL;
     segcast_isa isa = SEGCAST_ISA_SCALAR;
     if (settings->backend == SEGCAST_BACKEND_CPU) {
-        st = sc_dispatch_tile_fn(ctx, settings->isa, &tile_fn, &isa);
+        st = sc_dispatch_tile_fn(ctx, settings->isa, volume, &tile_fn, &isa);
         if (st != SEGCAST_OK) return st;
     }
 

@@ -59,6 +59,13 @@ segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
         return sc_fail(ctx, bad, "%s: settings->representative %d: must be "
                        "SEGCAST_REP_LAST, SEGCAST_REP_FIRST or SEGCAST_REP_MEAN",
                        caller, (int)s->representative);
+    /* Fixed SRC takes only the first sample of each segment (segcast.h,
+     * "SRC composition"), so a mean it would ignore is refused; LAST, the
+     * default of every method, stands for "the method's own". */
+    if (s->method == SEGCAST_SRC_FIXED && s->representative == SEGCAST_REP_MEAN)
+        return sc_fail(ctx, bad, "%s: settings->representative SEGCAST_REP_MEAN: fixed "
+                       "SRC takes only the first sample of each segment (SEGCAST_REP_FIRST, "
+                       "or the default)", caller);
     /* !(x > 0) also rejects NaN. */
     if (!(s->early_stop > 0.0) || !(s->early_stop <= 1.0))
         return sc_fail(ctx, bad, "%s: settings->early_stop %g: must be in (0, 1]",

@@ -68,13 +68,11 @@ typedef struct vol_access {
 } vol_access;
 
 /* The gathers take 32-bit element offsets; larger volumes (more than 2^31
- * voxels) are left to the scalar renderer. */
+ * voxels), and those with nothing to sample, are left to the scalar
+ * renderer (sc_simd_takes_volume, which segcast_render asks too). */
 static int volume_fits(const segcast_volume *v)
 {
-    uint64_t n = (uint64_t)v->dims[0] * v->dims[1] * v->dims[2];
-    for (int a = 0; a < 3; a++)
-        if (v->dims[a] < 2) return 0; /* no samples at all: nothing to gain */
-    return n < ((uint64_t)1 << 31) - 8;
+    return sc_simd_takes_volume(v->dims);
 }
 
 static void vol_access_init(vol_access *va, const segcast_volume *v)

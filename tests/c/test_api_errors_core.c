@@ -213,6 +213,17 @@ static void test_settings_errors(void)
     BAD(isa, (segcast_isa)5, inv, "isa");
     BAD(isa, (segcast_isa)-1, inv, "isa");
 #undef BAD
+    /* Fixed SRC takes the first sample of each segment: a mean it would
+     * ignore is refused, FIRST and the default LAST are its own rule. */
+    segcast_settings_default(&s);
+    s.method = SEGCAST_SRC_FIXED;
+    s.representative = SEGCAST_REP_MEAN;
+    EXPECT(segcast_composite(ctx, tf, &s, v, v, 1, 4, out, 4, NULL), inv, "SEGCAST_REP_MEAN");
+    EXPECT(sc_settings_check(ctx, "segcast_render", &s), inv, "fixed SRC");
+    s.representative = SEGCAST_REP_FIRST;
+    CHECK_STATUS(segcast_composite(ctx, tf, &s, v, v, 1, 4, out, 4, NULL), SEGCAST_OK);
+    s.representative = SEGCAST_REP_LAST;
+    CHECK_STATUS(segcast_composite(ctx, tf, &s, v, v, 1, 4, out, 4, NULL), SEGCAST_OK);
     /* The limits themselves are valid. */
     segcast_settings_default(&s);
     s.step = SEGCAST_MIN_STEP;

@@ -264,7 +264,8 @@ static void test_render_errors(void)
     segcast_settings_default(&s);
     float img[4 * 8 * 8];
     const size_t n = 4 * 8 * 8;
-    CHECK_STATUS(segcast_render(NULL, v, tf, cam, &s, 8, 8, img, n, NULL),
+    /* A NULL context is allowed (test_null_context.c): the same checks. */
+    CHECK_STATUS(segcast_render(NULL, NULL, tf, cam, &s, 8, 8, img, n, NULL),
                  SEGCAST_ERROR_NULL_ARGUMENT);
     CHECK_FAILS(segcast_render(ctx, NULL, tf, cam, &s, 8, 8, img, n, NULL),
                 SEGCAST_ERROR_NULL_ARGUMENT, fn);

@@ -46,7 +46,7 @@ CLI_VOLUME_OPTIONS_HELP
 "  -M, --max-length M  SRC maximum segment length (default 3)\n"
 "  -n, --fixed-length N  fixed SRC segment length (default 3)\n"
 "  -G, --gradient-similarity G  SRC gradient criterion (default off)\n"
-"  --representative R  last|first|mean (default last)\n"
+"  --representative R  last|first|mean (default last; src-fixed takes first)\n"
 "  --step S            sample distance in voxels (default 0.5)\n"
 "  --early-stop A      stop rays at opacity A in (0, 1] (default 1)\n"
 "  --no-skip           no empty-space skipping\n"
@@ -121,6 +121,7 @@ static int parse_options(int argc, char **argv, render_opts *o)
     o->up = "+z";
     o->zoom = 1.0;
     o->fov = 30.0;
+    const char *representative = NULL; /* as given */
 
     cli_args a;
     cli_args_init(&a, "render", argc, argv);
@@ -177,6 +178,7 @@ static int parse_options(int argc, char **argv, render_opts *o)
             if (cli_num("render", opt, v, 0, 1e30, &s->gradient_similarity)) return 2;
         } else if (IS("--representative")) {
             VALUE();
+            representative = v;
             if (strcmp(v, "last") == 0) s->representative = SEGCAST_REP_LAST;
             else if (strcmp(v, "first") == 0) s->representative = SEGCAST_REP_FIRST;
             else if (strcmp(v, "mean") == 0) s->representative = SEGCAST_REP_MEAN;
@@ -274,6 +276,16 @@ static int parse_options(int argc, char **argv, render_opts *o)
 #undef IS
     }
     if (cli_raw_check("render", o->raw)) return CLI_EXIT_USAGE;
+    /* Fixed SRC takes the first sample of each segment (segcast.h): any
+     * other representative would be ignored, so it is refused, and without
+     * one the statistics name the one it takes. */
+    if (o->settings.method == SEGCAST_SRC_FIXED) {
+        if (representative && o->settings.representative != SEGCAST_REP_FIRST)
+            return cli_usage("render", "--representative %s: --method src-fixed takes the "
+                             "first sample of each segment: give first, or leave it out",
+                             representative);
+        o->settings.representative = SEGCAST_REP_FIRST;
+    }
     if (!o->input && !o->phantom)
         return cli_usage("render", "no input: give IN or --phantom NAME");
     if (o->input && o->phantom)
