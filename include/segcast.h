@@ -197,6 +197,7 @@ SEGCAST_API const char *segcast_status_name(segcast_status status);
                                                segcast_render answers
                                                SEGCAST_ERROR_LIMIT */
 #define SEGCAST_MAX_THREADS    256u
+#define SEGCAST_MAX_PHANTOM_SIZE 1024u /* voxels per side of segcast_phantom */
 
 /* --- Context -------------------------------------------------------------- */
 
@@ -469,7 +470,7 @@ SEGCAST_API float segcast_segment_opacityf(float alpha, float n);
 /* --- Phantoms ------------------------------------------------------------- */
 
 /* Fills out[size^3] (uint8, x fastest) with a built-in phantom on a cube of
- * `size` voxels per side (2..1024): "shepp-logan" (the 3D Shepp-Logan head
+ * `size` voxels per side (2..SEGCAST_MAX_PHANTOM_SIZE = 1024): "shepp-logan" (the 3D Shepp-Logan head
  * phantom, Kak & Slaney ellipsoids), "marschner-lobb" (alpha 0.25, f_M 6,
  * scaled to 0..255), "noise" (smooth value noise of little coherence).  The
  * same name is also a transfer function preset suited to it. */

@@ -194,10 +194,10 @@ segcast_status segcast_phantom(segcast_context *ctx, const char *name, size_t si
                        "(shepp-logan, marschner-lobb, noise)", fn, name);
     if (size < 2)
         return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: size %zu: must be in "
-                       "2..1024", fn, size);
-    if (size > 1024)
-        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: size %zu: must be in 2..1024", fn,
-                       size);
+                       "2..%u", fn, size, SEGCAST_MAX_PHANTOM_SIZE);
+    if (size > SEGCAST_MAX_PHANTOM_SIZE)
+        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: size %zu: must be in 2..%u", fn,
+                       size, SEGCAST_MAX_PHANTOM_SIZE);
     size_t need = size * size * size; /* at most 2^30 */
     if (out_bytes < need)
         return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: out_bytes %zu: must be >= "

@@ -65,7 +65,10 @@ def test_segment_weight_dtypes_and_scalars():
     f = np.float32
     assert segcast.segment_weight(f(0.5), f(3)).dtype == np.float32
     assert segcast.segment_weight(np.ones(3, f) / 2, 3).dtype == np.float32
-    assert segcast.segment_weight(np.ones(3, f) / 2, np.float64(3)).dtype == np.float64
+    # alpha decides the dtype; n is a count (segment_weight's docstring).
+    assert segcast.segment_weight(np.ones(3, f) / 2, np.float64(3)).dtype == np.float32
+    assert segcast.segment_weight(np.ones(3, f) / 2, np.arange(3)).dtype == np.float32
+    assert segcast.segment_opacity(f(0.5), np.arange(3, dtype=np.int64)).dtype == np.float32
     assert segcast.segment_weight(0.5, 3).dtype == np.float64
     assert segcast.segment_weight([0.5, 0.25], 2).dtype == np.float64
     assert np.ndim(segcast.segment_weight(0.5, 3)) == 0

@@ -89,7 +89,8 @@ def test_non_contiguous_layouts_need_copy(make):
     with pytest.raises(ValueError, match="C-contiguous"):
         segcast.Volume(data)
     vol = segcast.Volume(data, copy=True)
-    assert vol.shape == data.shape and vol.borrowed  # a private converted array
+    # A private converted array: the caller's is not borrowed.
+    assert vol.shape == data.shape and not vol.borrowed
     assert vol.array is not data and vol.array.flags.c_contiguous
     np.testing.assert_array_equal(front_view(vol),
                                   front_view(segcast.Volume(np.ascontiguousarray(data))))

@@ -23,6 +23,10 @@ def random_tf(rng, entries=None, lo=None, hi=None):
 
 
 def check_against_reference(samples, tf, gradients=None, **kw):
+    if kw.get("method") == "src-fixed" and kw.get("representative") != "first":
+        # Fixed SRC takes the first sample and refuses other representatives
+        # (test_py_arguments.py): the combinations run with its own.
+        kw.pop("representative", None)
     rgba, stats = segcast.composite(samples, tf, gradients=gradients, **kw)
     want, want_stats = ref.composite(samples, tf, gradients=gradients, **kw)
     assert rgba.dtype == np.float32

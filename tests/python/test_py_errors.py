@@ -136,7 +136,7 @@ def test_render_errors():
     vol, t, cam = scene()
     with pytest.raises(ValueError):
         segcast.render(vol, t, cam, 0, 8)
-    with pytest.raises(segcast.Error, match="segcast_render"):
+    with pytest.raises(segcast.LimitError, match="width 70000"):
         segcast.render(vol, t, cam, 70000, 1)
     with raises(segcast.InvalidArgumentError, lib.SEGCAST_ERROR_INVALID_ARGUMENT, "step"):
         segcast.render(vol, t, cam, 8, 8, step=1e-6)

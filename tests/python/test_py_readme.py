@@ -54,3 +54,27 @@ def test_ch2_example():
     exec(compile(examples()[1], README, "exec"), scope)
     assert scope["volume"].borrowed and scope["volume"].dims == (181, 217, 181)
     assert scope["image"].shape == (512, 512, 4) and scope["image"][..., 3].max() > 0.5
+
+
+def test_display_example(tmp_path, monkeypatch):
+    # The display block runs on the image of the first example; pyplot is
+    # a stand-in that keeps what imshow is given (matplotlib is optional).
+    import sys
+    import types
+    shown = []
+    pyplot = types.ModuleType("matplotlib.pyplot")
+    pyplot.imshow = shown.append
+    package = types.ModuleType("matplotlib")
+    package.pyplot = pyplot
+    monkeypatch.setitem(sys.modules, "matplotlib", package)
+    monkeypatch.setitem(sys.modules, "matplotlib.pyplot", pyplot)
+    monkeypatch.chdir(tmp_path)
+    scope = {"__name__": "__readme__"}
+    exec(compile(examples()[0], README, "exec"), scope)
+    block = [e for e in examples() if "to_uint8(image, background=None)" in e]
+    assert len(block) == 1
+    exec(compile(block[0], README, "exec"), scope)
+    assert scope["rgba"].shape == (256, 256, 4) and scope["rgba"].dtype == np.uint8
+    assert [a.shape for a in shown] == [(256, 256, 3)] * 2
+    assert all(a.dtype == np.uint8 for a in shown)
+    assert (shown[1] >= shown[0]).all() and (shown[1] > shown[0]).any()  # white vs black

@@ -81,7 +81,8 @@ int cmd_phantom(int argc, char **argv)
     }
     if (!name || !size_text) return cli_usage("phantom", "NAME and SIZE expected");
     unsigned long long n;
-    if (cli_uint("phantom", "SIZE", size_text, 2, 1024, &n)) return CLI_EXIT_USAGE;
+    if (cli_uint("phantom", "SIZE", size_text, 2, SEGCAST_MAX_PHANTOM_SIZE, &n))
+        return CLI_EXIT_USAGE;
     if (strcmp(output, "-") == 0 && isatty(1)) {
         cli_error("phantom", "stdout is a terminal: give -o OUT.nrrd or a pipe");
         return CLI_EXIT_FAILURE;

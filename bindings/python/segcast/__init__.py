@@ -12,6 +12,7 @@ Example::
     cam = segcast.Camera.looking(vol, "-y", "+z")
     image, stats = segcast.render(vol, tf, cam, 128, 128, method="src")
     # image: (128, 128, 4) float32, premultiplied RGBA, row 0 at the top
+    plt.imshow(segcast.to_uint8(image))   # over black; not plt.imshow(image)
 
 Conventions
     * A numpy volume is indexed (z, y, x): its C-order memory is the library's
@@ -46,6 +47,7 @@ memory.  The library is linked statically from build/libsegcast.a into the
 extension, so the installed package always finds exactly the library it was
 built with; segcast._libpath records its path and hash.
 """
+import numbers
 import threading
 
 import numpy as np
@@ -63,7 +65,7 @@ __all__ = [
     "ThreadError", "NotFoundError", "segment_weight", "segment_opacity",
     "TransferFunction", "Volume", "Camera", "composite", "render", "phantom",
     "phantom_names", "image_compare", "isa_supported", "isa_best",
-    "opencl_devices",
+    "opencl_devices", "to_uint8",
 ]
 
 #: The C library's version, segcast_version().
@@ -199,10 +201,7 @@ def _pointer(ctype, array):
 
 
 def _vec3(v, name):
-    a = np.asarray(v, dtype=np.float64).reshape(-1)
-    if a.shape != (3,):
-        raise ValueError("%s: expected 3 numbers, got shape %s" % (name, np.shape(v)))
-    return ffi.new("double[3]", [float(t) for t in a])
+    return ffi.new("double[3]", _reals(v, name, 3))
 
 
 def _enum(value, table, name):
@@ -212,13 +211,62 @@ def _enum(value, table, name):
         raise ValueError("%s: %r is not one of %s" % (name, value, ", ".join(map(repr, table))))
 
 
+# --- Arguments: the one place where Python values become C numbers ------------
+#
+# An integer argument takes an int or a numpy integer, never a bool, a float
+# (64.7 is not truncated) or a str; a real one any real number but a bool or
+# a str; a sequence exactly its length.  Every error names the argument.
+
+_SIZE_MAX = 2 ** (8 * ffi.sizeof("size_t")) - 1
+_UINT32_MAX = 2 ** 32 - 1
+
+
+def _integer(value, name, lo, hi, limit=None):
+    """value as an int in lo..hi.  Past hi: ValueError, or the library's
+    LimitError when `limit` names the C limit, so that a size is refused
+    before anything is allocated for it."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise TypeError("%s: expected an integer, got %r (%s)"
+                        % (name, value, type(value).__name__))
+    value = int(value)
+    if value < lo:
+        raise ValueError("%s %d: must be >= %d" % (name, value, lo))
+    if value > hi:
+        message = "%s %d: out of range, at most %d%s" % (
+            name, value, hi, " (%s)" % limit if limit else "")
+        raise LimitError(lib.SEGCAST_ERROR_LIMIT, message) if limit else ValueError(message)
+    return value
+
+
+def _real(value, name):
+    """value as a float: any real number (int, float, numpy), not a bool or a
+    str.  Ranges are the library's to check."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError("%s: expected a number, got %r (%s)"
+                        % (name, value, type(value).__name__))
+    return float(value)
+
+
+def _sequence(values, name, length, item, what="numbers"):
+    """[item(v, "name[i]") for the `length` elements of values]."""
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
+        raise TypeError("%s: expected %d %s, got %r" % (name, length, what, values))
+    if len(values) != length:
+        raise ValueError("%s: expected %d %s, got %d: %r"
+                         % (name, length, what, len(values), values))
+    return [item(v, "%s[%d]" % (name, i)) for i, v in enumerate(values)]
+
+
+def _reals(values, name, length):
+    return _sequence(values, name, length, _real)
+
+
 # --- Eq. 7 -------------------------------------------------------------------
 
 def _weight_like(fn_double, fn_float, alpha, n):
-    # Python numbers are "weak" (NEP 50): float32 with 3 stays float32.
-    weak = [x if isinstance(x, (int, float)) else np.asarray(x) for x in (alpha, n)]
-    dtype = np.float32 if np.result_type(*weak) == np.float32 else np.float64
+    # alpha decides the precision; n is a count (often an integer array).
     a, m = np.asarray(alpha), np.asarray(n)
+    dtype = np.float32 if a.dtype == np.float32 else np.float64
     scalar = a.ndim == 0 and m.ndim == 0
     shape = np.broadcast_shapes(a.shape, m.shape)
     a = np.array(np.broadcast_to(a, shape), dtype=dtype, order="C")
@@ -233,8 +281,9 @@ def _weight_like(fn_double, fn_float, alpha, n):
 def segment_weight(alpha, n):
     """W(alpha, n) = sum_{k<n} (1 - alpha)^k, the segment weight of eq. 7.
 
-    Broadcasts over arrays; float32 inputs give float32 (segcast_segment_weightf),
-    anything else float64 (segcast_segment_weight).  Real n >= 0 extends it as
+    Broadcasts over arrays; the dtype of alpha decides: float32 alpha (an
+    array or a numpy scalar) gives float32 (segcast_segment_weightf), any other
+    float64 (segcast_segment_weight), whatever the dtype of the count n.  Real n >= 0 extends it as
     (1 - (1-alpha)^n) / alpha, evaluated stably: W -> n as alpha -> 0, W = 1
     at alpha = 1; NaN outside alpha in [0, 1] and finite n >= 0.  The values
     are those of the C function, element by element."""
@@ -271,7 +320,7 @@ class TransferFunction:
         ctx = _context()
         out = ffi.new("segcast_tf **")
         _check(lib.segcast_tf_create_table(ctx, _pointer("float *", table), table.shape[0],
-                                           lo, hi, float(unit), out), ctx)
+                                           lo, hi, _real(unit, "unit"), out), ctx)
         self._adopt(out[0])
 
     def _adopt(self, handle):
@@ -294,15 +343,14 @@ class TransferFunction:
         increasing, constant beyond the first and last point; sampled at
         `size` table entries over ``domain`` (default: from the smallest to
         the largest control value)."""
-        op = [(float(v), float(a)) for v, a in opacity]
+        op = [tuple(_reals(p, "opacity[%d]" % i, 2)) for i, p in enumerate(opacity)]
         if color is None:
             color = [(op[0][0] if op else 0.0, (1.0, 1.0, 1.0))]
         col = []
-        for v, rgb in color:
-            rgb = [float(c) for c in rgb]
-            if len(rgb) != 3:
-                raise ValueError("color: each point is (value, (r, g, b)), got %r" % (rgb,))
-            col.append([float(v)] + rgb)
+        for i, point in enumerate(color):
+            v, rgb = _sequence(point, "color[%d]" % i, 2, lambda x, name: x,
+                               "items: (value, (r, g, b))")
+            col.append([_real(v, "color[%d] value" % i)] + _reals(rgb, "color[%d] rgb" % i, 3))
         if not op or not col:
             raise ValueError("from_points: at least one opacity and one color point")
         if domain is None:
@@ -314,7 +362,8 @@ class TransferFunction:
         _check(lib.segcast_tf_create_points(
             ctx, ffi.new("double[]", [x for p in op for x in p]), len(op),
             ffi.new("double[]", [x for p in col for x in p]), len(col),
-            lo, hi, int(size), float(unit), out), ctx)
+            lo, hi, _integer(size, "from_points: size", 0, _SIZE_MAX), _real(unit, "unit"),
+            out), ctx)
         self = cls.__new__(cls)
         self._adopt(out[0])
         return self
@@ -341,10 +390,7 @@ class TransferFunction:
 
 
 def _pair(v, name):
-    try:
-        lo, hi = (float(t) for t in v)
-    except (TypeError, ValueError):
-        raise ValueError("%s: expected (lo, hi), got %r" % (name, v))
+    lo, hi = _reals(v, name, 2)
     return lo, hi
 
 
@@ -386,6 +432,9 @@ class Volume:
             raise ValueError("Volume: array must be 3-D (z, y, x), got shape %s" % (array.shape,))
         borrowed = array is given
         mode = lib.SEGCAST_VOLUME_BORROW
+        # The caller's own array is read in place only without copy=True (a
+        # converted array is the volume's private copy, borrowed or not).
+        self._borrowed = borrowed and not copy
         if copy and borrowed:
             # Already in a form C reads: let the library copy it once.
             mode = lib.SEGCAST_VOLUME_COPY
@@ -418,8 +467,9 @@ class Volume:
 
     @property
     def borrowed(self):
-        """Whether the library reads the array in place (no copy)."""
-        return self._buffer is not None
+        """Whether the library reads the caller's array in place (no copy);
+        False for copy=True, whatever the conversion."""
+        return self._borrowed
 
     def __repr__(self):
         return "Volume(shape=%s, dtype=%s, spacing=%s, %s)" % (
@@ -459,7 +509,7 @@ class Camera:
         out = ffi.new("segcast_camera **")
         _check(lib.segcast_camera_create_orthographic(
             ctx, _vec3(eye, "eye"), _vec3(center, "center"), _vec3(up, "up"),
-            float(height), out), ctx)
+            _real(height, "orthographic: height"), out), ctx)
         return cls._adopt(out[0])
 
     @classmethod
@@ -470,7 +520,7 @@ class Camera:
         out = ffi.new("segcast_camera **")
         _check(lib.segcast_camera_create_perspective(
             ctx, _vec3(eye, "eye"), _vec3(center, "center"), _vec3(up, "up"),
-            float(fov), out), ctx)
+            _real(fov, "perspective: fov"), out), ctx)
         return cls._adopt(out[0])
 
     @classmethod
@@ -485,7 +535,7 @@ class Camera:
         out = ffi.new("segcast_camera **")
         _check(lib.segcast_camera_create_looking(
             ctx, volume._handle, _cstr(direction, "direction"), _cstr(up, "up"),
-            0.0 if height is None else float(height), out), ctx)
+            0.0 if height is None else _real(height, "looking: height"), out), ctx)
         return cls._adopt(out[0])
 
     def __repr__(self):
@@ -509,23 +559,25 @@ def _settings(method, S, M, n, step, representative, early_stop, G, background):
     s = ffi.new("segcast_settings *")
     lib.segcast_settings_default(s)
     s.method = _enum(method, _METHODS, "method")
-    s.representative = _enum(representative, _REPRESENTATIVES, "representative")
-    s.similarity = float(S)
-    s.step = float(step)
-    s.early_stop = float(early_stop)
-    s.gradient_similarity = -1.0 if G is None else float(G)
-    # Unsigned fields: out-of-range Python ints would wrap or overflow.
-    for field, name, value in (("max_length", "M", M), ("fixed_length", "n", n)):
-        value = int(value)
-        if not 0 <= value < 2 ** 32:
-            raise ValueError("%s %d: out of the range of uint32_t" % (name, value))
-        setattr(s, field, value)
+    # None: the method's own.  Fixed SRC takes the first sample of each
+    # segment (segcast.h), so another representative would be ignored: refused.
+    if representative is not None:
+        s.representative = _enum(representative, _REPRESENTATIVES, "representative")
+    if method == "src-fixed":
+        if representative not in (None, "first"):
+            raise ValueError('representative %r: method "src-fixed" takes the first sample of '
+                             'each segment; leave representative out or give "first"'
+                             % (representative,))
+        s.representative = lib.SEGCAST_REP_FIRST
+    s.similarity = _real(S, "S")
+    s.step = _real(step, "step")
+    s.early_stop = _real(early_stop, "early_stop")
+    s.gradient_similarity = -1.0 if G is None else _real(G, "G")
+    # Unsigned fields: C checks M, n >= 1; here only what fits uint32_t.
+    s.max_length = _integer(M, "M", 0, _UINT32_MAX)
+    s.fixed_length = _integer(n, "n", 0, _UINT32_MAX)
     if background is not None:
-        bg = [float(c) for c in background]
-        if len(bg) != 4:
-            raise ValueError("background: expected premultiplied (r, g, b, a), got %r"
-                             % (background,))
-        s.background = bg
+        s.background = _reals(background, "background (premultiplied r, g, b, a)", 4)
     return s
 
 
@@ -548,7 +600,7 @@ def _isa_name(isa):
 
 # --- Composition and rendering ---------------------------------------------------
 
-def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representative="last",
+def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representative=None,
               early_stop=1.0, gradients=None, G=None, background=None, copy=False):
     """Composites sample values along rays, without geometry
     (segcast_composite): the very code the renderer runs on its samples.
@@ -557,8 +609,12 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
     array is one ray).  method: "trc" (every sample, eq. 2), "src" (adaptive
     segments of similarity S and length <= M, eq. 7-9, with the gradient
     criterion G when given, which needs ``gradients`` of the samples' shape),
-    "src-fixed" (segments of n samples, one sample each).  representative:
-    "last" (the paper's eq. 4), "first" or "mean".  step: the sample distance
+    "src-fixed" (segments of n samples, one sample each).  representative of
+    an adaptive segment: "last" (the paper's eq. 4, the default), "first" or
+    "mean"; "src-fixed" always takes the first sample and refuses any other
+    (ValueError).  Integer arguments (M, n) must be integers, real ones
+    numbers: a float M or a str is refused, never truncated or parsed.
+    step: the sample distance
     in units of tf.unit.  early_stop in (0, 1]; background premultiplied
     (r, g, b, a).
 
@@ -576,7 +632,9 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
     grad_ptr = ffi.NULL
     if gradients is not None:
         gradients = _c_array(gradients, "composite: gradients", (np.dtype(np.float32),), copy)
-        if gradients.size != samples.size:
+        if gradients.ndim == 1:
+            gradients = gradients.reshape(1, -1)
+        if gradients.shape != samples.shape:
             raise ValueError("composite: gradients shape %s differs from samples shape %s"
                              % (gradients.shape, samples.shape))
         grad_ptr = _pointer("float *", gradients)
@@ -592,7 +650,7 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
 
 
 def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, step=0.5,
-           representative="last", early_stop=1.0, backend="cpu", threads=None, G=None,
+           representative=None, early_stop=1.0, backend="cpu", threads=None, G=None,
            background=None, isa=None, device=None, skip=True, tile_size=None, region=None):
     """Renders `volume` through `camera` with transfer function `tf`
     (segcast_render) into width x height pixels.
@@ -605,34 +663,45 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
     region ((x0, y0, z0), (x1, y1, z1)) renders only a sub-box of voxel
     indices (see segcast_settings.region).
 
+    width and height are integers in 1..SEGCAST_MAX_IMAGE_DIM (65536),
+    checked before the image is allocated (LimitError past it).
+
     Returns (image, stats): image an (height, width, 4) float32 array of
     premultiplied RGBA, row 0 at the top; stats a dict of the C statistics.
-    The GIL is released while it renders."""
+    The GIL is released while it renders.
+
+    Displaying it: the colour is premultiplied by the opacity (rgb = colour *
+    alpha), while matplotlib's ``imshow`` and PNG take straight alpha, so
+    ``plt.imshow(image)`` shows light haloes where the volume is thin.  Show
+    ``segcast.to_uint8(image)`` (over black; ``background=(1, 1, 1)`` over
+    white), or ``image[..., :3]`` (which is the image over black), or
+    ``to_uint8(image, background=None)`` for straight RGBA."""
     if not isinstance(volume, Volume):
         raise TypeError("render: volume must be a segcast.Volume, got %s" % type(volume).__name__)
     if not isinstance(tf, TransferFunction):
         raise TypeError("render: tf must be a segcast.TransferFunction, got %s" % type(tf).__name__)
     if not isinstance(camera, Camera):
         raise TypeError("render: camera must be a segcast.Camera, got %s" % type(camera).__name__)
-    width, height = int(width), int(height)
-    if not (0 < width < 2 ** 32 and 0 < height < 2 ** 32):
-        raise ValueError("render: width and height must be positive, got %d x %d" % (width, height))
+    width = _integer(width, "render: width", 1, lib.SEGCAST_MAX_IMAGE_DIM, "SEGCAST_MAX_IMAGE_DIM")
+    height = _integer(height, "render: height", 1, lib.SEGCAST_MAX_IMAGE_DIM,
+                      "SEGCAST_MAX_IMAGE_DIM")
     s = _settings(method, S, M, n, step, representative, early_stop, G, background)
     s.backend = _enum(backend, _BACKENDS, "backend")
     s.isa = _enum("auto" if isa is None else isa, _ISAS, "isa")
     for field, value in (("threads", threads), ("tile_size", tile_size)):
-        value = 0 if value is None else int(value)
-        if not 0 <= value < 2 ** 32:
-            raise ValueError("render: %s %d is out of range" % (field, value))
-        setattr(s, field, value)
+        setattr(s, field, 0 if value is None else
+                _integer(value, "render: " + field, 0, _UINT32_MAX))
     s.empty_space_skipping = 1 if skip else 0
     device_c = ffi.NULL if device is None else ffi.new("char[]", _cstr(str(device), "device"))
     s.opencl_device = device_c
     if region is not None:
-        lo, hi = region
+        def corner(v, name):
+            return _sequence(v, name, 3, lambda i, n: _integer(i, n, 0, _SIZE_MAX),
+                             "voxel indices (x, y, z)")
+        lo, hi = _sequence(region, "render: region", 2, corner, "corners (lo, hi)")
         s.use_region = 1
-        s.region_lo = [int(v) for v in lo]
-        s.region_hi = [int(v) for v in hi]
+        s.region_lo = lo
+        s.region_hi = hi
     image = np.empty((height, width, 4), np.float32)
     stats = ffi.new("segcast_stats *")
     ctx = _context()
@@ -646,10 +715,11 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
 def phantom(name, size):
     """A built-in phantom as a (size, size, size) uint8 numpy volume
     (segcast_phantom): "shepp-logan", "marschner-lobb" or "noise"; see
-    phantom_names().  Each name is also a TransferFunction preset."""
-    size = int(size)
-    if size < 0:
-        raise ValueError("phantom: size %d is negative" % size)
+    phantom_names().  Each name is also a TransferFunction preset.  size is
+    an integer up to SEGCAST_MAX_PHANTOM_SIZE (1024), checked before the
+    array is allocated (LimitError past it)."""
+    size = _integer(size, "phantom: size", 0, lib.SEGCAST_MAX_PHANTOM_SIZE,
+                    "SEGCAST_MAX_PHANTOM_SIZE")
     out = np.empty((size, size, size), np.uint8)
     ctx = _context()
     _check(lib.segcast_phantom(ctx, _cstr(name, "name"), size, _pointer("uint8_t *", out),
@@ -676,6 +746,41 @@ def image_compare(a, b, copy=False):
                                      a.shape[1], a.shape[0], rmse, psnr, max_error),
            None, "segcast_image_compare")
     return {"rmse": rmse[0], "psnr": psnr[0], "max_error": max_error[0]}
+
+
+def _quantize8(v):
+    """float32 [0, 1] -> 0..255 exactly as the CLI's image writers
+    (tools/segcast/image.c, quantize): NaN and v <= 0 -> 0, v >= 1 -> 255,
+    else (unsigned)(v * 255.0f + 0.5f), in float32 arithmetic."""
+    f32 = np.float32
+    # v >= 1 is clamped to 1 (255.5 floors to 255); NaN and v <= 0 give 0.
+    v = np.where(v > 0, np.minimum(v, f32(1)), f32(0))
+    return np.floor(v * f32(255) + f32(0.5)).astype(np.uint8)
+
+
+def to_uint8(image, background=(0.0, 0.0, 0.0)):
+    """An 8-bit image to show (``plt.imshow``) or save, from the premultiplied
+    RGBA of render() (any shape (..., 4)).
+
+    background (r, g, b) in [0, 1], default black: the image composited over
+    that opaque colour, rgb + (1 - a) * background, as (..., 3) uint8; over
+    black that is the image's own RGB, the bytes of ``segcast render --format
+    rgb``.  background=None: straight (un-premultiplied) RGBA, rgb / a (0
+    where a = 0) and a, as (..., 4) uint8, the bytes of the CLI's 8-bit PNG.
+    Both quantise as the CLI does: in float32, NaN and values <= 0 to 0, >= 1
+    to 255, else floor(v * 255 + 0.5) (round half up)."""
+    f32 = np.float32
+    image = np.asarray(image, dtype=f32)
+    if image.ndim < 1 or image.shape[-1] != 4:
+        raise ValueError("to_uint8: image: expected premultiplied RGBA, shape (..., 4), got %s"
+                         % (image.shape,))
+    rgb, a = image[..., :3], image[..., 3:]
+    if background is None:
+        with np.errstate(divide="ignore"):
+            inv = np.where(a > 0, f32(1) / np.where(a > 0, a, f32(1)), f32(0)).astype(f32)
+        return _quantize8(np.concatenate([rgb * inv, a], axis=-1))
+    bg = np.array(_reals(background, "to_uint8: background (r, g, b)", 3), f32)
+    return _quantize8(rgb + (f32(1) - a) * bg)
 
 
 def isa_supported(name):
