@@ -46,7 +46,8 @@ static void test_tf(void)
     CHECK_STATUS(segcast_tf_create_preset(NULL, "mri-soft", &made), SEGCAST_OK);
     segcast_tf_release(made);
     made = NULL;
-    SAME(segcast_tf_create_preset(ctx, "no-such", &made), segcast_tf_create_preset(NULL, "no-such", &made));
+    SAME(segcast_tf_create_preset(ctx, "no-such", &made),
+         segcast_tf_create_preset(NULL, "no-such", &made));
     const float rgba[8] = {0, 0, 0, 0, 1, 1, 1, 1};
     CHECK_STATUS(segcast_tf_create_table(NULL, rgba, 2, 0, 1, 1, &made), SEGCAST_OK);
     segcast_tf_release(made);

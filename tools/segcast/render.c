@@ -155,7 +155,8 @@ static int parse_options(int argc, char **argv, render_opts *o)
             o->phantom = v;
         } else if (IS("--phantom-size")) {
             VALUE();
-            if (cli_uint("render", opt, v, 2, SEGCAST_MAX_PHANTOM_SIZE, &o->phantom_size)) return 2;
+            if (cli_uint("render", opt, v, 2, SEGCAST_MAX_PHANTOM_SIZE, &o->phantom_size))
+                return 2;
         } else if (IS("--method")) {
             VALUE();
             if (strcmp(v, "trc") == 0) s->method = SEGCAST_TRC;

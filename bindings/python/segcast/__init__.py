@@ -282,11 +282,12 @@ def segment_weight(alpha, n):
     """W(alpha, n) = sum_{k<n} (1 - alpha)^k, the segment weight of eq. 7.
 
     Broadcasts over arrays; the dtype of alpha decides: float32 alpha (an
-    array or a numpy scalar) gives float32 (segcast_segment_weightf), any other
-    float64 (segcast_segment_weight), whatever the dtype of the count n.  Real n >= 0 extends it as
-    (1 - (1-alpha)^n) / alpha, evaluated stably: W -> n as alpha -> 0, W = 1
-    at alpha = 1; NaN outside alpha in [0, 1] and finite n >= 0.  The values
-    are those of the C function, element by element."""
+    array or a numpy scalar) gives float32 (segcast_segment_weightf), any
+    other float64 (segcast_segment_weight), whatever the dtype of the count
+    n.  Real n >= 0 extends it as (1 - (1-alpha)^n) / alpha, evaluated
+    stably: W -> n as alpha -> 0, W = 1 at alpha = 1; NaN outside alpha in
+    [0, 1] and finite n >= 0.  The values are those of the C function,
+    element by element."""
     return _weight_like(lib.segcast_py_segment_weight, lib.segcast_py_segment_weightf,
                         alpha, n)
 
@@ -614,8 +615,7 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
     "mean"; "src-fixed" always takes the first sample and refuses any other
     (ValueError).  Integer arguments (M, n) must be integers, real ones
     numbers: a float M or a str is refused, never truncated or parsed.
-    step: the sample distance
-    in units of tf.unit.  early_stop in (0, 1]; background premultiplied
+    step: the sample distance in units of tf.unit.  early_stop in (0, 1]; background premultiplied
     (r, g, b, a).
 
     Returns (rgba, stats): rgba an (R, 4) float32 array of premultiplied
@@ -682,7 +682,8 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
         raise TypeError("render: tf must be a segcast.TransferFunction, got %s" % type(tf).__name__)
     if not isinstance(camera, Camera):
         raise TypeError("render: camera must be a segcast.Camera, got %s" % type(camera).__name__)
-    width = _integer(width, "render: width", 1, lib.SEGCAST_MAX_IMAGE_DIM, "SEGCAST_MAX_IMAGE_DIM")
+    width = _integer(width, "render: width", 1, lib.SEGCAST_MAX_IMAGE_DIM,
+                     "SEGCAST_MAX_IMAGE_DIM")
     height = _integer(height, "render: height", 1, lib.SEGCAST_MAX_IMAGE_DIM,
                       "SEGCAST_MAX_IMAGE_DIM")
     s = _settings(method, S, M, n, step, representative, early_stop, G, background)
