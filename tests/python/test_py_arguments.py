@@ -110,6 +110,9 @@ def test_camera_and_tf_numbers():
         segcast.TransferFunction(np.zeros((2, 4)), ("0", 1))
     with pytest.raises(TypeError, match="size"):
         segcast.TransferFunction.from_points([(0, 0.0), (1, 1.0)], size=16.5)
+    # Was cffi's bare OverflowError, naming nothing.
+    with pytest.raises(ValueError, match="from_points: size -1: must be >= 0"):
+        segcast.TransferFunction.from_points([(0, 0.0), (1, 1.0)], size=-1)
     with pytest.raises(ValueError, match=r"color\[0\]"):
         segcast.TransferFunction.from_points([(0, 0.0)], color=[(0, (1, 1))])
     cam = segcast.Camera.orthographic(np.array([0, -5, 0]), (0, 0, 0), (0, 0, 1), np.float32(3))
