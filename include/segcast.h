@@ -126,6 +126,7 @@
  * leaves no message, and what a context caches (the empty-space grid of the
  * last volume, OpenCL devices and compiled programs) lasts for that one call
  * (so repeated OpenCL renders without a context recompile their kernels).
+ * Calls with NULL share nothing, so any number of threads may make them.
  */
 #ifndef SEGCAST_H
 #define SEGCAST_H
