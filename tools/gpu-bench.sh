@@ -4,7 +4,7 @@
 # On a machine with an NVIDIA GPU and its driver and nothing else: installs
 # what it needs, builds segcast, registers the driver's OpenCL library with
 # the ICD loader if none is, checks that `segcast info` lists the GPU, then
-# renders ch2-anterior and ch2better-anterior (SCENES.md) with every method
+# renders ch2-anterior and ch2better-anterior (docs/scenes.md) with every method
 # of `segcast render --method` (TRC, SRC, fixed SRC, ...) on the GPU and on
 # the CPU in one `segcast bench --against-cpu` run (one process, so the
 # driver compiles the kernels once), and writes to the output directory
