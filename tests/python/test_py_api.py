@@ -65,7 +65,10 @@ def test_segment_weight_dtypes_and_scalars():
     f = np.float32
     assert segcast.segment_weight(f(0.5), f(3)).dtype == np.float32
     assert segcast.segment_weight(np.ones(3, f) / 2, 3).dtype == np.float32
-    assert segcast.segment_weight(np.ones(3, f) / 2, np.float64(3)).dtype == np.float64
+    # alpha decides the dtype; n is a count (segment_weight's docstring).
+    assert segcast.segment_weight(np.ones(3, f) / 2, np.float64(3)).dtype == np.float32
+    assert segcast.segment_weight(np.ones(3, f) / 2, np.arange(3)).dtype == np.float32
+    assert segcast.segment_opacity(f(0.5), np.arange(3, dtype=np.int64)).dtype == np.float32
     assert segcast.segment_weight(0.5, 3).dtype == np.float64
     assert segcast.segment_weight([0.5, 0.25], 2).dtype == np.float64
     assert np.ndim(segcast.segment_weight(0.5, 3)) == 0
@@ -92,7 +95,7 @@ def test_transfer_function_from_points_and_preset():
     preset = segcast.TransferFunction.preset("mri-soft")
     assert preset.domain == (0.0, 255.0) and preset.unit == 1.0 and preset.table.shape == (256, 4)
     np.testing.assert_allclose(tf.table, preset.table, atol=1e-6)
-    # The documented points of mri-soft (segcast.h, SCENES.md).
+    # The documented points of mri-soft (segcast.h, docs/scenes.md).
     t = preset.table
     assert t[50, 3] == 0 and t[0, 3] == 0
     assert t[100, 3] == pytest.approx(0.10, abs=1e-6)
