@@ -27,16 +27,32 @@
  * This is exactly the memory of a C-ordered numpy array of shape (nz, ny, nx),
  * i.e. numpy's (z, y, x) indexing; the Python bindings rely on that.
  *
- * World coordinates.  Voxel (i, j, k) has its centre at
- *   (i * sx, j * sy, k * sz)             (sx, sy, sz) = spacing,
- * and the volume box spans the first to the last voxel centre,
- *   [0, (nx-1) sx] x [0, (ny-1) sy] x [0, (nz-1) sz]
- * (the VTK and ITK convention).  A dimension of 1 therefore has zero extent:
- * no ray has a positive path length inside it, and such a volume renders as
- * the background (rays are counted, no sample is taken).
+ * World coordinates.  A volume has a spacing (sx, sy, sz), an origin o and
+ * a direction matrix D (the ITK and VTK 9 vtkImageData model; see
+ * segcast_volume_create_oriented).  Voxel (i, j, k) has its centre at
+ *   w = o + D * (i * sx, j * sy, k * sz),
+ * where column c of D is the unit world direction of index axis c.  The
+ * volume box spans the first to the last voxel centre; in the volume's
+ * local frame l = D^T (w - o) it is
+ *   [0, (nx-1) sx] x [0, (ny-1) sy] x [0, (nz-1) sz].
+ * segcast_volume_create gives o = 0 and D = I, so that world and local
+ * frame coincide (the convention of segcast 0.1).  A dimension of 1 has
+ * zero extent: no ray has a positive path length inside it, and such a
+ * volume renders as the background (rays are counted, no sample is taken).
+ *
+ * Cameras are in world coordinates.  A render moves the camera rigidly into
+ * the volume's local frame (eye' = D^T (eye - o), each basis vector v' =
+ * D^T v), so a ray's parameter t, the sample lattice below and opacity per
+ * world unit are those of the world ray; only rounding differs.  D is
+ * stored orthonormal (see segcast_volume_create_oriented), which is what
+ * makes that move rigid.  With D a mirror (det -1) the local basis is
+ * left-handed, and the image is still the world's: nothing is flipped.
+ * World axes have no anatomical meaning for the library; a reader decides
+ * it (the segcast command uses RAS: +x right, +y anterior, +z superior).
  *
  * Reconstruction.  Samples are trilinear interpolations of the voxel values
- * (converted to float) at world points inside the closed box.
+ * (converted to float) at points inside the closed box, in index
+ * coordinates l / spacing.
  *
  * Rays.  The image has width W and height H pixels; row 0 is the TOP row.
  * One ray passes through the centre of each pixel.  With the camera's unit
@@ -227,6 +243,29 @@ typedef struct segcast_volume segcast_volume;
 SEGCAST_API segcast_status segcast_volume_create(segcast_context *ctx,
     const void *data, segcast_dtype type, const size_t dims[3],
     const double spacing[3], segcast_volume_mode mode, segcast_volume **out);
+/* The same with a place in the world (segcast.h, "World coordinates"):
+ * voxel (i, j, k) is at origin + D * diag(spacing) * (i, j, k).
+ *   origin     world position of voxel (0, 0, 0), finite; NULL = (0, 0, 0).
+ *   direction  D row-major, direction[3 * r + c] = D[r][c], so COLUMN c is
+ *              the unit world direction of index axis c; NULL = identity.
+ *              It must be orthonormal within 1e-4 (max |D^T D - I| <=
+ *              SEGCAST_DIRECTION_TOLERANCE); det +1 or -1 (mirrors allowed).
+ * The volume keeps the orthonormal matrix nearest to D (its polar factor,
+ * which has the same determinant), not D itself: a render moves the camera
+ * into the volume's frame with D^T, and only an orthonormal D makes that
+ * rigid, keeping t, the sample lattice and opacity per world unit.  A D
+ * orthonormal to rounding (max |D^T D - I| <= 8 DBL_EPSILON: permutations,
+ * flips, rotations computed in double) is kept bit for bit; one that is
+ * orthonormal only to 1e-5 (the float32 or printed matrices of NIfTI and
+ * NRRD files) moves by about 1e-5, so a world point of the box moves by
+ * about 1e-5 times its distance from the origin.  segcast_volume_create is
+ * this function with origin and direction NULL.  Regions
+ * (segcast_settings.region) stay in index space. */
+#define SEGCAST_DIRECTION_TOLERANCE 1e-4
+SEGCAST_API segcast_status segcast_volume_create_oriented(segcast_context *ctx,
+    const void *data, segcast_dtype type, const size_t dims[3],
+    const double spacing[3], const double origin[3], const double direction[9],
+    segcast_volume_mode mode, segcast_volume **out);
 /* Adds a reference.  Each holder of a reference releases it once. */
 SEGCAST_API void segcast_volume_retain(segcast_volume *volume);
 /* Drops a reference; the last one frees the volume.  NULL is a no-op.
@@ -237,6 +276,10 @@ SEGCAST_API void segcast_volume_release(segcast_volume *volume);
 SEGCAST_API segcast_status segcast_volume_info(const segcast_volume *volume,
     size_t dims[3], double spacing[3], segcast_dtype *type,
     double *min_value, double *max_value);
+/* The origin and the (stored, orthonormal) direction matrix, row-major as
+ * segcast_volume_create_oriented takes it; either pointer may be NULL. */
+SEGCAST_API segcast_status segcast_volume_orientation(const segcast_volume *volume,
+    double origin[3], double direction[9]);
 
 /* --- Transfer function ---------------------------------------------------- */
 
@@ -296,11 +339,16 @@ SEGCAST_API segcast_status segcast_camera_create_perspective(
     segcast_context *ctx, const double eye[3], const double center[3],
     const double up[3], double fov_degrees, segcast_camera **out);
 
-/* An orthographic camera centred on the volume centre looking along
- * `direction` with view-up `up`, both given as named axes "+x", "-x", "+y",
- * "-y", "+z", "-z" (e.g. "-y" and "+z": the standard anterior view).  The
- * eye sits outside the volume, one box diagonal from the centre.
- * view_height 0 fits the volume: the box diagonal. */
+/* An orthographic camera centred on the world centre of the volume's box
+ * (origin + D * diag(spacing) * (dims - 1) / 2) looking along `direction`
+ * with view-up `up`, both named WORLD axes "+x", "-x", "+y", "-y", "+z",
+ * "-z" (e.g. "-y" and "+z": in RAS, the view from the anterior side with
+ * the subject's right on the image's left).  The volume's direction matrix
+ * does not change what the names mean: "-y" looks along world -y whatever
+ * the order in which the voxels are stored.  The eye sits outside the
+ * volume, one box diagonal from the centre.  view_height 0 fits the volume:
+ * the box diagonal.  For a volume with o = 0 and D = I the camera is the
+ * one of segcast 0.1, bit for bit. */
 SEGCAST_API segcast_status segcast_camera_create_looking(segcast_context *ctx,
     const segcast_volume *volume, const char *direction, const char *up,
     double view_height, segcast_camera **out);

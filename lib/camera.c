@@ -1,6 +1,7 @@
 /*
- * camera.c -- look-at cameras (orthographic, perspective, and the named-axis
- * "looking" camera of the standard scenes) and their orthonormal basis.
+ * camera.c -- look-at cameras in world coordinates (orthographic,
+ * perspective, and the named-world-axis "looking" camera of the standard
+ * scenes) and their orthonormal basis.
  *
  * The basis is the one of segcast.h ("Rays"): d = unit(center - eye), u =
  * the unit component of the given up orthogonal to d, r = d x u.  So the
@@ -164,11 +165,14 @@ segcast_status segcast_camera_create_looking(segcast_context *ctx,
         return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT,
                        "%s: view_height %g: must be finite and >= 0 (0 = fit the volume)",
                        fn, view_height);
-    double center[3], extent[3];
+    /* The named axes are world axes; the centre is the box's, moved into
+     * the world (exactly 0.5 * extent for o = 0, D = I, as in 0.1). */
+    double local_center[3], extent[3], center[3];
     for (int a = 0; a < 3; a++) {
         extent[a] = (double)(volume->dims[a] - 1) * volume->spacing[a];
-        center[a] = 0.5 * extent[a];
+        local_center[a] = 0.5 * extent[a];
     }
+    sc_local_to_world(volume, local_center, center);
     double diagonal = length3(extent);
     /* A volume of zero extent (1 x 1 x 1) still needs a camera: distance
      * and view height 1 then. */

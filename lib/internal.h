@@ -83,6 +83,13 @@ struct segcast_volume {
     segcast_dtype type;
     size_t dims[3];
     double spacing[3];
+    /* Index to world: w = origin + direction * diag(spacing) * index, the
+     * direction row-major and orthonormal (orientation.c).  identity: origin
+     * 0 and direction I, where world and local frame are one and a render
+     * uses the camera as given. */
+    double origin[3];
+    double direction[9];
+    int identity;
     const void *data;   /* the voxels, borrowed or == owned */
     void *owned;        /* NULL when borrowed */
     double min_value, max_value;   /* NaNs ignored; 0, 0 if all NaN */
@@ -109,6 +116,22 @@ struct segcast_camera {
     double up[3];       /* unit, orthogonal to dir */
     double right[3];    /* dir x up */
 };
+
+/* --- Orientation (orientation.c) ------------------------------------------ */
+
+/* Checks a direction matrix (finite, orthonormal within
+ * SEGCAST_DIRECTION_TOLERANCE) and writes the orthonormal matrix the
+ * volume keeps: the given one when it is orthonormal to rounding, else its
+ * polar factor.  fn names the public caller in messages. */
+segcast_status sc_direction_prepare(segcast_context *ctx, const char *fn,
+                                    const double direction[9], double out[9]);
+/* A point of the volume's local frame (index * spacing) in world
+ * coordinates: origin + direction * local. */
+void sc_local_to_world(const segcast_volume *v, const double local[3], double world[3]);
+/* The world camera moved rigidly into the volume's local frame: points by
+ * D^T (p - origin), vectors (dir, up, right, the given up) by D^T. */
+void sc_camera_to_local(const segcast_volume *v, const segcast_camera *world,
+                        segcast_camera *local);
 
 /* --- Classification (classify.c, inline lookup in compose.h) -------------- */
 
@@ -162,10 +185,10 @@ segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
 
 /* --- Rendering (render.c, camera.c, sample.c) ----------------------------- */
 
-/* One ray in voxel index coordinates (world / spacing): the sample of
+/* One ray in voxel index coordinates (local frame / spacing): the sample of
  * lattice index k is at pos = origin + (k * dt) * dir, for k0 <= k <= k1
- * (no sample when k1 < k0).  dir is the world unit direction divided by the
- * spacing, so t stays in world units. */
+ * (no sample when k1 < k0).  dir is the unit direction (local frame)
+ * divided by the spacing, so t stays in world units. */
 typedef struct sc_ray_span {
     double origin[3];
     double dir[3];
@@ -177,7 +200,9 @@ typedef struct sc_ray_span {
 typedef struct sc_render_job {
     const segcast_volume *volume;
     const segcast_tf *tf;
-    const segcast_camera *camera;
+    const segcast_camera *camera;    /* in the volume's local frame (the
+                                        caller's camera moved by D^T), so
+                                        every backend works in index space */
     const segcast_settings *settings;
     uint32_t width, height;
     float *rgba;                 /* output, 4 * width * height */

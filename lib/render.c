@@ -319,6 +319,14 @@ segcast_status segcast_render(segcast_context *ctx,
         if (st != SEGCAST_OK) return st;
     }
 
+    /* Every backend works in the volume's local frame: the camera moves
+     * there rigidly (segcast.h, "World coordinates"), so t, the lattice
+     * t_k = k dt and the opacity per world unit stay the world ray's. */
+    segcast_camera local_camera;
+    if (!volume->identity) {
+        sc_camera_to_local(volume, camera, &local_camera);
+        camera = &local_camera;
+    }
     job.volume = volume;
     job.tf = tf;
     job.camera = camera;

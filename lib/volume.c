@@ -1,6 +1,6 @@
 /*
- * volume.c -- volumes: validation, copy or borrow, the value range,
- * reference counting and queries.
+ * volume.c -- volumes: validation, copy or borrow, the value range, the
+ * place in the world (orientation.c), reference counting and queries.
  */
 #include "internal.h"
 
@@ -72,11 +72,12 @@ static void value_range(const void *data, segcast_dtype type, size_t count,
     *max_out = hi;
 }
 
-segcast_status segcast_volume_create(segcast_context *ctx,
+/* Both public constructors; fn names the one called in messages. */
+static segcast_status volume_create(segcast_context *ctx, const char *fn,
     const void *data, segcast_dtype type, const size_t dims[3],
-    const double spacing[3], segcast_volume_mode mode, segcast_volume **out)
+    const double spacing[3], const double origin[3], const double direction[9],
+    segcast_volume_mode mode, segcast_volume **out)
 {
-    static const char fn[] = "segcast_volume_create";
     if (!out) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: out: is NULL", fn);
     *out = NULL;
     if (!data) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: data: is NULL", fn);
@@ -102,6 +103,30 @@ segcast_status segcast_volume_create(segcast_context *ctx,
             return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT,
                            "%s: spacing[%d] %g: must be finite and > 0", fn, a, spacing[a]);
     }
+    static const double identity[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    double kept[9];
+    segcast_status st = sc_direction_prepare(ctx, fn, direction ? direction : identity, kept);
+    if (st != SEGCAST_OK) return st;
+    double at[3] = {0.0, 0.0, 0.0};
+    if (origin) {
+        for (int a = 0; a < 3; a++) {
+            if (!isfinite(origin[a]))
+                return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT,
+                               "%s: origin[%d] %g: must be finite", fn, a, origin[a]);
+            at[a] = origin[a];
+        }
+    }
+    /* Every world coordinate of the box must be finite, or cameras and
+     * rays built from it would be NaN: |w_a| <= |o_a| + the sum of the
+     * extents, since the entries of D are at most 1 + 1e-4 in size. */
+    double reach = 0.0;
+    for (int a = 0; a < 3; a++) reach += (double)(dims[a] - 1) * spacing[a];
+    for (int a = 0; a < 3; a++)
+        if (!isfinite(fabs(at[a]) + 2.0 * reach))
+            return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT,
+                           "%s: origin (%g, %g, %g), spacing (%g, %g, %g): the box's world "
+                           "coordinates overflow", fn, at[0], at[1], at[2], spacing[0],
+                           spacing[1], spacing[2]);
     /* Each dim is <= 2^16, so the product fits in 64 bits; it must also
      * fit the limit and, in bytes, size_t (a concern on 32-bit systems). */
     uint64_t voxels = (uint64_t)dims[0] * (uint64_t)dims[1] * (uint64_t)dims[2];
@@ -141,15 +166,37 @@ segcast_status segcast_volume_create(segcast_context *ctx,
     v->refs = 1;
     v->id = sc_next_id();
     v->type = type;
+    v->identity = memcmp(kept, identity, sizeof kept) == 0;
     for (int a = 0; a < 3; a++) {
         v->dims[a] = dims[a];
         v->spacing[a] = spacing[a];
+        v->origin[a] = at[a];
+        /* == 0.0 also holds for -0.0, which moves nothing either. */
+        if (at[a] != 0.0) v->identity = 0;
     }
+    memcpy(v->direction, kept, sizeof kept);
     value_range(v->data, type, count, &v->min_value, &v->max_value);
     v->accel = NULL;
     sc_clear(ctx);
     *out = v;
     return SEGCAST_OK;
+}
+
+segcast_status segcast_volume_create(segcast_context *ctx,
+    const void *data, segcast_dtype type, const size_t dims[3],
+    const double spacing[3], segcast_volume_mode mode, segcast_volume **out)
+{
+    return volume_create(ctx, "segcast_volume_create", data, type, dims, spacing, NULL,
+                         NULL, mode, out);
+}
+
+segcast_status segcast_volume_create_oriented(segcast_context *ctx,
+    const void *data, segcast_dtype type, const size_t dims[3],
+    const double spacing[3], const double origin[3], const double direction[9],
+    segcast_volume_mode mode, segcast_volume **out)
+{
+    return volume_create(ctx, "segcast_volume_create_oriented", data, type, dims, spacing,
+                         origin, direction, mode, out);
 }
 
 void segcast_volume_retain(segcast_volume *volume)
@@ -178,5 +225,14 @@ segcast_status segcast_volume_info(const segcast_volume *volume,
     if (type) *type = volume->type;
     if (min_value) *min_value = volume->min_value;
     if (max_value) *max_value = volume->max_value;
+    return SEGCAST_OK;
+}
+
+segcast_status segcast_volume_orientation(const segcast_volume *volume,
+    double origin[3], double direction[9])
+{
+    if (!volume) return SEGCAST_ERROR_NULL_ARGUMENT; /* no context for a message */
+    if (origin) memcpy(origin, volume->origin, sizeof volume->origin);
+    if (direction) memcpy(direction, volume->direction, sizeof volume->direction);
     return SEGCAST_OK;
 }
