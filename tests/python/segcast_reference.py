@@ -139,3 +139,98 @@ def trc_long_ray(values, tf, step=1.0):
     t_before = np.exp(np.concatenate([[0.0], log_t[:-1]]))
     c = (t_before * alpha)[:, None] * rgb.astype(np.float64)
     return np.concatenate([c.sum(axis=0), [-np.expm1(log_t[-1])]])
+
+
+# --- Geometry: rays in the world, samples in index space ---------------------
+#
+# From segcast.h ("World coordinates", "Rays", "Where samples fall",
+# "Reconstruction"), independently of the library's code: the volume's
+# index-to-world matrix is inverted as a general 4 x 4 (numpy.linalg.inv),
+# not by the library's D^T, and lattice points are tested against the box
+# one by one.
+
+def camera_basis(eye, center, up):
+    """(d, u, r): unit view direction, unit up orthogonal to it, d x u."""
+    eye, center, up = (np.asarray(v, np.float64) for v in (eye, center, up))
+    d = center - eye
+    d /= np.linalg.norm(d)
+    u = up / np.linalg.norm(up)
+    u = u - (u @ d) * d
+    u /= np.linalg.norm(u)
+    return d, u, np.cross(d, u)
+
+
+def camera_rays(eye, center, up, width, height, view_height=None, fov=None):
+    """Ray origins and unit directions, (H, W, 3) each, row 0 at the top;
+    orthographic with view_height, or perspective with fov (degrees)."""
+    d, u, r = camera_basis(eye, center, up)
+    if fov is not None:
+        view_height = 2.0 * np.tan(0.5 * np.radians(fov))
+    view_width = view_height * width / height
+    px = ((np.arange(width) + 0.5) / width - 0.5) * view_width
+    py = (0.5 - (np.arange(height) + 0.5) / height) * view_height
+    plane = px[None, :, None] * r + py[:, None, None] * u
+    eye = np.asarray(eye, np.float64)
+    if fov is None:
+        return eye + plane, np.broadcast_to(d, plane.shape).copy()
+    dirs = d + plane
+    return np.broadcast_to(eye, plane.shape).copy(), dirs / np.linalg.norm(dirs, axis=-1,
+                                                                            keepdims=True)
+
+
+def trilinear(volume_zyx, q):
+    """Trilinear values at index points q (..., 3) = (x, y, z), clamped to
+    the box, with float32 weights and lerps (x, then y, then z)."""
+    v = np.asarray(volume_zyx)
+    n = np.array(v.shape[::-1])
+    q = np.clip(q, 0, n - 1)
+    f = np.minimum(np.floor(q), np.maximum(n - 2, 0)).astype(np.int64)
+    w = (q - f).astype(f32)
+    step = (n > 1).astype(np.int64)
+
+    def at(dx, dy, dz):
+        return v[f[..., 2] + dz * step[2], f[..., 1] + dy * step[1],
+                 f[..., 0] + dx * step[0]].astype(f32)
+
+    wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
+    c00 = at(0, 0, 0) + wx * (at(1, 0, 0) - at(0, 0, 0))
+    c10 = at(0, 1, 0) + wx * (at(1, 1, 0) - at(0, 1, 0))
+    c01 = at(0, 0, 1) + wx * (at(1, 0, 1) - at(0, 0, 1))
+    c11 = at(0, 1, 1) + wx * (at(1, 1, 1) - at(0, 1, 1))
+    c0 = c00 + wy * (c10 - c00)
+    c1 = c01 + wy * (c11 - c01)
+    return (c0 + wz * (c1 - c0)).astype(f32)
+
+
+def render_trc(volume_zyx, affine, tf, origins, dirs, step=0.5):
+    """TRC image (H, W, 4) of a volume placed by `affine` (index (i, j, k)
+    to world, 4 x 4) along world rays: samples at t_k = k dt, k >= 0, dt =
+    step * the smallest spacing, wherever p(t_k) lies in the closed box."""
+    v = np.asarray(volume_zyx)
+    affine = np.asarray(affine, np.float64)
+    spacing = np.linalg.norm(affine[:3, :3], axis=0)
+    dt = step * spacing.min()
+    inverse = np.linalg.inv(affine)
+    last = np.array(v.shape[::-1], np.float64) - 1
+    h, w = origins.shape[:2]
+    image = np.zeros((h, w, 4))
+    q0 = origins @ inverse[:3, :3].T + inverse[:3, 3]
+    qd = dirs @ inverse[:3, :3].T
+    for y in range(h):
+        for x in range(w):
+            o, d = q0[y, x], qd[y, x]
+            # The slab method gives the range; every point is then tested.
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t1, t2 = (0 - o) / d, (last - o) / d
+            inside = (d != 0) | ((o >= 0) & (o <= last))
+            if not inside.all():
+                continue
+            lo = np.nanmax(np.where(d != 0, np.minimum(t1, t2), -np.inf))
+            hi = np.nanmin(np.where(d != 0, np.maximum(t1, t2), np.inf))
+            k = np.arange(max(0, int(np.floor(lo / dt)) - 1), int(np.ceil(hi / dt)) + 2)
+            k = k[k >= 0]
+            q = o + (k * dt)[:, None] * d
+            q = q[((q >= 0) & (q <= last)).all(axis=1)]
+            if len(q):
+                image[y, x] = composite_ray(trilinear(v, q), tf, "trc", step=dt / tf.unit)[0]
+    return image

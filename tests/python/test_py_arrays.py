@@ -80,10 +80,10 @@ def test_byte_swapped_needs_copy():
 
 @pytest.mark.parametrize("make", [
     lambda a: a[:, :, ::2],                # strided
-    lambda a: np.asfortranarray(a),        # Fortran order
     lambda a: a.transpose(1, 0, 2),        # permuted axes
 ])
 def test_non_contiguous_layouts_need_copy(make):
+    # (Fortran order needs its axes declared: test_py_orientation.py.)
     base = (np.arange(8 * 9 * 10).reshape(8, 9, 10) % 100).astype(np.uint8)
     data = make(base)
     with pytest.raises(ValueError, match="C-contiguous"):

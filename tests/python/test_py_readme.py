@@ -53,4 +53,5 @@ def test_ch2_example():
     scope = {"__name__": "__readme__"}
     exec(compile(examples()[1], README, "exec"), scope)
     assert scope["volume"].borrowed and scope["volume"].dims == (181, 217, 181)
+    assert scope["volume"].origin == (-90.0, -125.0, -71.0)  # ch2's sform
     assert scope["image"].shape == (512, 512, 4) and scope["image"][..., 3].max() > 0.5

@@ -14,12 +14,17 @@ Example::
     # image: (128, 128, 4) float32, premultiplied RGBA, row 0 at the top
 
 Conventions
-    * A numpy volume is indexed (z, y, x): its C-order memory is the library's
-      x-fastest layout, so the C dims are (nx, ny, nz) = shape[::-1].  World
-      coordinates, spacing and cameras are given in (x, y, z) order, like the
-      C API (and SimpleITK).  A nibabel image's array is (x, y, z) in Fortran
-      order, so ``np.asarray(img.dataobj).T`` is the C-contiguous (z, y, x)
-      view, with ``img.header.get_zooms()`` as the spacing.
+    * A numpy volume is indexed (z, y, x) by default: its C-order memory is
+      the library's x-fastest layout, so the C dims are (nx, ny, nz) =
+      shape[::-1].  ``Volume(array, axes="xyz")`` declares an array indexed
+      [i, j, k] instead (nibabel's and pynrrd's, in Fortran order: borrowed
+      as it is); a Fortran-ordered array without ``axes=`` is refused rather
+      than read with x and z swapped.  World coordinates, spacing, origin and
+      cameras are given in (x, y, z) order, like the C API (and SimpleITK);
+      ``affine=`` (nibabel's 4 x 4), ``origin=`` and ``direction=`` place
+      the volume in the world (segcast.h, "World coordinates"), and
+      ``Volume.from_nibabel(img)`` / ``Volume.from_nrrd(data, header)`` do
+      all of it for those libraries' images (RAS world).
     * Arrays reach C without a copy when they are C-contiguous, aligned, in
       native byte order and of dtype uint8, uint16, int16 or float32 (volumes)
       or float32 (samples, images).  Any other dtype or layout is converted
@@ -61,8 +66,8 @@ __all__ = [
     "__version__", "Error", "NullArgumentError", "InvalidArgumentError",
     "LimitError", "OutOfMemoryError", "UnsupportedError", "BackendError",
     "ThreadError", "NotFoundError", "segment_weight", "segment_opacity",
-    "TransferFunction", "Volume", "Camera", "composite", "render", "phantom",
-    "phantom_names", "image_compare", "isa_supported", "isa_best",
+    "TransferFunction", "Volume", "split_affine", "Camera", "composite", "render",
+    "phantom", "phantom_names", "image_compare", "isa_supported", "isa_best",
     "opencl_devices",
 ]
 
@@ -186,8 +191,8 @@ def _c_array(x, name, dtypes, copy, convert_to=np.float32):
                                 name, x.dtype, "" if x.dtype.isnative else " (byte-swapped)",
                                 allowed))
         raise ValueError("%s: layout is not C-contiguous and aligned (strides %s for "
-                         "shape %s); pass copy=True to copy, or use np.ascontiguousarray"
-                         % (name, x.strides, x.shape))
+                         "shape %s); pass copy=True to copy it into C order (the same "
+                         "indexing)" % (name, x.strides, x.shape))
     target = native if native in dtypes else np.dtype(convert_to)
     return np.ascontiguousarray(x, dtype=target)
 
@@ -366,55 +371,287 @@ def _names(fn):
 
 # --- Volumes ---------------------------------------------------------------------
 
+# Signs that take a NRRD space's coordinates to RAS (segcast's world, as the
+# segcast command's): negate the axes whose letter is the opposite of R, A, S.
+_NRRD_SPACES = {
+    "right-anterior-superior": (1, 1, 1), "ras": (1, 1, 1),
+    "left-anterior-superior": (-1, 1, 1), "las": (-1, 1, 1),
+    "left-posterior-superior": (-1, -1, 1), "lps": (-1, -1, 1),
+    "right-anterior-superior-time": (1, 1, 1), "rast": (1, 1, 1),
+    "left-anterior-superior-time": (-1, 1, 1), "last": (-1, 1, 1),
+    "left-posterior-superior-time": (-1, -1, 1), "lpst": (-1, -1, 1),
+    # Spaces without an anatomical meaning are taken as given.
+    "scanner-xyz": (1, 1, 1), "scanner-xyz-time": (1, 1, 1),
+    "3d-right-handed": (1, 1, 1), "3d-left-handed": (1, 1, 1),
+    "3d-right-handed-time": (1, 1, 1), "3d-left-handed-time": (1, 1, 1),
+}
+
+
+def _orthonormality(d):
+    return float(np.abs(d.T @ d - np.eye(3)).max())
+
+
+def split_affine(affine):
+    """(spacing, direction, origin) of a 4 x 4 index-to-world matrix like
+    nibabel's: column c of the upper 3 x 3 is direction[:, c] * spacing[c],
+    the last column (origin, 1).  The columns must be orthogonal within
+    1e-4 once their lengths are divided out (no shear: segcast volumes are
+    rotations, possibly mirrored, with a spacing per axis)."""
+    a = np.asarray(affine, dtype=np.float64)
+    if a.shape != (4, 4):
+        raise ValueError("affine: expected a 4 x 4 matrix, got shape %s" % (a.shape,))
+    if not np.isfinite(a).all():
+        raise ValueError("affine: has non-finite entries: %s" % (a.tolist(),))
+    if not np.array_equal(a[3], [0.0, 0.0, 0.0, 1.0]):
+        raise ValueError("affine: last row must be (0, 0, 0, 1), got %s" % (a[3].tolist(),))
+    spacing = np.linalg.norm(a[:3, :3], axis=0)
+    if not (spacing > 0).all():
+        raise ValueError("affine: column %d of the 3 x 3 part is zero: index axis %d has "
+                         "no direction" % ((int(np.argmin(spacing)),) * 2))
+    direction = a[:3, :3] / spacing
+    error = _orthonormality(direction)
+    if not error <= lib.SEGCAST_DIRECTION_TOLERANCE:
+        raise ValueError("affine: its axes are not orthogonal (max |D^T D - I| = %.3g > %g "
+                         "once the spacings %s are divided out): a shear that a segcast "
+                         "volume cannot hold; resample the image onto a grid without shear "
+                         "first" % (error, lib.SEGCAST_DIRECTION_TOLERANCE,
+                                    tuple(float(v) for v in spacing)))
+    return tuple(float(v) for v in spacing), direction, tuple(float(v) for v in a[:3, 3])
+
+
+def _zyx_view(x, axes):
+    """The ndarray x seen as (z, y, x), given the letters of its axes."""
+    if x.ndim != 3:
+        raise ValueError("Volume: array must be 3-D, got shape %s" % (x.shape,))
+    if axes is None:
+        # Memory that runs fastest along axis 0 is how (x, y, z)-indexed
+        # arrays come (nibabel, pynrrd, Fortran): reading it as (z, y, x)
+        # would swap x and z without a word, so the order must be said.
+        step = [abs(t) for a, t in enumerate(x.strides) if x.shape[a] > 1]
+        if not x.flags.c_contiguous and len(step) > 1 and step == sorted(step):
+            raise ValueError(
+                "Volume: array of shape %s runs fastest along axis 0 (Fortran order, "
+                "strides %s), as arrays indexed [x, y, z] do (nibabel, pynrrd): pass "
+                "axes=\"xyz\" for those (read in place, no copy), or axes=\"zyx\" "
+                "with copy=True if it is indexed [z, y, x]" % (x.shape, x.strides))
+        axes = "zyx"
+    if not isinstance(axes, str) or sorted(axes) != ["x", "y", "z"]:
+        raise ValueError("Volume: axes %r: must name the array's axes with the letters "
+                         "x, y, z in its order, e.g. \"zyx\" (C order, the default) or "
+                         "\"xyz\" (nibabel)" % (axes,))
+    order = (axes.index("z"), axes.index("y"), axes.index("x"))
+    return x if order == (0, 1, 2) else x.transpose(order)
+
+
 class Volume:
-    """A scalar volume from a 3-D numpy array indexed (z, y, x).
+    """A scalar volume from a 3-D numpy array, placed in the world.
 
-    ``spacing`` is (sx, sy, sz) in world units (x, y, z order, like the C API
-    and the cameras); voxel (i, j, k) = array[k, j, i] has its centre at
-    (i sx, j sy, k sz).  A C-contiguous uint8, uint16, int16 or float32 array
-    in native byte order is borrowed, not copied: the volume keeps a
-    reference to it (``.array``), and it must not be changed while the volume
-    lives (the value range and empty-space data are computed from it).  With
-    ``copy=True`` the volume holds its own copy (converted to one of those
-    dtypes -- float32 for any other -- and to C order), so later changes of
-    the caller's array do not show."""
+    ``axes`` names the array's axes: ``"zyx"`` (the default) for an array
+    indexed [z, y, x], e.g. C-ordered numpy from segcast.phantom; ``"xyz"``
+    for one indexed [i, j, k] like nibabel's and pynrrd's (Fortran order);
+    any order of the three letters.  An array whose memory runs fastest
+    along axis 0 (Fortran order) must say its axes: with the default it is
+    refused rather than read with x and z swapped.  Index (i, j, k) is the
+    voxel at x = i, y = j, z = k; the library stores it x fastest.
 
-    def __init__(self, array, spacing=(1.0, 1.0, 1.0), copy=False):
-        given = array
-        array = _c_array(array, "Volume: array", tuple(_VOLUME_DTYPES), copy)
-        if array.ndim != 3:
-            raise ValueError("Volume: array must be 3-D (z, y, x), got shape %s" % (array.shape,))
-        borrowed = array is given
-        mode = lib.SEGCAST_VOLUME_BORROW
-        if copy and borrowed:
-            # Already in a form C reads: let the library copy it once.
-            mode = lib.SEGCAST_VOLUME_COPY
+    Placement (segcast.h, "World coordinates"): voxel (i, j, k) is at
+    ``origin + direction @ (i sx, j sy, k sz)``, where ``spacing`` is
+    (sx, sy, sz), ``origin`` the world position of voxel (0, 0, 0) and
+    ``direction`` a 3 x 3 matrix (or 9 numbers, row-major) whose COLUMN c is
+    the unit world direction of index axis c, orthonormal within 1e-4 (a
+    rotation, possibly mirrored; kept as its nearest orthonormal matrix).
+    Defaults: spacing 1, origin 0, identity.  Or ``affine``: a 4 x 4 matrix
+    like nibabel's ``img.affine`` (columns direction * spacing, then the
+    origin), split by split_affine (shear beyond 1e-4 is refused), in place
+    of spacing, origin and direction.  Cameras are in this world.
+
+    A C-ordered (z, y, x) view of uint8, uint16, int16 or float32 in native
+    byte order is borrowed, not copied (an "xyz" Fortran-ordered array is
+    such a view once transposed): the volume keeps a reference to it
+    (``.array``, the (z, y, x) view), and it must not change while the
+    volume lives.  With ``copy=True`` the volume holds its own copy
+    (converted to one of those dtypes -- float32 for any other -- and to C
+    order, keeping the indexing), so later changes of the caller's array do
+    not show."""
+
+    def __init__(self, array, spacing=None, copy=False, origin=None, direction=None,
+                 affine=None, axes=None):
+        if affine is not None:
+            if spacing is not None or origin is not None or direction is not None:
+                raise ValueError("Volume: affine= gives spacing, origin and direction "
+                                 "already; pass either affine= or spacing=/origin=/direction=")
+            spacing, direction, origin = split_affine(affine)
+        if spacing is None:
+            spacing = (1.0, 1.0, 1.0)
+        fresh = not isinstance(array, np.ndarray)  # converted: no buffer to share
+        view = _zyx_view(np.asarray(array), axes)
+        array = _c_array(view, "Volume: array", tuple(_VOLUME_DTYPES), copy or fresh)
+        fresh = fresh or array is not view
+        # A private conversion is borrowed (the volume keeps it); the
+        # caller's memory is borrowed too unless copy=True asks the
+        # library to copy it once.
+        mode = lib.SEGCAST_VOLUME_COPY if copy and not fresh else lib.SEGCAST_VOLUME_BORROW
+        origin_c = ffi.NULL if origin is None else _vec3(origin, "origin")
+        direction_c = ffi.NULL
+        if direction is not None:
+            d = np.asarray(direction, dtype=np.float64)
+            if d.shape not in ((3, 3), (9,)):
+                raise ValueError("direction: expected a 3 x 3 matrix (columns = the world "
+                                 "directions of the index axes), got shape %s" % (d.shape,))
+            direction_c = ffi.new("double[9]", [float(t) for t in d.reshape(-1)])
         ctx = _context()
         out = ffi.new("segcast_volume **")
         self._buffer = ffi.from_buffer(array, require_writable=False)
         dims = ffi.new("size_t[3]", array.shape[::-1])
-        _check(lib.segcast_volume_create(ctx, self._buffer, _VOLUME_DTYPES[array.dtype],
-                                         dims, _vec3(spacing, "spacing"), mode, out), ctx)
+        _check(lib.segcast_volume_create_oriented(
+            ctx, self._buffer, _VOLUME_DTYPES[array.dtype], dims, _vec3(spacing, "spacing"),
+            origin_c, direction_c, mode, out), ctx)
         self._handle = ffi.gc(out[0], lib.segcast_volume_release)
         #: The numpy dtype of the voxels the library holds.
         self.dtype = array.dtype
         if mode == lib.SEGCAST_VOLUME_COPY:
             self._buffer = None
             array = None
-        #: The array the library reads (the caller's when borrowed), or None
-        #: when the library holds its own copy.
+        #: The (z, y, x) array the library reads (a view of the caller's
+        #: when borrowed), or None when the library holds its own copy.
         self.array = array
         dims_out, spacing_out = ffi.new("size_t[3]"), ffi.new("double[3]")
         lo, hi = ffi.new("double *"), ffi.new("double *")
         _check(lib.segcast_volume_info(self._handle, dims_out, spacing_out, ffi.NULL, lo, hi))
-        #: (nx, ny, nz), the C dims: shape[::-1].
+        origin_out, direction_out = ffi.new("double[3]"), ffi.new("double[9]")
+        _check(lib.segcast_volume_orientation(self._handle, origin_out, direction_out))
+        #: (nx, ny, nz), the C dims.
         self.dims = tuple(dims_out)
+        #: (nz, ny, nx): the shape of the (z, y, x) view.
         self.shape = self.dims[::-1]
         self.spacing = tuple(spacing_out)
+        #: World position of voxel (0, 0, 0).
+        self.origin = tuple(origin_out)
+        #: The 3 x 3 direction matrix the library keeps (read-only): column
+        #: c is the world direction of index axis c.
+        self.direction = np.array(list(direction_out)).reshape(3, 3)
+        self.direction.setflags(write=False)
         #: (min, max) of the values, NaNs ignored, computed at creation.
         self.range = (lo[0], hi[0])
+        half = [(n - 1) * sp / 2.0 for n, sp in zip(self.dims, self.spacing)]
         #: The world centre of the box, (x, y, z).
-        self.center = tuple((n - 1) * s / 2.0 for n, s in zip(self.dims, self.spacing))
+        self.center = tuple(float(o + self.direction[r] @ half)
+                            for r, o in enumerate(self.origin))
+
+    @property
+    def affine(self):
+        """The 4 x 4 index-to-world matrix (nibabel's convention): columns
+        direction * spacing, then (origin, 1)."""
+        a = np.eye(4)
+        a[:3, :3] = self.direction * np.asarray(self.spacing)
+        a[:3, 3] = self.origin
+        return a
+
+    @classmethod
+    def from_nibabel(cls, img, copy=True):
+        """The volume of a nibabel image (any object with ``.affine`` and
+        ``.dataobj`` or ``.get_fdata()``; nibabel itself is not imported).
+        The array is read as nibabel indexes it, [i, j, k] (axes="xyz"),
+        and placed by ``img.affine``: nibabel's best affine (the sform when
+        sform_code > 0, else the qform, else the zooms), in its RAS+ world,
+        so ``Camera.looking(volume, "-y", "+z")`` views the subject from
+        the front with their right on the image's left.  Values are
+        nibabel's (scl_slope and scl_inter applied).  Axes beyond the third
+        must have size 1 (they are dropped).  copy=False borrows the array
+        where it can (uint8, uint16, int16 or float32)."""
+        affine = getattr(img, "affine", None)
+        if affine is None:
+            raise TypeError("from_nibabel: %s has no .affine: expected a nibabel image"
+                            % type(img).__name__)
+        if getattr(img, "dataobj", None) is not None:
+            data = np.asanyarray(img.dataobj)
+        elif callable(getattr(img, "get_fdata", None)):
+            data = np.asanyarray(img.get_fdata(dtype=np.float32))
+        else:
+            raise TypeError("from_nibabel: %s has neither .dataobj nor .get_fdata(): "
+                            "expected a nibabel image" % type(img).__name__)
+        if data.ndim > 3:
+            if any(n != 1 for n in data.shape[3:]):
+                raise ValueError("from_nibabel: image shape %s: a volume has 3 spatial axes "
+                                 "(further axes of size 1 are dropped); pick one, e.g. "
+                                 "img.slicer[..., 0]" % (data.shape,))
+            data = data.reshape(data.shape[:3])
+        elif data.ndim < 3:
+            data = data.reshape(data.shape + (1,) * (3 - data.ndim))
+        return cls(data, affine=affine, axes="xyz", copy=copy)
+
+    @classmethod
+    def from_nrrd(cls, data, header, index_order="F", copy=True):
+        """The volume of a NRRD file as pynrrd reads it: ``data, header =
+        nrrd.read(path)`` (index_order "F", pynrrd's default: data indexed
+        [i, j, k]; "C" if it was read with index_order="C").  Placed by
+        ``space directions`` and ``space origin`` in RAS: a ``space`` of
+        left-posterior-superior (LPS, as ITK and Slicer write) has its x and
+        y negated, left-anterior-superior its x; scanner-xyz and 3D-*-handed
+        are taken as given.  Without ``space directions``, ``spacings``
+        (default 1; a negative one runs the axis backwards) along the world
+        axes from 0.  Axes whose kind is not spatial (no direction) must
+        have size 1 and are dropped; others (RGB, vectors, time series) are
+        refused."""
+        if index_order not in ("F", "C"):
+            raise ValueError("from_nrrd: index_order %r: must be \"F\" or \"C\", as "
+                             "given to nrrd.read" % (index_order,))
+        data = np.asanyarray(data)
+        n = data.ndim
+        # Header fields are per file axis; data axis a is file axis a ("F")
+        # or n - 1 - a ("C").
+        def file_axis(a):
+            return a if index_order == "F" else n - 1 - a
+
+        dirs = header.get("space directions")
+        kinds = header.get("kinds")
+        rows = []
+        for f in range(n):
+            row = None
+            if dirs is not None:
+                r = dirs[f]
+                if r is not None and not isinstance(r, str):
+                    r = np.asarray(r, dtype=np.float64)
+                    if r.shape != (3,):
+                        raise ValueError("from_nrrd: space directions %r: need 3-D vectors"
+                                         % (dirs,))
+                    if np.isfinite(r).all():
+                        row = r
+            elif kinds is None or str(kinds[f]).lower() in ("domain", "space"):
+                row = "spatial"
+            rows.append(row)
+        spatial = [f for f in range(n) if rows[f] is not None]
+        other = [f for f in range(n) if rows[f] is None]
+        if len(spatial) != 3 or any(data.shape[file_axis(f)] != 1 for f in other):
+            raise ValueError("from_nrrd: sizes %s with kinds %s: a volume needs 3 spatial "
+                             "axes (a non-spatial axis of size 1 is dropped)"
+                             % ([data.shape[file_axis(f)] for f in range(n)],
+                                list(kinds) if kinds is not None else None))
+        if other:
+            data = np.squeeze(data, axis=tuple(file_axis(f) for f in other))
+        affine = np.eye(4)
+        if dirs is not None:
+            space = header.get("space")
+            signs = _NRRD_SPACES.get(str(space).lower()) if space is not None else (1, 1, 1)
+            if signs is None:
+                raise ValueError("from_nrrd: space %r: not a NRRD space (%s)"
+                                 % (space, ", ".join(sorted(_NRRD_SPACES))))
+            signs = np.asarray(signs, dtype=np.float64)
+            for c, f in enumerate(spatial):
+                affine[:3, c] = signs * rows[f]
+            origin = header.get("space origin")
+            if origin is not None:
+                origin = np.asarray(origin, dtype=np.float64)
+                if origin.shape != (3,):
+                    raise ValueError("from_nrrd: space origin %r: need 3 numbers" % (origin,))
+                affine[:3, 3] = signs * np.where(np.isfinite(origin), origin, 0.0)
+        else:
+            spacings = header.get("spacings")
+            for c, f in enumerate(spatial):
+                s = 1.0 if spacings is None else float(spacings[f])
+                affine[c, c] = s if np.isfinite(s) and s != 0 else 1.0
+        return cls(data, affine=affine, axes="xyz" if index_order == "F" else "zyx",
+                   copy=copy)
 
     @property
     def borrowed(self):
@@ -422,8 +659,12 @@ class Volume:
         return self._buffer is not None
 
     def __repr__(self):
-        return "Volume(shape=%s, dtype=%s, spacing=%s, %s)" % (
-            self.shape, self.dtype, self.spacing, "borrowed" if self.borrowed else "copied")
+        placed = ""
+        if self.origin != (0.0, 0.0, 0.0) or not np.array_equal(self.direction, np.eye(3)):
+            placed = ", origin=%s, direction=%s" % (self.origin, self.direction.tolist())
+        return "Volume(shape=%s, dtype=%s, spacing=%s%s, %s)" % (
+            self.shape, self.dtype, self.spacing, placed,
+            "borrowed" if self.borrowed else "copied")
 
 
 # --- Cameras ---------------------------------------------------------------------
@@ -475,9 +716,13 @@ class Camera:
 
     @classmethod
     def looking(cls, volume, direction="-y", up="+z", height=None):
-        """An orthographic camera centred on the volume centre, looking along
-        the named axis `direction` ("+x" ... "-z") with view-up `up`; `height`
-        None fits the volume (the box diagonal)."""
+        """An orthographic camera centred on the world centre of the
+        volume's box (``volume.center``), looking along the named WORLD axis
+        `direction` ("+x" ... "-z") with view-up `up`, whatever the order in
+        which the volume stores its voxels; in RAS (from_nibabel,
+        from_nrrd) "-y" with "+z" up is the view from the front, the
+        subject's right on the image's left.  `height` None fits the volume
+        (the box diagonal)."""
         if not isinstance(volume, Volume):
             raise TypeError("looking: volume must be a segcast.Volume, got %s"
                             % type(volume).__name__)
