@@ -48,7 +48,12 @@
  * makes that move rigid.  With D a mirror (det -1) the local basis is
  * left-handed, and the image is still the world's: nothing is flipped.
  * World axes have no anatomical meaning for the library; a reader decides
- * it (the segcast command uses RAS: +x right, +y anterior, +z superior).
+ * it.  The segcast command and the Python bindings' from_nibabel/from_nrrd
+ * use RAS (+x the subject's right, +y anterior, +z superior; NIfTI as
+ * stored, NRRD's left-posterior-superior with x and y negated), where
+ * segcast_camera_create_looking's "-y" with "+z" up is the view from the
+ * front, the subject's right on the image's left ("+y": from behind, "-x":
+ * from the subject's right, "-z" with "+y" up: from above).
  *
  * Reconstruction.  Samples are trilinear interpolations of the voxel values
  * (converted to float) at points inside the closed box, in index

@@ -202,6 +202,27 @@ static segcast_status call_render(fixture *f)
                           f->image, IMAGE_FLOATS, NULL);
 }
 
+/* An oblique, mirrored volume (orientation.c) made and rendered in one
+ * call: its creation and its render fail cleanly like the identity's. */
+static segcast_status call_render_oriented(fixture *f)
+{
+    static const size_t dims[3] = {NX, NY, NZ};
+    static const double spacing[3] = {1.0, 0.8, 1.2}, origin[3] = {3.0, -2.0, 1.5};
+    /* 30 degrees about z, then y negated: det -1, orthonormal only to
+     * about 1e-5 (printed to five digits), so the polar factor is taken. */
+    static const double direction[9] = {0.86603, -0.5, 0, -0.5, -0.86603, 0, 0, 0, 1};
+    segcast_volume *v = (segcast_volume *)junk;
+    segcast_status st = segcast_volume_create_oriented(f->ctx, voxels, SEGCAST_UINT8, dims,
+                                                       spacing, origin, direction,
+                                                       SEGCAST_VOLUME_COPY, &v);
+    OUT_MUST_BE_NULL(st, v, "volume_create_oriented");
+    if (st != SEGCAST_OK) return st;
+    st = segcast_render(f->ctx, v, f->tf, f->camera, &f->settings, IMAGE_W, IMAGE_H, f->image,
+                        IMAGE_FLOATS, NULL);
+    segcast_volume_release(v);
+    return st;
+}
+
 /* Two renders in one context: the second may reuse what the first cached,
  * or rebuild it when the step changed. */
 static segcast_status call_render_twice(fixture *f)
@@ -373,6 +394,7 @@ static void test_cpu_render(void)
     sweep("render 3 threads, tile 8", call_render, 1, three_threads, 1);
     sweep("render best ISA", call_render, 1, best_isa, 1);
     sweep("render twice, new step between", call_render_twice, 1, scalar_src, 1);
+    sweep("volume_create_oriented and render", call_render_oriented, 1, scalar_src, 1);
 }
 
 static void test_composite(void)

@@ -79,6 +79,46 @@ static void check_status(segcast_status st, const char *what)
 
 /* --- Building the objects -------------------------------------------------- */
 
+/* A place in the world for the volume (orientation.c): 0 when the input is
+ * exhausted (the identity of 0.1), else a permutation with flips, an
+ * oblique rotation (mirrored or not), one disturbed by up to 2e-4 per entry
+ * (on either side of the tolerance), or nine arbitrary entries (mostly
+ * refused).  Returns 0 for the identity. */
+static int take_place(input *in, double origin[3], double d[9])
+{
+    static const int perms[6][3] = {{0, 1, 2}, {1, 0, 2}, {2, 1, 0},
+                                    {0, 2, 1}, {1, 2, 0}, {2, 0, 1}};
+    unsigned kind = take_below(in, 5);
+    if (kind == 0) return 0;
+    for (int a = 0; a < 3; a++) origin[a] = take_range(in, -200.0, 200.0);
+    memset(d, 0, 9 * sizeof *d);
+    if (kind == 1) {
+        const int *p = perms[take_below(in, 6)];
+        unsigned flips = take_below(in, 8);
+        for (int c = 0; c < 3; c++) d[3 * p[c] + c] = flips >> c & 1 ? -1.0 : 1.0;
+        return 1;
+    }
+    if (kind == 4) {
+        for (int e = 0; e < 9; e++) d[e] = take_range(in, -1.2, 1.2);
+        return 1;
+    }
+    /* Rodrigues: the rotation by t about the unit axis (x, y, z). */
+    double x = take_range(in, -1, 1), y = take_range(in, -1, 1), z = take_range(in, -1, 1);
+    double n = sqrt(x * x + y * y + z * z), t = take_range(in, 0.0, 6.2831853);
+    if (n == 0.0) z = n = 1.0;
+    x /= n, y /= n, z /= n;
+    double c = cos(t), s = sin(t), k = 1.0 - c;
+    double r[9] = {c + x * x * k,     x * y * k - z * s, x * z * k + y * s,
+                   y * x * k + z * s, c + y * y * k,     y * z * k - x * s,
+                   z * x * k - y * s, z * y * k + x * s, c + z * z * k};
+    int mirror = take_byte(in) & 1;
+    for (int e = 0; e < 9; e++) {
+        d[e] = mirror && e < 3 ? -r[e] : r[e];
+        if (kind == 3) d[e] += 2e-4 * ((double)take_byte(in) - 127.5) / 127.5;
+    }
+    return 1;
+}
+
 static segcast_volume *make_volume(input *in, segcast_context *ctx, void **voxels)
 {
     static const segcast_dtype types[] = {SEGCAST_UINT8, SEGCAST_UINT16, SEGCAST_INT16,
@@ -111,7 +151,11 @@ static segcast_volume *make_volume(input *in, segcast_context *ctx, void **voxel
     }
     segcast_volume *volume = (segcast_volume *)&volume;
     segcast_volume_mode mode = take_byte(in) & 1 ? SEGCAST_VOLUME_BORROW : SEGCAST_VOLUME_COPY;
-    segcast_status st = segcast_volume_create(ctx, v, type, dims, spacing, mode, &volume);
+    double origin[3], direction[9];
+    int placed = take_place(in, origin, direction);
+    segcast_status st = segcast_volume_create_oriented(ctx, v, type, dims, spacing,
+                                                       placed ? origin : NULL,
+                                                       placed ? direction : NULL, mode, &volume);
     check_status(st, "volume_create");
     if (st != SEGCAST_OK) {
         if (volume) finding("volume_create", "failed but set *out");
@@ -184,6 +228,24 @@ static segcast_camera *make_camera(input *in, segcast_context *ctx, const segcas
         centre[a] = extent * take_range(in, 0, 1);
         eye[a] = extent * take_range(in, -3, 4);
         up[a] = take_range(in, -1, 1);
+    }
+    /* Chosen in the volume's frame, then put in the world, so that cameras
+     * see oblique volumes as often as the others. */
+    double origin[3] = {0, 0, 0}, d[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    segcast_volume_orientation(volume, origin, d);
+    double local[3][3];
+    memcpy(local[0], centre, sizeof centre);
+    memcpy(local[1], eye, sizeof eye);
+    memcpy(local[2], up, sizeof up);
+    for (int r = 0; r < 3; r++) {
+        centre[r] = origin[r];
+        eye[r] = origin[r];
+        up[r] = 0.0;
+        for (int c = 0; c < 3; c++) {
+            centre[r] += d[3 * r + c] * local[0][c];
+            eye[r] += d[3 * r + c] * local[1][c];
+            up[r] += d[3 * r + c] * local[2][c];
+        }
     }
     unsigned kind = take_below(in, 3);
     if (kind == 0)
