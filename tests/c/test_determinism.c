@@ -10,6 +10,7 @@
  * the pixel, and whoever changed the numerics on purpose regenerates them,
  * looks at the diff the command prints and commits it (tests/golden/README.md). */
 #include "check.h"
+#include "golden_scene.h"
 #include "segcast.h"
 
 #include <errno.h>
@@ -23,22 +24,7 @@
 
 /* --- Scene data (integer-generated: the same voxels on every machine) ---- */
 
-enum { NX = 24, NY = 20, NZ = 18 };
-
-static void make_voxels(uint8_t *v)
-{
-    for (int k = 0; k < NZ; k++)
-        for (int j = 0; j < NY; j++)
-            for (int i = 0; i < NX; i++) {
-                int x = 2 * i - NX, y = 2 * j - NY, z = 2 * k - NZ;
-                int r2 = x * x + y * y + z * z;
-                int value = 255 - r2 * 255 / 420;
-                if (value < 0) value = 0;
-                if (r2 > 150 && r2 < 230) value = 118;
-                value += ((i ^ (2 * j) ^ k) & 7) * 3;
-                v[i + NX * (j + NY * k)] = (uint8_t)(value > 255 ? 255 : value);
-            }
-}
+/* NX, NY, NZ and make_voxels: golden_scene.h. */
 
 static segcast_context *ctx;
 static segcast_volume *volume;
@@ -299,17 +285,6 @@ static const char *golden_dir(void)
 {
     const char *dir = getenv("SEGCAST_GOLDEN_DIR");
     return dir && *dir ? dir : "tests/golden";
-}
-
-static uint64_t fnv1a64(const void *data, size_t bytes)
-{
-    const unsigned char *p = data;
-    uint64_t h = 0xcbf29ce484222325u;
-    for (size_t i = 0; i < bytes; i++) {
-        h ^= p[i];
-        h *= 0x100000001b3u;
-    }
-    return h;
 }
 
 /* The checksum CHECKSUMS records for file `name`; 0 when it has none. */

@@ -7,6 +7,7 @@
  * world axes; regions stay in index space; every CPU ISA and OpenCL agree
  * with the scalar path on oblique volumes. */
 #include "check.h"
+#include "golden_scene.h"
 #include "internal.h"
 
 #include <float.h>
@@ -15,45 +16,15 @@
 
 #define PI 3.14159265358979323846
 
-enum { NX = 24, NY = 20, NZ = 18 };
 #define W 40
 #define H 36
 #define FLOATS ((size_t)4 * W * H)
 
 static segcast_context *ctx;
 static segcast_tf *tf;
-static uint8_t voxels[NX * NY * NZ];
+static uint8_t voxels[NX * NY * NZ]; /* the golden scenes' (golden_scene.h) */
 static const size_t dims[3] = {NX, NY, NZ};
 static const double spacing[3] = {1.0, 1.1, 1.3};
-
-/* The golden scenes' volume (test_determinism.c): integers only, so the
- * same voxels everywhere, with a shell and a texture that show any
- * misplaced sample. */
-static void make_voxels(void)
-{
-    for (int k = 0; k < NZ; k++)
-        for (int j = 0; j < NY; j++)
-            for (int i = 0; i < NX; i++) {
-                int x = 2 * i - NX, y = 2 * j - NY, z = 2 * k - NZ;
-                int r2 = x * x + y * y + z * z;
-                int value = 255 - r2 * 255 / 420;
-                if (value < 0) value = 0;
-                if (r2 > 150 && r2 < 230) value = 118;
-                value += ((i ^ (2 * j) ^ k) & 7) * 3;
-                voxels[i + NX * (j + NY * k)] = (uint8_t)(value > 255 ? 255 : value);
-            }
-}
-
-static uint64_t fnv1a64(const void *data, size_t bytes)
-{
-    const unsigned char *p = data;
-    uint64_t h = 0xcbf29ce484222325u;
-    for (size_t i = 0; i < bytes; i++) {
-        h ^= p[i];
-        h *= 0x100000001b3u;
-    }
-    return h;
-}
 
 static segcast_volume *oriented(const uint8_t *data, const size_t d[3], const double s[3],
                                 const double origin[3], const double direction[9])
@@ -629,7 +600,7 @@ static void test_backends_agree_on_oblique(void)
 
 int main(void)
 {
-    make_voxels();
+    make_voxels(voxels);
     if (segcast_context_create(&ctx) != SEGCAST_OK ||
         segcast_tf_create_preset(ctx, "mri-soft", &tf) != SEGCAST_OK) {
         printf("setup failed: %s\n", segcast_last_error(ctx));
