@@ -5,7 +5,8 @@
  * image as it was; voxels stored with permuted or flipped axes and a
  * direction that undoes it render the original image; named cameras name
  * world axes; regions stay in index space; every CPU ISA and OpenCL agree
- * with the scalar path on oblique volumes. */
+ * with the scalar path on oblique volumes (all of them consume the camera
+ * moved into the volume's frame, job->camera). */
 #include "check.h"
 #include "golden_scene.h"
 #include "internal.h"
@@ -576,9 +577,13 @@ static void test_backends_agree_on_oblique(void)
             if (!segcast_isa_supported(isa)) continue;
             s.isa = isa;
             s.threads = 2;
-            if (render(v, cam, &s, img, NULL))
-                CHECK(memcmp(ref, img, sizeof ref) == 0, "method %d: %s differs from scalar",
-                      m, segcast_isa_name(isa));
+            /* The SIMD kernels' own bound against scalar (test_simd.c):
+             * the same on oblique and mirrored volumes. */
+            if (render(v, cam, &s, img, NULL)) {
+                double d = max_difference(ref, img, NULL);
+                CHECK(d <= 1e-5, "method %d: %s differs from scalar by %g", m,
+                      segcast_isa_name(isa), d);
+            }
         }
         size_t devices = 0;
         if (segcast_opencl_device_count(ctx, &devices) == SEGCAST_OK && devices > 0 &&
