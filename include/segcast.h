@@ -112,6 +112,10 @@
  *   shorter; only the segment's FIRST sample is taken and classified, so
  *   fixed SRC of length n at step dt equals TRC at step n*dt on the samples
  *   t_0, t_n, t_2n, ..., with the exact opacity correction for n samples.
+ *   Its representative is therefore always the first sample:
+ *   SEGCAST_REP_FIRST and the default SEGCAST_REP_LAST (read as "the
+ *   method's own") are accepted, SEGCAST_REP_MEAN is refused
+ *   (SEGCAST_ERROR_INVALID_ARGUMENT) rather than ignored.
  *
  * Early ray termination.  After each composition, a ray stops when
  * A >= early_stop.  early_stop = 1 disables it in effect: a ray that reaches
@@ -137,6 +141,13 @@
  * that take a context also leave a message there (which argument, which
  * limit) for segcast_last_error().  The library never prints, aborts, exits
  * or leaks; on failure no output handle is created and *out is set to NULL.
+ *
+ * NULL context.  Every function that takes a segcast_context accepts NULL
+ * for it, and then does the same work and returns the same status; it only
+ * leaves no message, and what a context caches (the empty-space grid of the
+ * last volume, OpenCL devices and compiled programs) lasts for that one call
+ * (so repeated OpenCL renders without a context recompile their kernels).
+ * Calls with NULL share nothing, so any number of threads may make them.
  */
 #ifndef SEGCAST_H
 #define SEGCAST_H
@@ -166,6 +177,9 @@ extern "C" {
 #define SEGCAST_VERSION_NUMBER \
     (SEGCAST_VERSION_MAJOR * 10000 + SEGCAST_VERSION_MINOR * 100 + SEGCAST_VERSION_PATCH)
 #define SEGCAST_VERSION_STRING "0.1.0"
+/* The release date of this version (ISO 8601); the man pages carry it too
+ * (tests/cli/test_install.py keeps them equal). */
+#define SEGCAST_VERSION_DATE "2026-12-14"
 
 /* The version of the library at run time: "MAJOR.MINOR.PATCH". */
 SEGCAST_API const char *segcast_version(void);
@@ -205,6 +219,7 @@ SEGCAST_API const char *segcast_status_name(segcast_status status);
                                                segcast_render answers
                                                SEGCAST_ERROR_LIMIT */
 #define SEGCAST_MAX_THREADS    256u
+#define SEGCAST_MAX_PHANTOM_SIZE 1024u /* voxels per side of segcast_phantom */
 
 /* --- Context -------------------------------------------------------------- */
 
@@ -375,6 +390,8 @@ typedef enum segcast_method {
     SEGCAST_SRC_FIXED = 2   /* segments of n samples, one sample each */
 } segcast_method;
 
+/* The representative of an adaptive SRC segment.  Fixed SRC always takes
+ * the first sample: it accepts LAST (the default) and FIRST, not MEAN. */
 typedef enum segcast_representative {
     SEGCAST_REP_LAST = 0,   /* the segment's last sample (the paper, eq. 4) */
     SEGCAST_REP_FIRST = 1,  /* its first sample, V */
@@ -507,7 +524,7 @@ SEGCAST_API float segcast_segment_opacityf(float alpha, float n);
 /* --- Phantoms ------------------------------------------------------------- */
 
 /* Fills out[size^3] (uint8, x fastest) with a built-in phantom on a cube of
- * `size` voxels per side (2..1024): "shepp-logan" (the 3D Shepp-Logan head
+ * `size` voxels per side (2..SEGCAST_MAX_PHANTOM_SIZE = 1024): "shepp-logan" (the 3D Shepp-Logan head
  * phantom, Kak & Slaney ellipsoids), "marschner-lobb" (alpha 0.25, f_M 6,
  * scaled to 0..255), "noise" (smooth value noise of little coherence).  The
  * same name is also a transfer function preset suited to it. */
