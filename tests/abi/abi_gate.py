@@ -21,6 +21,9 @@ libsegcast.so, with its header beside it as segcast-VERSION.h):
    with "_" for ".">, e.g. sc_settings_0_1 (lib/compat_0_1.c), equals it
    exactly, or the current struct starts with all its members at the same
    offsets (a sized struct grows only at its end).
+4. No function joins a version node the baseline released: a function
+   added later must be in a later node (lib/segcast.map), so a program
+   that needs it fails to load on an old library by version.
 
 Regenerate nothing here: a baseline is written once, at release, by
 `make abi-baseline` from the released build.
@@ -117,6 +120,17 @@ def check_layouts(version, old, new):
     return problems
 
 
+def symbols(root):
+    return {(e.get("name"), e.get("version")) for e in root.iter("elf-symbol")}
+
+
+def check_nodes(version, old_root, new_root):
+    old = symbols(old_root)
+    released = {v for _, v in old}
+    return ["%s@%s: added to the node %s released, not to a new one (lib/segcast.map)"
+            % (n, v, version) for n, v in sorted(symbols(new_root) - old) if v in released]
+
+
 def main(argv):
     if len(argv) not in (2, 3):
         sys.stderr.write(__doc__)
@@ -145,6 +159,7 @@ def main(argv):
             problems.append("abidiff (status %d):\n%s%s" % (diff.returncode, diff.stdout,
                                                              diff.stderr))
         problems += check_layouts(version, Types(old_root), new)
+        problems += check_nodes(version, old_root, new_root)
         if problems:
             failed += 1
             print("abi-gate: %s: INCOMPATIBLE with %s" % (library, version))

@@ -208,3 +208,14 @@ def test_without_the_compat_entry_points_it_would_break(clients, tmp_path):
     assert run_client(new, BUILD, good).returncode == 0
     r = run_client(old, naive, bad)
     assert r.returncode != 0 or bad.read_bytes() != good.read_bytes()
+
+
+def test_gate_fails_on_a_new_function_in_the_0_1_node(tmp_path):
+    text = (ROOT / "lib" / "segcast.map").read_text()
+    assert text.count("    segcast_volume_orientation;\n") == 1
+    script = tmp_path / "forgot.map"
+    script.write_text(text.replace("    segcast_volume_orientation;\n", ""))
+    broken = link(tmp_path / "libsegcast.so.0", objects(), script)
+    r = gate(broken)
+    assert r.returncode != 0, r.stdout
+    assert "segcast_volume_orientation@SEGCAST_0: added to the node 0.1" in r.stdout, r.stdout

@@ -121,7 +121,8 @@ def test_camera_and_tf_numbers():
 
 @pytest.mark.parametrize("array", [
     np.zeros((4, 4, 4), np.float64),                   # another dtype
-    np.asfortranarray(np.zeros((4, 5, 6), np.uint8)),  # another layout
+    np.zeros((4, 5, 12), np.uint8)[:, :, ::2],         # another layout (Fortran order
+                                                       # must declare axes: test_py_orientation)
     np.zeros((4, 4, 4), np.uint8),                     # already what C reads
 ])
 def test_copy_true_is_never_borrowed(array):
