@@ -1,8 +1,8 @@
 /*
- * render_avx2.c -- the AVX2 tile renderer: 8 rays per packet, doubles in
- * two ymm, floats and indices in one ymm, lane masks as vectors.  Compiled
- * with -mavx2 -mfma; nothing here runs before dispatch.c checked cpuid and
- * xgetbv.  The algorithm is the shared kernel (render_kernel.h).
+ * render_avx2.c -- the AVX2 tile renderer: 8 rays per packet, floats and
+ * indices in ymm, lane masks as vectors.  Compiled with -mavx2 -mfma;
+ * nothing here runs before dispatch.c checked cpuid and xgetbv.  The
+ * algorithm is the shared kernel (render_kernel.h).
  */
 #include "simd.h"
 
@@ -12,77 +12,46 @@
 #define SC_W 8
 #define SC_FN(name) name##_avx2
 
-typedef struct vd { __m256d lo, hi; } vd;   /* lanes 0-3, 4-7 */
 typedef __m256 vf;
 typedef __m256i vi;
-typedef struct vmd { __m256d lo, hi; } vmd; /* all-ones lanes */
-typedef __m256 vmf;
-
-/* --- doubles ------------------------------------------------------------- */
-static inline vd vd_make(__m256d lo, __m256d hi) { vd r; r.lo = lo; r.hi = hi; return r; }
-static inline vd vd_set1(double x) { return vd_make(_mm256_set1_pd(x), _mm256_set1_pd(x)); }
-static inline vd vd_load(const double *p) { return vd_make(_mm256_loadu_pd(p), _mm256_loadu_pd(p + 4)); }
-static inline void vd_store(double *p, vd a)
-{
-    _mm256_storeu_pd(p, a.lo);
-    _mm256_storeu_pd(p + 4, a.hi);
-}
-#define SC_VD_OP(name, intr) \
-    static inline vd name(vd a, vd b) { return vd_make(intr(a.lo, b.lo), intr(a.hi, b.hi)); }
-SC_VD_OP(vd_add, _mm256_add_pd)
-SC_VD_OP(vd_sub, _mm256_sub_pd)
-SC_VD_OP(vd_mul, _mm256_mul_pd)
-SC_VD_OP(vd_div, _mm256_div_pd)
-/* x86 min and max return the second operand when either is NaN. */
-SC_VD_OP(vd_min, _mm256_min_pd)
-SC_VD_OP(vd_max, _mm256_max_pd)
-/* floor(a) for 0 <= a < 2^31 (the clamped positions). */
-static inline vd vd_floor_nonneg(vd a)
-{
-    return vd_make(_mm256_round_pd(a.lo, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC),
-                   _mm256_round_pd(a.hi, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC));
-}
-static inline vd vd_blend(vmd m, vd a, vd b)
-{
-    return vd_make(_mm256_blendv_pd(b.lo, a.lo, m.lo), _mm256_blendv_pd(b.hi, a.hi, m.hi));
-}
-static inline vmd vd_gt(vd a, vd b)
-{
-    vmd m;
-    m.lo = _mm256_cmp_pd(a.lo, b.lo, _CMP_GT_OQ);
-    m.hi = _mm256_cmp_pd(a.hi, b.hi, _CMP_GT_OQ);
-    return m;
-}
-static inline vmd vd_ge(vd a, vd b)
-{
-    vmd m;
-    m.lo = _mm256_cmp_pd(a.lo, b.lo, _CMP_GE_OQ);
-    m.hi = _mm256_cmp_pd(a.hi, b.hi, _CMP_GE_OQ);
-    return m;
-}
-static inline vf vd_to_vf(vd a)
-{
-    return _mm256_set_m128(_mm256_cvtpd_ps(a.hi), _mm256_cvtpd_ps(a.lo));
-}
-static inline vi vd_to_vi(vd a)
-{
-    return _mm256_set_m128i(_mm256_cvttpd_epi32(a.hi), _mm256_cvttpd_epi32(a.lo));
-}
-static inline vd vf_to_vd(vf a)
-{
-    return vd_make(_mm256_cvtps_pd(_mm256_castps256_ps128(a)),
-                   _mm256_cvtps_pd(_mm256_extractf128_ps(a, 1)));
-}
+typedef __m256 vm;   /* all-ones lanes */
 
 /* --- floats -------------------------------------------------------------- */
-/* vf_set1 ... vf_abs, vi_to_vf ... vi_store and the integer-voxel gathers:
- * shared with the other 8-lane file. */
-#include "avx256.h"
-static inline vf vf_blend(vmf m, vf a, vf b) { return _mm256_blendv_ps(b, a, m); }
-static inline vmf vf_le(vf a, vf b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
-static inline vmf vf_isnan(vf a) { return _mm256_cmp_ps(a, a, _CMP_UNORD_Q); }
+static inline vf vf_set1(float x) { return _mm256_set1_ps(x); }
+static inline vf vf_zero(void) { return _mm256_setzero_ps(); }
+static inline vf vf_load(const float *p) { return _mm256_loadu_ps(p); }
+static inline void vf_store(float *p, vf a) { _mm256_storeu_ps(p, a); }
+static inline vf vf_add(vf a, vf b) { return _mm256_add_ps(a, b); }
+static inline vf vf_sub(vf a, vf b) { return _mm256_sub_ps(a, b); }
+static inline vf vf_mul(vf a, vf b) { return _mm256_mul_ps(a, b); }
+static inline vf vf_div(vf a, vf b) { return _mm256_div_ps(a, b); }
+static inline vf vf_madd(vf a, vf b, vf c) { return _mm256_fmadd_ps(a, b, c); } /* a b + c */
+/* min and max return the second operand when either is NaN (x86), which is
+ * what the clamps need: max(NaN, 0) = 0. */
+static inline vf vf_min(vf a, vf b) { return _mm256_min_ps(a, b); }
+static inline vf vf_max(vf a, vf b) { return _mm256_max_ps(a, b); }
+static inline vf vf_floor(vf a) { return _mm256_floor_ps(a); }
+static inline vf vf_sqrt(vf a) { return _mm256_sqrt_ps(a); }
+static inline vf vf_abs(vf a)
+{
+    return _mm256_castsi256_ps(
+        _mm256_and_si256(_mm256_castps_si256(a), _mm256_set1_epi32(0x7fffffff)));
+}
+static inline vf vf_blend(vm m, vf a, vf b) { return _mm256_blendv_ps(b, a, m); } /* m ? a : b */
+static inline vm vf_lt(vf a, vf b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
+static inline vm vf_le(vf a, vf b) { return _mm256_cmp_ps(a, b, _CMP_LE_OQ); }
+static inline vm vf_gt(vf a, vf b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
+static inline vm vf_ge(vf a, vf b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
+static inline vm vf_isnan(vf a) { return _mm256_cmp_ps(a, a, _CMP_UNORD_Q); }
+static inline vf vi_to_vf(vi a) { return _mm256_cvtepi32_ps(a); }
+static inline vi vf_to_vi(vf a) { return _mm256_cvttps_epi32(a); }
 
-/* --- 32-bit integers (the rest: avx256.h) -------------------------------- */
+/* --- 32-bit integers ----------------------------------------------------- */
+static inline vi vi_set1(int32_t x) { return _mm256_set1_epi32(x); }
+static inline vi vi_add(vi a, vi b) { return _mm256_add_epi32(a, b); }
+static inline vi vi_mullo(vi a, vi b) { return _mm256_mullo_epi32(a, b); }
+static inline vi vi_srl(vi a, int n) { return _mm256_srl_epi32(a, _mm_cvtsi32_si128(n)); }
+static inline void vi_store(int32_t *p, vi a) { _mm256_storeu_si256((__m256i *)p, a); }
 /* Bit l: lane l is not zero. */
 static inline unsigned vi_nonzero_bits(vi a)
 {
@@ -93,70 +62,55 @@ static inline unsigned vi_nonzero_bits(vi a)
 static inline unsigned vi_signs(vi a) { return (unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(a)); }
 
 /* --- masks --------------------------------------------------------------- */
-static inline unsigned md_bits(vmd m)
+static inline unsigned m_bits(vm m) { return (unsigned)_mm256_movemask_ps(m); }
+static inline vm m_and(vm a, vm b) { return _mm256_and_ps(a, b); }
+static inline vm m_or(vm a, vm b) { return _mm256_or_ps(a, b); }
+static inline vm m_andnot(vm a, vm b) { return _mm256_andnot_ps(a, b); } /* !a & b */
+static inline vm m_not(vm a) { return _mm256_xor_ps(a, _mm256_castsi256_ps(_mm256_set1_epi32(-1))); }
+static inline vm m_from_bits(unsigned bits)
 {
-    return (unsigned)(_mm256_movemask_pd(m.lo) | (_mm256_movemask_pd(m.hi) << 4));
-}
-static inline unsigned mf_bits(vmf m) { return (unsigned)_mm256_movemask_ps(m); }
-static inline vmd md_and(vmd a, vmd b)
-{
-    vmd m;
-    m.lo = _mm256_and_pd(a.lo, b.lo);
-    m.hi = _mm256_and_pd(a.hi, b.hi);
-    return m;
-}
-static inline vmd md_or(vmd a, vmd b)
-{
-    vmd m;
-    m.lo = _mm256_or_pd(a.lo, b.lo);
-    m.hi = _mm256_or_pd(a.hi, b.hi);
-    return m;
-}
-static inline vmd md_andnot(vmd a, vmd b) /* !a & b */
-{
-    vmd m;
-    m.lo = _mm256_andnot_pd(a.lo, b.lo);
-    m.hi = _mm256_andnot_pd(a.hi, b.hi);
-    return m;
-}
-static inline vmd md_not(vmd a)
-{
-    __m256d ones = _mm256_castsi256_pd(_mm256_set1_epi32(-1));
-    vmd m;
-    m.lo = _mm256_xor_pd(a.lo, ones);
-    m.hi = _mm256_xor_pd(a.hi, ones);
-    return m;
-}
-static inline vmd md_from_bits(unsigned bits)
-{
-    const __m256i lo_bits = _mm256_setr_epi64x(1, 2, 4, 8);
-    const __m256i hi_bits = _mm256_setr_epi64x(16, 32, 64, 128);
-    __m256i b = _mm256_set1_epi64x((long long)bits);
-    vmd m;
-    m.lo = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(b, lo_bits), lo_bits));
-    m.hi = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(b, hi_bits), hi_bits));
-    return m;
-}
-static inline vmd mf_to_md(vmf m)
-{
-    __m256i i = _mm256_castps_si256(m);
-    vmd r;
-    r.lo = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_castsi256_si128(i)));
-    r.hi = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_extracti128_si256(i, 1)));
-    return r;
-}
-static inline vmf md_to_mf(vmd m)
-{
-    /* Each 64-bit lane is all ones or all zeros: keep its low half. */
-    const __m256i even = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
-    __m256i lo = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(m.lo), even);
-    __m256i hi = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(m.hi), even);
-    return _mm256_castsi256_ps(_mm256_permute2x128_si256(lo, hi, 0x20));
+    const __m256i lane_bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    __m256i b = _mm256_and_si256(_mm256_set1_epi32((int)bits), lane_bits);
+    return _mm256_castsi256_ps(_mm256_cmpeq_epi32(b, lane_bits));
 }
 
 /* --- gathers ------------------------------------------------------------- */
 
-/* Voxel pairs of float32 (the integer types: avx256.h). */
+/* The voxel pairs (v[off], v[off + 1]) of one row, as floats.  The sampler
+ * clamps the cell to n - 2, so off + 1 is inside the volume; only 8-bit
+ * voxels need care not to read past its ends: a 32-bit load at off - 2 (at
+ * 0 for the first two voxels) ends at off + 1 and a per-lane shift brings
+ * the pair down (a volume of >= 8 voxels holds the first 4 bytes). */
+static inline void pairs_u8(const void *data, vi off, vf *lo, vf *hi)
+{
+    vi start = _mm256_max_epi32(_mm256_sub_epi32(off, _mm256_set1_epi32(2)),
+                                _mm256_setzero_si256());
+    vi shift = _mm256_slli_epi32(_mm256_sub_epi32(off, start), 3);
+    vi g = _mm256_srlv_epi32(_mm256_i32gather_epi32((const int *)data, start, 1), shift);
+    vi byte = _mm256_set1_epi32(0xff);
+    *lo = _mm256_cvtepi32_ps(_mm256_and_si256(g, byte));
+    *hi = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(g, 8), byte));
+}
+/* The same for off >= 2 (given as off - 2): the 32 bits at off - 2 end
+ * at off + 1, whose upper half is the pair. */
+static inline void pairs_u8_from2(const void *data, vi off_minus_2, vf *lo, vf *hi)
+{
+    vi g = _mm256_srli_epi32(_mm256_i32gather_epi32((const int *)data, off_minus_2, 1), 16);
+    *lo = _mm256_cvtepi32_ps(_mm256_and_si256(g, _mm256_set1_epi32(0xff)));
+    *hi = _mm256_cvtepi32_ps(_mm256_srli_epi32(g, 8));
+}
+static inline void pairs_u16(const void *data, vi off, vf *lo, vf *hi)
+{
+    vi g = _mm256_i32gather_epi32((const int *)data, off, 2);
+    *lo = _mm256_cvtepi32_ps(_mm256_and_si256(g, _mm256_set1_epi32(0xffff)));
+    *hi = _mm256_cvtepi32_ps(_mm256_srli_epi32(g, 16));
+}
+static inline void pairs_i16(const void *data, vi off, vf *lo, vf *hi)
+{
+    vi g = _mm256_i32gather_epi32((const int *)data, off, 2);
+    *lo = _mm256_cvtepi32_ps(_mm256_srai_epi32(_mm256_slli_epi32(g, 16), 16));
+    *hi = _mm256_cvtepi32_ps(_mm256_srai_epi32(g, 16));
+}
 static inline void pairs_f32(const void *data, vi off, vf *lo, vf *hi)
 {
     const float *f = (const float *)data;
@@ -172,12 +126,30 @@ static inline vi gather_bytes(const uint8_t *base, vi index)
                             _mm256_set1_epi32(0xff));
 }
 
-/* Table entries i and i + 1 (r g b a r g b a) of each lane. */
+/* Table entries i and i + 1 (r g b a r g b a) of each lane.  Eight
+ * gathers of 8 floats cost more than loading each lane's two entries (8
+ * contiguous floats) and transposing: entry rows of lanes l and l + 4 share
+ * a register, so one in-lane 4 x 4 transpose per entry gives r, g, b, a of
+ * all 8 lanes. */
 static inline void table_pairs(const float *rgba, vi i, vf e[8])
 {
-    vi at = _mm256_slli_epi32(i, 2);
+    int32_t at[8];
+    vi_store(at, i);
     SC_UNROLL
-    for (int c = 0; c < 8; c++) e[c] = _mm256_i32gather_ps(rgba + c, at, 4);
+    for (int h = 0; h < 2; h++) {
+        __m256 r[4];
+        SC_UNROLL
+        for (int l = 0; l < 4; l++)
+            r[l] = _mm256_insertf128_ps(
+                _mm256_castps128_ps256(_mm_loadu_ps(rgba + 4 * (size_t)at[l] + 4 * h)),
+                _mm_loadu_ps(rgba + 4 * (size_t)at[l + 4] + 4 * h), 1);
+        __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+        __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+        e[4 * h + 0] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+        e[4 * h + 1] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+        e[4 * h + 2] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+        e[4 * h + 3] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+    }
 }
 
 #include "render_kernel.h"

@@ -3,48 +3,62 @@
  *
  * Included at the end of lib/simd/render_ISA.c after that file defined SC_W
  * (lanes), SC_FN (the name suffix of the exported functions), the vector
- * types vd (SC_W doubles), vf (SC_W floats), vi (SC_W int32), the lane masks
- * vmd and vmf, and the primitives used below (vd_add, pairs_u8, ...).  Each
- * ISA file is its own translation unit, so everything here is static.
+ * types vf (SC_W floats), vi (SC_W int32) and vm (a lane mask), and the
+ * primitives used below (vf_madd, pairs_u8, ...).  Each ISA file is its own
+ * translation unit, so everything here is static.
  *
- * Bit for bit the scalar path.  Every lane performs exactly the operations
- * of sample.c and compose.h on its ray, in the same order and precision
- * (no FMA: the scalar code is compiled in ISO C mode, which does not
- * contract either): positions origin + (k dt) dir in double, the clamp and
- * floor of axis_cell, float lerps x then y then z, sc_classify's lookup,
- * the Horner sum of sc_segment_alpha and eq. 2 / eq. 9 in double.  So the
- * images and every counter equal the scalar renderer's, which the tests
- * check with a tolerance of 0 where they can.
+ * Float lanes.  Every quantity of the inner loops is a float32 (or int32)
+ * lane, so a packet is as wide as the ISA's float vector: 16 rays on
+ * AVX-512, 8 on AVX2, 4 on SSE2.  The scalar renderer (double positions
+ * and accumulators) stays the reference; this path agrees with it within
+ * the bounds segcast.h states ("Numerics"), and is bit-identical with
+ * itself across threads, tiles and runs: each ray's operations do not
+ * depend on which lanes, packets or tiles its neighbours fell into.
+ *
+ * Positions relative to an anchor.  A float has 24 bits, so the absolute
+ * position origin + (k dt) dir of a ray whose eye is 10^5 voxels away
+ * would be off by 10^-2 voxel.  Instead each lane holds an anchor, a
+ * lattice index k_a whose exact position p_a = origin + (k_a dt) dir is
+ * computed in double (the scalar expression) and split into an integer
+ * cell A = floor(p_a) and a fraction f = p_a - A in [0, 1).  The sample j
+ * steps later lies at A + s with s = f + j (dt dir) in float, its cell is
+ * A + floor(s) and its weight s - floor(s) (exact: Sterbenz).  The error of
+ * s, per axis, is at most 2^-24 (3 + 4 |j dt dir_a|) voxel: the roundings
+ * of f, of dt dir, of the product and of the sum.  The anchors of a ray
+ * sit at the fixed indices k0 + m R, R lattice steps apart with
+ * R |dt dir_a| <= SC_ANCHOR_REACH = 256 voxels, and a lane passes to the
+ * next one by an event (in scalar code, a few ns).  So the error of every
+ * position is below 2^-24 * 1027 = 6.2e-5 voxel whatever the volume, the
+ * camera or the ray's length (tests/c/test_simd.c checks it on the longest
+ * ray of a 1024-voxel axis seen from 10^5 voxels away), and the position
+ * of lattice point k does not depend on how the lane got there: skipping
+ * empty space leaves TRC and fixed SRC images bit for bit as they are
+ * without it, as on the scalar path.
  *
  * Packets of rays.  A packet holds SC_W rays, one per lane, each at its own
- * lattice index k: lanes gather their voxels independently, so they need
+ * lattice step j: lanes gather their voxels independently, so they need
  * not advance in lockstep.  The inner loop runs while no lane has an event
- * (the ray ends, terminates early, or its next sample lies in an empty
- * brick); then, in scalar code, the lanes with an event are continued
- * (empty space crossed by sc_accel_next) or finished, and a finished lane
- * takes the tile's next pixel at once.  So lanes stay busy until the tile
- * runs out of rays.  Empty bricks are found with one gather per step from
- * accel.c's brick table, which costs less than walking the visible runs
- * brick by brick (sc_accel_run_end): on ch2-anterior skipping saves 23 %
- * of the AVX-512 time this way against 9 % with the walk.
+ * (the ray ends, terminates early, reaches its anchor's reach, or its next
+ * sample lies in an empty brick); then, in scalar code, the lanes with an
+ * event are continued (re-anchored, or empty space crossed by
+ * sc_accel_next) or finished, and a finished lane takes the tile's next
+ * pixel at once.  So lanes stay busy until the tile runs out of rays.
+ * Empty bricks are found with one gather per step from accel.c's brick
+ * table.  The float brick test and accel.c's double walk may disagree on a
+ * sample within rounding of a brick face: such a sample is skipped (its
+ * value is within the position bound of the empty brick's range, so its
+ * opacity is 0 to within that bound), so stats.samples and
+ * stats.skipped_samples can differ from the scalar renderer's by such
+ * samples; their sum does not (without early termination).
  *
- * Adaptive SRC: packets, or vectors along one ray?  Segments end at
- * different samples in different rays, so in packets that composite as
- * they scan, a classification and composition step runs whenever any lane
- * closes a segment -- on ch2-anterior (S = 3, M = 3: 1.77 samples per
- * segment, so 4.5 of 8 lanes close one per step) in nearly every step,
- * masked, which made SRC slower than TRC.  Along one ray the vector is
- * always full of that ray's samples, but the scan, the classification and
- * the double accumulation are scalar and serial (1.8-2.1x slower than
- * packets).  So adaptive SRC runs in packets with the sampling, the
- * segment scan and the composition decoupled (render_src_blocks): the
- * closed segments of a block of samples are composited slot by slot, on
- * nearly full vectors.  What that can gain is bounded by Amdahl's law:
- * SRC keeps all of TRC's samples and 56 % of its classifications on
- * ch2-anterior, and the sampling part (trilinear gathers, brick tests,
- * empty-space events) is about 60 % of TRC's time on AVX-512, so SRC
- * cannot be much more than ~1.2x faster than TRC there.
- * -DSRC_ALONG_RAY=1 builds the along-the-ray variant for measurement.
+ * Adaptive SRC runs in packets with the sampling, the segment scan and the
+ * composition decoupled (render_src_blocks): in packets that composite as
+ * they scan, a classification and composition step would run whenever any
+ * lane closes a segment -- on ch2-anterior (S = 3, M = 3: 1.77 samples per
+ * segment) in nearly every step, masked.  Blocks composite the closed
+ * segments slot by slot, on nearly full vectors.  The gain is bounded by
+ * Amdahl's law: SRC keeps all of TRC's samples and 56 % of its
+ * classifications on ch2-anterior.
  */
 #include "compose.h"
 
@@ -56,15 +70,17 @@
  * SC_UNROLL in simd.h). */
 #define SC_INLINE static inline __attribute__((always_inline))
 
+/* The largest |j dt dir_a| (voxels) of a lane before it re-anchors: the
+ * position bound above. */
+#define SC_ANCHOR_REACH 256.0
+
 /* --- Volume access -------------------------------------------------------- */
 
 typedef struct vol_access {
     const void *data;
     segcast_dtype type;
-    vd last[3];      /* n - 1: the clamp of positions */
-    vd cell_max[3];  /* n - 2: the highest cell */
-    vd stride_y, stride_z; /* nx, nx ny: exact in double */
-    vi row, plane;   /* the same as 32-bit element offsets */
+    vf cell_max[3];  /* n - 2: the highest cell */
+    vi row, plane;   /* nx, nx ny: 32-bit element offsets */
 } vol_access;
 
 /* The gathers take 32-bit element offsets; larger volumes (more than 2^31
@@ -81,27 +97,28 @@ static void vol_access_init(vol_access *va, const segcast_volume *v)
 {
     va->data = v->data;
     va->type = v->type;
-    for (int a = 0; a < 3; a++) {
-        va->last[a] = vd_set1((double)(v->dims[a] - 1));
-        va->cell_max[a] = vd_set1((double)(v->dims[a] - 2));
-    }
-    va->stride_y = vd_set1((double)v->dims[0]);
-    va->stride_z = vd_set1((double)(v->dims[0] * v->dims[1]));
+    for (int a = 0; a < 3; a++) va->cell_max[a] = vf_set1((float)(v->dims[a] - 2));
     va->row = vi_set1((int32_t)v->dims[0]);
     va->plane = vi_set1((int32_t)(v->dims[0] * v->dims[1]));
 }
 
-/* sample.c's axis_cell: clamp into [0, n - 1] (NaN to 0: max returns its
- * second operand), floor, at most n - 2; the upper weight in float. */
-SC_INLINE vd axis_cell(vd x, vd last, vd cell_max, vf *w)
+/* sample.c's axis_cell on x = anchor + s: the cell anchor + floor(s)
+ * (exact: integers below 2^24) and the weight s - floor(s) (exact); below
+ * the volume cell 0 with weight 0, at or past the last voxel the last cell
+ * with weight 1, as the scalar clamp of x into [0, n - 1] gives. */
+SC_INLINE void axis_cell(vf anchor, vf s, vf cell_max, vi *c, vf *w)
 {
-    x = vd_min(vd_max(x, vd_set1(0.0)), last);
-    vd f = vd_min(vd_floor_nonneg(x), cell_max);
-    *w = vd_to_vf(vd_sub(x, f));
-    return f;
+    const vf zero = vf_zero();
+    vf fl = vf_floor(s);
+    vf cell = vf_add(anchor, fl);
+    vf frac = vf_sub(s, fl);
+    frac = vf_blend(vf_gt(cell, cell_max), vf_set1(1.0f), frac);
+    frac = vf_blend(vf_lt(cell, zero), zero, frac);
+    *c = vf_to_vi(vf_min(vf_max(cell, zero), cell_max));
+    *w = frac;
 }
 
-SC_INLINE vf lerp(vf a, vf b, vf w) { return vf_add(a, vf_mul(w, vf_sub(b, a))); }
+SC_INLINE vf lerp(vf a, vf b, vf w) { return vf_madd(w, vf_sub(b, a), a); }
 
 /* SC_TRILINEAR's lerps: along x, then y, then z. */
 SC_INLINE vf trilinear(vf c000, vf c100, vf c010, vf c110, vf c001, vf c101, vf c011,
@@ -113,25 +130,23 @@ SC_INLINE vf trilinear(vf c000, vf c100, vf c010, vf c110, vf c001, vf c101, vf 
     return lerp(c0, c1, wz);
 }
 
-/* The cells (lower voxels, as doubles) of SC_W points and their weights. */
+/* The cells (lower voxels) of SC_W points and their weights. */
 typedef struct cells {
-    vd f[3];
+    vi c[3];
     vf w[3];
 } cells;
 
-SC_INLINE void cells_at(const vol_access *va, vd x, vd y, vd z, cells *c)
+SC_INLINE void cells_at(const vol_access *va, const vf anchor[3], const vf s[3], cells *c)
 {
-    c->f[0] = axis_cell(x, va->last[0], va->cell_max[0], &c->w[0]);
-    c->f[1] = axis_cell(y, va->last[1], va->cell_max[1], &c->w[1]);
-    c->f[2] = axis_cell(z, va->last[2], va->cell_max[2], &c->w[2]);
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) axis_cell(anchor[a], s[a], va->cell_max[a], &c->c[a], &c->w[a]);
 }
 
 /* sc_sample_trilinear of the points of c. */
 SC_INLINE vf sample_cells(const vol_access *va, const cells *c)
 {
     const vf wx = c->w[0], wy = c->w[1], wz = c->w[2];
-    vi o00 = vd_to_vi(vd_add(c->f[0], vd_add(vd_mul(c->f[1], va->stride_y),
-                                             vd_mul(c->f[2], va->stride_z))));
+    vi o00 = vi_add(c->c[0], vi_add(vi_mullo(c->c[1], va->row), vi_mullo(c->c[2], va->plane)));
     vf c000, c100, c010, c110, c001, c101, c011, c111;
     if (va->type == SEGCAST_UINT8) {
         /* 8-bit pairs are read as the upper half of the 32 bits that end
@@ -173,11 +188,11 @@ SC_INLINE vf sample_cells(const vol_access *va, const cells *c)
     return trilinear(c000, c100, c010, c110, c001, c101, c011, c111, wx, wy, wz);
 }
 
-/* sc_sample_trilinear at SC_W points. */
-SC_INLINE vf sample(const vol_access *va, vd x, vd y, vd z)
+/* sc_sample_trilinear at SC_W points anchor + s. */
+SC_INLINE vf sample(const vol_access *va, const vf anchor[3], const vf s[3])
 {
     cells c;
-    cells_at(va, x, y, z, &c);
+    cells_at(va, anchor, s, &c);
     return sample_cells(va, &c);
 }
 
@@ -188,8 +203,8 @@ SC_INLINE vf sample(const vol_access *va, vd x, vd y, vd z)
  * taken, and settle() skips the run with sc_accel_next. */
 typedef struct brick_access {
     const uint8_t *empty;
-    vd scale;        /* 2^-log2_size: exact, so floor(cell * scale) is the brick */
-    vd stride_y, stride_z;
+    int shift;       /* log2 of the brick size in cells */
+    vi stride_y, stride_z;
 } brick_access;
 
 /* NULL when the job skips nothing. */
@@ -199,35 +214,35 @@ static const brick_access *brick_access_init(brick_access *ba, const sc_render_j
     sc_accel_bricks b;
     sc_accel_get_bricks(job, &b);
     ba->empty = b.empty;
-    ba->scale = vd_set1(1.0 / (double)(1u << b.log2_size));
-    ba->stride_y = vd_set1((double)b.bricks[0]);
-    ba->stride_z = vd_set1((double)(b.bricks[0] * b.bricks[1]));
+    ba->shift = (int)b.log2_size;
+    ba->stride_y = vi_set1((int32_t)b.bricks[0]);
+    ba->stride_z = vi_set1((int32_t)(b.bricks[0] * b.bricks[1]));
     return ba;
 }
 
 /* Bit l: lane l's point lies in an empty brick. */
 SC_INLINE unsigned empty_bits(const brick_access *ba, const cells *c)
 {
-    vd b[3];
-    SC_UNROLL
-    for (int a = 0; a < 3; a++) b[a] = vd_floor_nonneg(vd_mul(c->f[a], ba->scale));
-    vi index = vd_to_vi(vd_add(b[0], vd_add(vd_mul(b[1], ba->stride_y),
-                                            vd_mul(b[2], ba->stride_z))));
+    vi bx = vi_srl(c->c[0], ba->shift), by = vi_srl(c->c[1], ba->shift);
+    vi bz = vi_srl(c->c[2], ba->shift);
+    vi index = vi_add(bx, vi_add(vi_mullo(by, ba->stride_y), vi_mullo(bz, ba->stride_z)));
     return vi_nonzero_bits(gather_bytes(ba->empty, index));
 }
 
 /* sc_gradient_magnitude: central differences one voxel apart. */
-SC_INLINE vf gradient(const vol_access *va, vd x, vd y, vd z)
+SC_INLINE vf gradient(const vol_access *va, const vf anchor[3], const vf s[3])
 {
-    const vd one = vd_set1(1.0);
-    const vf half = vf_set1(0.5f);
-    vf gx = vf_mul(half, vf_sub(sample(va, vd_add(x, one), y, z),
-                                sample(va, vd_sub(x, one), y, z)));
-    vf gy = vf_mul(half, vf_sub(sample(va, x, vd_add(y, one), z),
-                                sample(va, x, vd_sub(y, one), z)));
-    vf gz = vf_mul(half, vf_sub(sample(va, x, y, vd_add(z, one)),
-                                sample(va, x, y, vd_sub(z, one))));
-    return vf_sqrt(vf_add(vf_add(vf_mul(gx, gx), vf_mul(gy, gy)), vf_mul(gz, gz)));
+    const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
+    vf sq = vf_zero();
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        vf up[3] = {s[0], s[1], s[2]}, down[3] = {s[0], s[1], s[2]};
+        up[a] = vf_add(s[a], one);
+        down[a] = vf_sub(s[a], one);
+        vf g = vf_mul(half, vf_sub(sample(va, anchor, up), sample(va, anchor, down)));
+        sq = vf_madd(g, g, sq);
+    }
+    return vf_sqrt(sq);
 }
 
 /* --- Classification and composition -------------------------------------- */
@@ -263,7 +278,7 @@ SC_INLINE vf classify(const classifier *cl, vf v, vf rgb[3])
     for (int c = 0; c < 3; c++) rgb[c] = lerp(e[c], e[4 + c], w);
     vf alpha = lerp(e[3], e[7], w);
     if (cl->may_be_nan) {
-        vmf nan = vf_isnan(v);
+        vm nan = vf_isnan(v);
         const vf zero = vf_zero();
         SC_UNROLL
         for (int c = 0; c < 3; c++) rgb[c] = vf_blend(nan, zero, rgb[c]);
@@ -273,28 +288,28 @@ SC_INLINE vf classify(const classifier *cl, vf v, vf rgb[3])
 }
 
 /* sc_segment_alpha for per-lane lengths n (1 <= n <= max_n): the Horner
- * sum W = 1 + q (1 + q (...)), q = 1 - alpha, in double (eq. 7); lanes
- * with n > 16 take the closed form, as the scalar code does. */
-SC_INLINE vd segment_alpha(vf alpha_f, vd n, uint32_t max_n)
+ * sum W = 1 + q (1 + q (...)), q = 1 - alpha (eq. 7); lanes with n > 16
+ * take the closed form, as the scalar code does. */
+SC_INLINE vf segment_alpha(vf alpha, vf n, uint32_t max_n)
 {
-    vd alpha = vf_to_vd(alpha_f);
-    vd q = vd_sub(vd_set1(1.0), alpha), w = vd_set1(1.0);
+    const vf one = vf_set1(1.0f);
+    vf q = vf_sub(one, alpha), w = one;
     /* A constant bound, so that the loop unrolls and i becomes an
      * immediate; max_n stops it early. */
     SC_UNROLL
     for (uint32_t i = 1; i < 16; i++) {
         if (i >= max_n) break;
-        w = vd_blend(vd_gt(n, vd_set1((double)i)), vd_add(vd_set1(1.0), vd_mul(q, w)), w);
+        w = vf_blend(vf_gt(n, vf_set1((float)i)), vf_madd(q, w, one), w);
     }
-    vd sa = vd_mul(alpha, w);
+    vf sa = vf_mul(alpha, w);
     if (max_n > 16) {
-        double a_l[SC_W], n_l[SC_W], sa_l[SC_W];
-        vd_store(a_l, alpha);
-        vd_store(n_l, n);
-        vd_store(sa_l, sa);
+        float a_l[SC_W], n_l[SC_W], sa_l[SC_W];
+        vf_store(a_l, alpha);
+        vf_store(n_l, n);
+        vf_store(sa_l, sa);
         for (int l = 0; l < SC_W; l++)
-            if (n_l[l] > 16.0) sa_l[l] = segcast_segment_opacity(a_l[l], n_l[l]);
-        sa = vd_load(sa_l);
+            if (n_l[l] > 16.0f) sa_l[l] = segcast_segment_opacityf(a_l[l], n_l[l]);
+        sa = vf_load(sa_l);
     }
     return sa;
 }
@@ -305,16 +320,21 @@ SC_INLINE vd segment_alpha(vf alpha_f, vd n, uint32_t max_n)
  * registers inside them).  Lanes without a ray sit at the origin with a
  * zero direction, so their (ignored) samples read voxel 0. */
 typedef struct lanes {
-    double o[3][SC_W], d[3][SC_W];
-    double k[SC_W], kstop[SC_W], k1p1[SC_W];
-    double c[3][SC_W], a[SC_W];
-    double len[SC_W], sum[SC_W];          /* adaptive SRC's open segment */
+    float anchor[3][SC_W], f[3][SC_W], d[3][SC_W]; /* A, f, dt dir */
+    float j[SC_W];       /* lattice steps since the anchor */
+    float jstop[SC_W];   /* the last step before an event: k1 or the reach */
+    float jend[SC_W];    /* k1 + 1 - k_a (at most 2^24): fixed SRC's lengths */
+    float c[3][SC_W];
+    float t[SC_W];       /* the transmittance 1 - A (see packet_over) */
+    float len[SC_W], sum[SC_W];           /* adaptive SRC's open segment */
     float first[SC_W], last[SC_W], first_g[SC_W];
+    int64_t k_anchor[SC_W];
     int done[SC_W];
     sc_ray_span span[SC_W];
     uint32_t px[SC_W], py[SC_W];
     unsigned live;                        /* bit l: lane l has a ray */
     int sums_only;                        /* the sampling benchmark */
+    float t_stop;                         /* a ray stops at t <= 1 - early_stop */
 } lanes;
 
 /* The pixels of a tile, row by row. */
@@ -325,7 +345,7 @@ typedef struct pixel_queue {
 static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 {
     for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
-    ray->a = L->a[l];
+    ray->a = 1.0 - (double)L->t[l];
     ray->done = L->done[l];
     ray->len = (uint32_t)L->len[l];
     ray->first = L->first[l];
@@ -336,30 +356,62 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 
 static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
 {
-    for (int c = 0; c < 3; c++) L->c[c][l] = ray->c[c];
-    L->a[l] = ray->a;
+    for (int c = 0; c < 3; c++) L->c[c][l] = (float)ray->c[c];
+    L->t[l] = (float)(1.0 - ray->a);
     L->done[l] = ray->done;
-    L->len[l] = (double)ray->len;
+    L->len[l] = (float)ray->len;
     L->first[l] = ray->first;
     L->first_g[l] = ray->first_gradient;
     L->last[l] = ray->last;
-    L->sum[l] = ray->sum;
+    L->sum[l] = (float)ray->sum;
+}
+
+/* The lattice index of lane l. */
+static int64_t lane_k(const lanes *L, int l) { return L->k_anchor[l] + (int64_t)L->j[l]; }
+
+/* Puts lane l at lattice index k of its span, with the anchor of k's
+ * block (see the top). */
+static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
+{
+    const sc_ray_span *span = &L->span[l];
+    double d_max = 0.0;
+    for (int a = 0; a < 3; a++) {
+        L->d[a][l] = (float)(job->dt * span->dir[a]);
+        d_max = fmax(d_max, fabs((double)L->d[a][l]));
+    }
+    int64_t reach = (int64_t)1 << 22;
+    if (d_max * (double)reach > SC_ANCHOR_REACH) reach = (int64_t)(SC_ANCHOR_REACH / d_max);
+    if (reach < 1) reach = 1;
+    const int64_t ka = span->k0 + (k - span->k0) / reach * reach;
+    double t = (double)ka * job->dt;
+    for (int a = 0; a < 3; a++) {
+        double p = span->origin[a] + t * span->dir[a], cell = floor(p);
+        L->anchor[a][l] = (float)cell;
+        L->f[a][l] = (float)(p - cell);
+    }
+    int64_t last = span->k1 < ka + reach - 1 ? span->k1 : ka + reach - 1;
+    int64_t end = span->k1 + 1 - ka < ((int64_t)1 << 24) ? span->k1 + 1 - ka : (int64_t)1 << 24;
+    L->k_anchor[l] = ka;
+    L->j[l] = (float)(k - ka);
+    L->jstop[l] = (float)(last - ka);
+    L->jend[l] = (float)end;
 }
 
 /* Brings a ray at lattice index *k to a point it samples, the way the
  * scalar loops of render_scalar.c treat empty space (sc_accel_next's
- * contract per method, the same counting), and sets *kstop to k1 or, with
- * want_run_end, to the last index before the next empty brick.  Returns 0
- * when the ray has ended (past k1, or terminated by closing its
- * segment). */
+ * contract per method, the same counting).  With `empty`, the vector brick
+ * test found point *k in an empty brick: it is skipped even where
+ * accel.c's double arithmetic puts it, within rounding, in the visible
+ * neighbour brick (see the top).  Returns 0 when the ray has ended (past
+ * k1, or terminated by closing its segment). */
 static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                  int64_t *k, int64_t *kstop, int want_run_end, sc_counters *cnt)
+                  int64_t *k, int empty, sc_counters *cnt)
 {
     int64_t at = *k;
-    *kstop = span->k1;
     if (at > span->k1) return 0;
     if (!job->accel) return 1;
     int64_t next = sc_accel_next(job, span, at);
+    if (next == at && empty) next = sc_accel_next(job, span, at + 1);
     if (job->params.method == SEGCAST_SRC_FIXED) {
         /* Jump to the first segment start at or after next, which may be
          * empty too. */
@@ -373,7 +425,7 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
             next = sc_accel_next(job, span, at);
         }
     } else if (next > at) {
-        cnt->skipped_samples += (uint64_t)(next - at);
+        cnt->skipped_samples += (uint64_t)((next <= span->k1 ? next : span->k1 + 1) - at);
         /* A skipped run ends the open segment of adaptive SRC. */
         if (job->params.method == SEGCAST_SRC && ray->len > 0 &&
             sc_src_close(ray, &job->params, cnt)) {
@@ -383,44 +435,41 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
         at = next;
     }
     *k = at;
-    if (at > span->k1) return 0;
-    if (want_run_end) *kstop = sc_accel_run_end(job, span, at) - 1;
-    return 1;
+    return at <= span->k1;
 }
 
-/* settle() on lane l. */
-static int lane_settle(const sc_render_job *job, lanes *L, int l, sc_counters *cnt)
+/* settle() on lane l, and a new anchor where the ray goes on. */
+static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
+                       sc_counters *cnt)
 {
     sc_ray ray;
     lane_to_ray(L, l, &ray);
-    int64_t k = (int64_t)L->k[l], kstop = k;
-    /* The packets test bricks per sample: no run end needed. */
-    int on = settle(job, &L->span[l], &ray, &k, &kstop, 0, cnt);
+    int64_t k = lane_k(L, l);
+    int on = settle(job, &L->span[l], &ray, &k, empty, cnt);
     ray_to_lane(&ray, L, l);
-    L->k[l] = (double)k;
-    L->kstop[l] = (double)kstop;
+    if (on) lane_anchor(job, L, l, k);
     return on;
 }
 
 /* Writes lane l's pixel (closing an open segment first). */
 static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *cnt)
 {
-    if (L->sums_only) { /* a ray without samples sums to 0 */
-        float *out = job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]);
-        out[0] = out[1] = out[2] = out[3] = 0.0f;
+    float *out = job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]);
+    if (L->sums_only) { /* the sampling benchmark: the sum in c[0] */
+        out[0] = L->c[0][l];
+        out[1] = out[2] = out[3] = 0.0f;
         return;
     }
     sc_ray ray;
     lane_to_ray(L, l, &ray);
     sc_ray_finish(&ray, &job->params, cnt);
-    sc_ray_output(&ray, &job->params, job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]));
+    sc_ray_output(&ray, &job->params, out);
 }
 
 static void lane_idle(lanes *L, int l)
 {
-    for (int a = 0; a < 3; a++) L->o[a][l] = L->d[a][l] = 0.0;
-    L->k[l] = 0.0;
-    L->kstop[l] = L->k1p1[l] = 0.0;
+    for (int a = 0; a < 3; a++) L->anchor[a][l] = L->f[a][l] = L->d[a][l] = 0.0f;
+    L->j[l] = L->jstop[l] = L->jend[l] = 0.0f;
     L->live &= ~(1u << l);
 }
 
@@ -439,20 +488,19 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
         sc_ray_span *span = &L->span[l];
         sc_ray ray;
         sc_ray_start(&ray);
-        ray_to_lane(&ray, L, l);
         L->px[l] = x;
         L->py[l] = y;
-        if (sc_job_ray(job, x, y, span)) {
-            for (int a = 0; a < 3; a++) {
-                L->o[a][l] = span->origin[a];
-                L->d[a][l] = span->dir[a];
-            }
-            L->k[l] = (double)span->k0;
-            L->k1p1[l] = (double)span->k1 + 1.0;
-            if (lane_settle(job, L, l, cnt)) {
-                L->live |= 1u << l;
-                return;
-            }
+        int64_t k = 0;
+        int on = sc_job_ray(job, x, y, span);
+        if (on) {
+            k = span->k0;
+            on = L->sums_only || settle(job, span, &ray, &k, 0, cnt);
+        }
+        ray_to_lane(&ray, L, l);
+        if (on) {
+            lane_anchor(job, L, l, k);
+            L->live |= 1u << l;
+            return;
         }
         lane_output(job, L, l, cnt);
     }
@@ -465,6 +513,7 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
+    L->t_stop = (float)(1.0 - job->params.early_stop);
     q->x0 = x0;
     q->x1 = x1;
     q->y1 = y1;
@@ -474,15 +523,22 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 }
 
 /* Lane l had an event in the inner loop: it terminated, passed its stop
- * index (k1), or its next sample lies in an empty brick.  Continue it
- * across empty space, or finish it and give the lane the next ray. */
+ * step (k1, or its anchor's reach), or its next sample lies in an empty
+ * brick.  Continue it (a new anchor, or across empty space), or finish it
+ * and give the lane the next ray. */
 static void lane_event(const sc_render_job *job, lanes *L, int l, pixel_queue *q,
                        sc_counters *cnt)
 {
-    if (L->a[l] >= job->params.early_stop) {
+    if (!L->sums_only && L->t[l] <= L->t_stop) {
         L->done[l] = 1;
         cnt->terminated_rays++;
-    } else if (lane_settle(job, L, l, cnt)) {
+    } else if (L->j[l] > L->jstop[l]) {
+        int64_t k = lane_k(L, l);
+        if (k <= L->span[l].k1) {
+            lane_anchor(job, L, l, k);
+            return;
+        }
+    } else if (lane_settle(job, L, l, 1, cnt)) {
         return;
     }
     lane_output(job, L, l, cnt);
@@ -493,45 +549,48 @@ static unsigned popcount(unsigned bits) { return (unsigned)__builtin_popcount(bi
 
 /* The vectors of a packet that all methods use. */
 typedef struct packet {
-    vd o[3], d[3], k, kstop, k1p1, c[3], a;
+    vf anchor[3], f[3], d[3], j, jstop, jend, c[3], t;
 } packet;
 
 static inline void packet_load(packet *p, const lanes *L)
 {
     for (int a = 0; a < 3; a++) {
-        p->o[a] = vd_load(L->o[a]);
-        p->d[a] = vd_load(L->d[a]);
-        p->c[a] = vd_load(L->c[a]);
+        p->anchor[a] = vf_load(L->anchor[a]);
+        p->f[a] = vf_load(L->f[a]);
+        p->d[a] = vf_load(L->d[a]);
+        p->c[a] = vf_load(L->c[a]);
     }
-    p->k = vd_load(L->k);
-    p->kstop = vd_load(L->kstop);
-    p->k1p1 = vd_load(L->k1p1);
-    p->a = vd_load(L->a);
+    p->j = vf_load(L->j);
+    p->jstop = vf_load(L->jstop);
+    p->jend = vf_load(L->jend);
+    p->t = vf_load(L->t);
 }
 
 /* Only what the inner loops change. */
 static inline void packet_store(const packet *p, lanes *L)
 {
-    for (int a = 0; a < 3; a++) vd_store(L->c[a], p->c[a]);
-    vd_store(L->k, p->k);
-    vd_store(L->a, p->a);
+    for (int a = 0; a < 3; a++) vf_store(L->c[a], p->c[a]);
+    vf_store(L->j, p->j);
+    vf_store(L->t, p->t);
 }
 
-/* The lattice positions of the packet's current indices. */
-static inline void packet_position(const packet *p, vd dt, vd pos[3])
+/* The packet's current points, relative to their anchors. */
+SC_INLINE void packet_position(const packet *p, vf s[3])
 {
-    vd t = vd_mul(p->k, dt);
     SC_UNROLL
-    for (int a = 0; a < 3; a++) pos[a] = vd_add(p->o[a], vd_mul(t, p->d[a]));
+    for (int a = 0; a < 3; a++) s[a] = vf_madd(p->j, p->d[a], p->f[a]);
 }
 
-/* Eq. 2 / eq. 9: C += (1 - A) SA rgb, A += (1 - A) SA. */
-static inline void packet_over(packet *p, vd sa, const vf rgb[3])
+/* Eq. 2 / eq. 9: C += (1 - A) SA rgb, A += (1 - A) SA, with T = 1 - A
+ * kept instead of A: T -= T SA.  In float, A would round to 1 once T is
+ * below 2^-25, and stop the ray with early_stop = 1; T reaches 0 only at an
+ * opaque sample, as A reaches 1 on the scalar path. */
+SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
 {
-    vd w = vd_mul(vd_sub(vd_set1(1.0), p->a), sa);
+    vf w = vf_mul(p->t, sa);
     SC_UNROLL
-    for (int c = 0; c < 3; c++) p->c[c] = vd_add(p->c[c], vd_mul(w, vf_to_vd(rgb[c])));
-    p->a = vd_add(p->a, w);
+    for (int c = 0; c < 3; c++) p->c[c] = vf_madd(w, rgb[c], p->c[c]);
+    p->t = vf_sub(p->t, w);
 }
 
 /* --- TRC and fixed SRC ------------------------------------------------------ */
@@ -547,24 +606,24 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     vol_access_init(&va, job->volume);
     classifier cl;
     classifier_init(&cl, &job->table, job->volume);
-    const vd dt = vd_set1(job->dt), stride = vd_set1((double)n);
-    const vd early_stop = vd_set1(job->params.early_stop);
+    const vf stride = vf_set1((float)n);
     brick_access bricks;
     const brick_access *ba = brick_access_init(&bricks, job);
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
+    const vf t_stop = vf_set1(L.t_stop);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
-        const vmd live = md_from_bits(L.live);
+        const vm live = m_from_bits(L.live);
         uint64_t steps = 0;
         unsigned events;
         for (;;) {
-            vd pos[3];
-            packet_position(&p, dt, pos);
+            vf s[3];
+            packet_position(&p, s);
             cells c;
-            cells_at(&va, pos[0], pos[1], pos[2], &c);
+            cells_at(&va, p.anchor, s, &c);
             if (ba) {
                 /* Lanes in empty space leave before they sample. */
                 events = empty_bits(ba, &c) & L.live;
@@ -573,13 +632,12 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
             vf v = sample_cells(&va, &c);
             vf rgb[3];
             vf alpha = classify(&cl, v, rgb);
-            vd sa = fixed ? segment_alpha(alpha, vd_min(stride, vd_sub(p.k1p1, p.k)), n)
-                          : vf_to_vd(alpha);
+            vf sa = fixed ? segment_alpha(alpha, vf_min(stride, vf_sub(p.jend, p.j)), n)
+                          : alpha;
             packet_over(&p, sa, rgb);
-            p.k = vd_add(p.k, stride);
+            p.j = vf_add(p.j, stride);
             steps++;
-            events = md_bits(md_and(live, md_or(vd_ge(p.a, early_stop),
-                                                vd_gt(p.k, p.kstop))));
+            events = m_bits(m_and(live, m_or(vf_le(p.t, t_stop), vf_gt(p.j, p.jstop))));
             if (events) break;
         }
         packet_store(&p, &L);
@@ -605,10 +663,10 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
 /* The closed segments of a block: slot s of lane l at [s * SC_W + l], in
  * each lane's closing order.  A lane closes at most one segment per
  * sample, so SRC_BLOCK slots suffice; the extra one takes the stores of
- * lanes that close nothing at the last step (scatter_segment). */
+ * lanes that close nothing at the last step (scatter_f). */
 typedef struct segment_slots {
     float rep[(SRC_BLOCK + 1) * SC_W];   /* the representative value */
-    double len[(SRC_BLOCK + 1) * SC_W];  /* its number of samples */
+    float len[(SRC_BLOCK + 1) * SC_W];   /* its number of samples */
 } segment_slots;
 
 #ifndef SC_HAVE_SCATTER
@@ -625,39 +683,26 @@ SC_INLINE void scatter_f(float *base, vi index, vf v, unsigned bits)
     SC_UNROLL
     for (int l = 0; l < SC_W; l++) base[at[l]] = x[l];
 }
-SC_INLINE void scatter_d(double *base, vi index, vd v, unsigned bits)
-{
-    int32_t at[SC_W];
-    double x[SC_W];
-    (void)bits;
-    vi_store(at, index);
-    vd_store(x, v);
-    SC_UNROLL
-    for (int l = 0; l < SC_W; l++) base[at[l]] = x[l];
-}
 #endif
 
-/* Adaptive SRC with sampling, segment scan and composition decoupled.  In
- * packets, segments end at different samples in different lanes, so a
- * per-step composition would run masked at almost every step (see the
- * top).  Here the packet's work is split into three passes over a block of
- * up to SRC_BLOCK lattice steps:
+/* Adaptive SRC with sampling, segment scan and composition decoupled.
+ * The packet's work is split into three passes over a block of up to
+ * SRC_BLOCK lattice steps:
  *   1. sample: every lane takes the block's samples (and gradients) into a
  *      buffer; the block ends early where any lane has an event (its next
- *      sample lies in an empty brick, or it passed k1), as the packet loop
- *      ends, so every live lane takes exactly the block's samples;
+ *      sample lies in an empty brick, or it passed its stop step), as the
+ *      packet loop ends, so every live lane takes exactly the block's
+ *      samples;
  *   2. scan: sc_src_push's segment logic across lanes on the buffer; each
  *      closed segment (representative value, length) goes to its lane's
  *      next slot; the open segment carries over to the next block;
  *   3. compose: slot s of every lane at once -- classification, eq. 7's
  *      segment opacity and eq. 9 -- on full vectors but for lanes with
  *      fewer segments; a lane stops at the segment that terminates it.
- * Each ray sees the very operations of compose.h in the same order, so the
- * result is the scalar one bit for bit.  Statistics too: a lane that
- * terminates inside a block counts only the samples up to the one that
- * closed its last segment, as sc_src_push would have taken them; the rest
- * of its block (at most SRC_BLOCK - 1 samples) was read but is not counted
- * (segcast.h, stats.samples). */
+ * Statistics: a lane that terminates inside a block counts only the
+ * samples up to the one that closed its last segment, as sc_src_push would
+ * have taken them; the rest of its block (at most SRC_BLOCK - 1 samples)
+ * was read but is not counted (segcast.h, stats.samples). */
 static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0,
                               uint32_t x1, uint32_t y1, sc_counters *cnt)
 {
@@ -670,11 +715,11 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
     vol_access_init(&va, job->volume);
     classifier cl;
     classifier_init(&cl, &job->table, job->volume);
-    const vd dt = vd_set1(job->dt), one = vd_set1(1.0), zero = vd_set1(0.0);
-    const vd early_stop = vd_set1(pp->early_stop), max_len_d = vd_set1((double)max_len);
+    const vf one = vf_set1(1.0f), zero = vf_zero();
+    const vf max_len_f = vf_set1((float)max_len);
     const vf similarity = vf_set1(pp->similarity);
     const vf g_similarity = vf_set1(pp->gradient_similarity);
-    const vf one_f = vf_set1(1.0f), lanes_f = vf_set1((float)SC_W);
+    const vf lanes_f = vf_set1((float)SC_W);
     float ramp_l[SC_W];
     for (int l = 0; l < SC_W; l++) ramp_l[l] = (float)l;
     const vf ramp = vf_load(ramp_l);
@@ -689,100 +734,96 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
+    const vf t_stop = vf_set1(L.t_stop);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
-        vd len = vd_load(L.len), sum = vd_load(L.sum);
+        vf len = vf_load(L.len), sum = vf_load(L.sum);
         vf first = vf_load(L.first), last = vf_load(L.last), first_g = vf_load(L.first_g);
         const unsigned live_bits = L.live;
-        const vmd live = md_from_bits(live_bits);
+        const vm live = m_from_bits(live_bits);
         unsigned events = 0;
         while (!events) {
             /* Pass 1: sample. */
             int steps = 0;
             while (steps < SRC_BLOCK) {
-                vd pos[3];
-                packet_position(&p, dt, pos);
+                vf s[3];
+                packet_position(&p, s);
                 cells c;
-                cells_at(&va, pos[0], pos[1], pos[2], &c);
+                cells_at(&va, p.anchor, s, &c);
                 if (ba) {
                     /* Lanes in empty space leave before they sample. */
                     events = empty_bits(ba, &c) & live_bits;
                     if (events) break;
                 }
                 vf_store(values[steps], sample_cells(&va, &c));
-                if (use_g) vf_store(grads[steps], gradient(&va, pos[0], pos[1], pos[2]));
-                p.k = vd_add(p.k, one);
+                if (use_g) vf_store(grads[steps], gradient(&va, p.anchor, s));
+                p.j = vf_add(p.j, one);
                 steps++;
-                events = md_bits(md_and(live, vd_gt(p.k, p.kstop)));
+                events = m_bits(m_and(live, vf_gt(p.j, p.jstop)));
                 if (events) break;
             }
             /* Pass 2: scan, sc_src_push in every lane: each lane extends,
              * closes or opens its own segment; a closed one goes to the
              * lane's next slot instead of being composited here. */
-            vf count = vf_zero(); /* closed segments per lane */
+            vf count = zero; /* closed segments per lane */
             for (int j = 0; j < steps; j++) {
                 vf v = vf_load(values[j]);
-                vf g = use_g ? vf_load(grads[j]) : vf_zero();
-                vd v_d = need_sum ? vf_to_vd(v) : zero;
-                vd len2, sum2;
-                vf last2;
-                vmd close, start;
+                vf g = use_g ? vf_load(grads[j]) : zero;
+                vf len2, sum2, last2;
+                vm close, start;
                 if (max_len <= 1) {
                     len2 = one;
                     last2 = v;
-                    sum2 = v_d;
+                    sum2 = v;
                     first = v;
                     close = live;
-                    start = md_from_bits(0);
+                    start = m_from_bits(0);
                 } else {
-                    vmd open = vd_gt(len, zero);
-                    vmf similar_f = vf_le(vf_abs(vf_sub(v, first)), similarity);
+                    vm open = vf_gt(len, zero);
+                    vm similar = vf_le(vf_abs(vf_sub(v, first)), similarity);
                     if (use_g)
-                        similar_f = md_to_mf(md_and(mf_to_md(similar_f),
-                            mf_to_md(vf_le(vf_abs(vf_sub(g, first_g)), g_similarity))));
-                    vmd similar = mf_to_md(similar_f);
-                    vmd extend = md_and(open, similar), broken = md_andnot(similar, open);
-                    len2 = vd_blend(extend, vd_add(len, one), len);
-                    last2 = need_last ? vf_blend(md_to_mf(extend), v, last) : last;
-                    sum2 = need_sum ? vd_blend(extend, vd_add(sum, v_d), sum) : sum;
-                    close = md_and(live, md_or(broken, md_and(extend, vd_ge(len2, max_len_d))));
-                    start = md_or(broken, md_not(open));
+                        similar = m_and(similar, vf_le(vf_abs(vf_sub(g, first_g)), g_similarity));
+                    vm extend = m_and(open, similar), broken = m_andnot(similar, open);
+                    len2 = vf_blend(extend, vf_add(len, one), len);
+                    last2 = need_last ? vf_blend(extend, v, last) : last;
+                    sum2 = need_sum ? vf_blend(extend, vf_add(sum, v), sum) : sum;
+                    close = m_and(live, m_or(broken, m_and(extend, vf_ge(len2, max_len_f))));
+                    start = m_or(broken, m_not(open));
                 }
-                unsigned close_bits = md_bits(close);
+                unsigned close_bits = m_bits(close);
                 closes[j] = close_bits;
                 if (close_bits) {
                     vf rep;
                     switch (pp->representative) {
                     case SEGCAST_REP_FIRST: rep = first; break;
-                    case SEGCAST_REP_MEAN: rep = vd_to_vf(vd_div(sum2, len2)); break;
+                    case SEGCAST_REP_MEAN: rep = vf_div(sum2, len2); break;
                     default: rep = last2; break;
                     }
-                    vi slot = vf_to_vi(vf_add(vf_mul(count, lanes_f), ramp));
+                    vi slot = vf_to_vi(vf_madd(count, lanes_f, ramp));
                     scatter_f(slots.rep, slot, rep, close_bits);
-                    scatter_d(slots.len, slot, len2, close_bits);
-                    count = vf_add(count, vf_blend(md_to_mf(close), one_f, vf_zero()));
+                    scatter_f(slots.len, slot, len2, close_bits);
+                    count = vf_add(count, vf_blend(close, one, zero));
                 }
-                len = vd_blend(start, one, vd_blend(close, zero, len2));
-                vmf start_f = md_to_mf(start);
-                first = vf_blend(start_f, v, first);
-                if (need_last) last = vf_blend(start_f, v, last2);
-                if (need_sum) sum = vd_blend(start, v_d, sum2);
-                if (use_g) first_g = vf_blend(start_f, vf_load(grads[j]), first_g);
+                len = vf_blend(start, one, vf_blend(close, zero, len2));
+                first = vf_blend(start, v, first);
+                if (need_last) last = vf_blend(start, v, last2);
+                if (need_sum) sum = vf_blend(start, v, sum2);
+                if (use_g) first_g = vf_blend(start, g, first_g);
             }
             /* Pass 3: compose slot s of every lane that has one. */
             unsigned stopped = 0;   /* lanes terminated in this block */
             uint64_t composed = 0;
             int stop_slot[SC_W];
             for (int s = 0;; s++) {
-                unsigned todo = mf_bits(vf_le(vf_set1((float)(s + 1)), count)) & ~stopped;
+                unsigned todo = m_bits(vf_le(vf_set1((float)(s + 1)), count)) & ~stopped;
                 if (!todo) break;
                 vf rgb[3];
                 vf alpha = classify(&cl, vf_load(slots.rep + s * SC_W), rgb);
-                vd sa = segment_alpha(alpha, vd_load(slots.len + s * SC_W), max_len);
-                packet_over(&p, vd_blend(md_from_bits(todo), sa, zero), rgb);
+                vf sa = segment_alpha(alpha, vf_load(slots.len + s * SC_W), max_len);
+                packet_over(&p, vf_blend(m_from_bits(todo), sa, zero), rgb);
                 composed += popcount(todo);
-                unsigned now = todo & md_bits(vd_ge(p.a, early_stop));
+                unsigned now = todo & m_bits(vf_le(p.t, t_stop));
                 for (unsigned b = now; b; b &= b - 1) stop_slot[__builtin_ctz(b)] = s;
                 stopped |= now;
             }
@@ -802,8 +843,8 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
             events |= stopped;
         }
         packet_store(&p, &L);
-        vd_store(L.len, len);
-        vd_store(L.sum, sum);
+        vf_store(L.len, len);
+        vf_store(L.sum, sum);
         vf_store(L.first, first);
         vf_store(L.last, last);
         vf_store(L.first_g, first_g);
@@ -812,74 +853,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
     }
 }
 
-/* --- Adaptive SRC along one ray --------------------------------------------- */
-
-/* SC_W consecutive lattice samples of one ray per vector; the scalar
- * composer of compose.h consumes them one by one. */
-/* flatten: the composer's functions and settle() inline, so that the ray
- * stays in registers. */
-__attribute__((flatten))
-static void render_src_along(const sc_render_job *job, uint32_t x0, uint32_t y0,
-                             uint32_t x1, uint32_t y1, sc_counters *cnt)
-{
-    const sc_compose_params *pp = &job->params;
-    const int use_g = pp->use_gradient;
-    vol_access va;
-    vol_access_init(&va, job->volume);
-    const vd dt = vd_set1(job->dt);
-    double ramp_l[SC_W];
-    for (int l = 0; l < SC_W; l++) ramp_l[l] = (double)l;
-    const vd ramp = vd_load(ramp_l);
-    float v_l[SC_W], g_l[SC_W];
-    for (uint32_t y = y0; y < y1; y++) {
-        for (uint32_t x = x0; x < x1; x++) {
-            sc_ray ray;
-            sc_ray_start(&ray);
-            sc_ray_span span;
-            cnt->rays++;
-            int64_t k = 0, kstop = 0;
-            int on = sc_job_ray(job, x, y, &span);
-            if (on) {
-                k = span.k0;
-                on = settle(job, &span, &ray, &k, &kstop, 1, cnt);
-            }
-            vd o[3], d[3];
-            for (int a = 0; a < 3; a++) {
-                o[a] = vd_set1(span.origin[a]);
-                d[a] = vd_set1(span.dir[a]);
-            }
-            while (on) {
-                vd t = vd_mul(vd_add(vd_set1((double)k), ramp), dt);
-                vd pos[3];
-                SC_UNROLL
-                for (int a = 0; a < 3; a++) pos[a] = vd_add(o[a], vd_mul(t, d[a]));
-                vf_store(v_l, sample(&va, pos[0], pos[1], pos[2]));
-                if (use_g) vf_store(g_l, gradient(&va, pos[0], pos[1], pos[2]));
-                int64_t count = kstop - k + 1 < SC_W ? kstop - k + 1 : SC_W;
-                for (int64_t i = 0; i < count; i++) {
-                    cnt->samples++;
-                    if (use_g) cnt->gradient_samples += 6;
-                    if (sc_src_push(&ray, pp, v_l[i], use_g ? g_l[i] : 0.0f, cnt)) {
-                        on = 0;
-                        break;
-                    }
-                }
-                if (!on) break;
-                k += count;
-                if (k > kstop) on = settle(job, &span, &ray, &k, &kstop, 1, cnt);
-            }
-            sc_ray_finish(&ray, pp, cnt);
-            sc_ray_output(&ray, pp, job->rgba + 4 * ((size_t)y * job->width + x));
-        }
-    }
-}
-
 /* --- Exported -------------------------------------------------------------- */
-
-/* Adaptive SRC: along one ray (1) or in packets (0); see the top. */
-#ifndef SRC_ALONG_RAY
-#define SRC_ALONG_RAY 0
-#endif
 
 void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k)
@@ -891,10 +865,7 @@ void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
     switch (job->params.method) {
     case SEGCAST_TRC:
     case SEGCAST_SRC_FIXED: render_trc_fixed(job, x0, y0, x1, y1, k); break;
-    case SEGCAST_SRC:
-        if (SRC_ALONG_RAY) render_src_along(job, x0, y0, x1, y1, k);
-        else render_src_blocks(job, x0, y0, x1, y1, k);
-        break;
+    case SEGCAST_SRC: render_src_blocks(job, x0, y0, x1, y1, k); break;
     }
 }
 
@@ -912,37 +883,28 @@ void SC_FN(sc_sample_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
     plain.accel = NULL;
     vol_access va;
     vol_access_init(&va, job->volume);
-    const vd dt = vd_set1(job->dt), one = vd_set1(1.0);
+    const vf one = vf_set1(1.0f);
     lanes L;
     pixel_queue q;
-    float sum_l[SC_W] = {0};
     lanes_start(&plain, &L, &q, x0, y0, x1, y1, 1, k);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
-        vf sum = vf_load(sum_l);
-        const vmd live = md_from_bits(L.live);
+        const vm live = m_from_bits(L.live);
         uint64_t steps = 0;
-        vmd event;
+        unsigned events;
         for (;;) {
-            vd pos[3];
-            packet_position(&p, dt, pos);
-            sum = vf_add(sum, sample(&va, pos[0], pos[1], pos[2]));
-            p.k = vd_add(p.k, one);
+            vf s[3];
+            packet_position(&p, s);
+            p.c[0] = vf_add(p.c[0], sample(&va, p.anchor, s));
+            p.j = vf_add(p.j, one);
             steps++;
-            event = md_and(live, vd_gt(p.k, p.kstop));
-            if (md_bits(event)) break;
+            events = m_bits(m_and(live, vf_gt(p.j, p.jstop)));
+            if (events) break;
         }
-        vf_store(sum_l, sum);
-        vd_store(L.k, p.k);
+        packet_store(&p, &L);
         k->samples += steps * popcount(L.live);
-        for (unsigned bits = md_bits(event); bits; bits &= bits - 1) {
-            int l = __builtin_ctz(bits);
-            float *out = job->rgba + 4 * ((size_t)L.py[l] * job->width + L.px[l]);
-            out[0] = sum_l[l];
-            out[1] = out[2] = out[3] = 0.0f;
-            sum_l[l] = 0.0f;
-            lane_refill(&plain, &L, l, &q, k);
-        }
+        for (; events; events &= events - 1)
+            lane_event(&plain, &L, __builtin_ctz(events), &q, k);
     }
 }

@@ -1,9 +1,10 @@
 /*
- * render_sse2.c -- the SSE2 tile renderer: 4 rays per packet, doubles in
- * two xmm, floats in one.  SSE2 has no gather, so the voxel pairs and the
- * table entries are loaded lane by lane (the table rows as 4-float loads
- * and a transpose); the arithmetic is vector.  Compiled with -msse2 (the
- * x86-64 baseline).  The algorithm is the shared kernel (render_kernel.h).
+ * render_sse2.c -- the SSE2 tile renderer: 4 rays per packet in xmm.  SSE2
+ * has no gather, no floor and no 32-bit multiply, so the voxel pairs and
+ * the table entries are loaded lane by lane (the table rows as 4-float
+ * loads and a transpose) and the other two are composed of what SSE2 has;
+ * the arithmetic is vector.  Compiled with -msse2 (the x86-64 baseline).
+ * The algorithm is the shared kernel (render_kernel.h).
  */
 #include "simd.h"
 
@@ -13,62 +14,9 @@
 #define SC_W 4
 #define SC_FN(name) name##_sse2
 
-typedef struct vd { __m128d lo, hi; } vd;   /* lanes 0-1, 2-3 */
 typedef __m128 vf;
 typedef __m128i vi;
-typedef struct vmd { __m128d lo, hi; } vmd; /* all-ones lanes */
-typedef __m128 vmf;
-
-/* --- doubles ------------------------------------------------------------- */
-static inline vd vd_make(__m128d lo, __m128d hi) { vd r; r.lo = lo; r.hi = hi; return r; }
-static inline vd vd_set1(double x) { return vd_make(_mm_set1_pd(x), _mm_set1_pd(x)); }
-static inline vd vd_load(const double *p) { return vd_make(_mm_loadu_pd(p), _mm_loadu_pd(p + 2)); }
-static inline void vd_store(double *p, vd a)
-{
-    _mm_storeu_pd(p, a.lo);
-    _mm_storeu_pd(p + 2, a.hi);
-}
-#define SC_VD_OP(name, intr) \
-    static inline vd name(vd a, vd b) { return vd_make(intr(a.lo, b.lo), intr(a.hi, b.hi)); }
-SC_VD_OP(vd_add, _mm_add_pd)
-SC_VD_OP(vd_sub, _mm_sub_pd)
-SC_VD_OP(vd_mul, _mm_mul_pd)
-SC_VD_OP(vd_div, _mm_div_pd)
-/* x86 min and max return the second operand when either is NaN. */
-SC_VD_OP(vd_min, _mm_min_pd)
-SC_VD_OP(vd_max, _mm_max_pd)
-/* floor(a) for 0 <= a < 2^31 (the clamped positions): truncation, which
- * SSE2 has for int32. */
-static inline vd vd_floor_nonneg(vd a)
-{
-    return vd_make(_mm_cvtepi32_pd(_mm_cvttpd_epi32(a.lo)),
-                   _mm_cvtepi32_pd(_mm_cvttpd_epi32(a.hi)));
-}
-static inline vd vd_blend(vmd m, vd a, vd b)
-{
-    return vd_make(_mm_or_pd(_mm_and_pd(m.lo, a.lo), _mm_andnot_pd(m.lo, b.lo)),
-                   _mm_or_pd(_mm_and_pd(m.hi, a.hi), _mm_andnot_pd(m.hi, b.hi)));
-}
-static inline vmd vd_gt(vd a, vd b)
-{
-    vmd m;
-    m.lo = _mm_cmpgt_pd(a.lo, b.lo);
-    m.hi = _mm_cmpgt_pd(a.hi, b.hi);
-    return m;
-}
-static inline vmd vd_ge(vd a, vd b)
-{
-    vmd m;
-    m.lo = _mm_cmpge_pd(a.lo, b.lo);
-    m.hi = _mm_cmpge_pd(a.hi, b.hi);
-    return m;
-}
-static inline vf vd_to_vf(vd a) { return _mm_movelh_ps(_mm_cvtpd_ps(a.lo), _mm_cvtpd_ps(a.hi)); }
-static inline vi vd_to_vi(vd a)
-{
-    return _mm_unpacklo_epi64(_mm_cvttpd_epi32(a.lo), _mm_cvttpd_epi32(a.hi));
-}
-static inline vd vf_to_vd(vf a) { return vd_make(_mm_cvtps_pd(a), _mm_cvtps_pd(_mm_movehl_ps(a, a))); }
+typedef __m128 vm;   /* all-ones lanes */
 
 /* --- floats -------------------------------------------------------------- */
 static inline vf vf_set1(float x) { return _mm_set1_ps(x); }
@@ -78,6 +26,10 @@ static inline void vf_store(float *p, vf a) { _mm_storeu_ps(p, a); }
 static inline vf vf_add(vf a, vf b) { return _mm_add_ps(a, b); }
 static inline vf vf_sub(vf a, vf b) { return _mm_sub_ps(a, b); }
 static inline vf vf_mul(vf a, vf b) { return _mm_mul_ps(a, b); }
+static inline vf vf_div(vf a, vf b) { return _mm_div_ps(a, b); }
+/* a b + c, rounded twice: SSE2 has no FMA. */
+static inline vf vf_madd(vf a, vf b, vf c) { return _mm_add_ps(_mm_mul_ps(a, b), c); }
+/* x86 min and max return the second operand when either is NaN. */
 static inline vf vf_min(vf a, vf b) { return _mm_min_ps(a, b); }
 static inline vf vf_max(vf a, vf b) { return _mm_max_ps(a, b); }
 static inline vf vf_sqrt(vf a) { return _mm_sqrt_ps(a); }
@@ -85,18 +37,38 @@ static inline vf vf_abs(vf a)
 {
     return _mm_castsi128_ps(_mm_and_si128(_mm_castps_si128(a), _mm_set1_epi32(0x7fffffff)));
 }
-static inline vf vf_blend(vmf m, vf a, vf b)
+static inline vf vf_blend(vm m, vf a, vf b) /* m ? a : b */
 {
     return _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b));
 }
-static inline vmf vf_le(vf a, vf b) { return _mm_cmple_ps(a, b); }
-static inline vmf vf_isnan(vf a) { return _mm_cmpunord_ps(a, a); }
+static inline vm vf_lt(vf a, vf b) { return _mm_cmplt_ps(a, b); }
+static inline vm vf_le(vf a, vf b) { return _mm_cmple_ps(a, b); }
+static inline vm vf_gt(vf a, vf b) { return _mm_cmpgt_ps(a, b); }
+static inline vm vf_ge(vf a, vf b) { return _mm_cmpge_ps(a, b); }
+static inline vm vf_isnan(vf a) { return _mm_cmpunord_ps(a, a); }
 static inline vf vi_to_vf(vi a) { return _mm_cvtepi32_ps(a); }
 static inline vi vf_to_vi(vf a) { return _mm_cvttps_epi32(a); }
+/* floor(a) for |a| < 2^31: truncate, then one less where that rounded up
+ * (negative non-integers). */
+static inline vf vf_floor(vf a)
+{
+    vf t = _mm_cvtepi32_ps(_mm_cvttps_epi32(a));
+    return _mm_sub_ps(t, _mm_and_ps(_mm_cmpgt_ps(t, a), _mm_set1_ps(1.0f)));
+}
 
 /* --- 32-bit integers ----------------------------------------------------- */
 static inline vi vi_set1(int32_t x) { return _mm_set1_epi32(x); }
 static inline vi vi_add(vi a, vi b) { return _mm_add_epi32(a, b); }
+/* The low 32 bits of the products, from the two 32 x 32 -> 64 multiplies
+ * of the even and the odd lanes. */
+static inline vi vi_mullo(vi a, vi b)
+{
+    __m128i even = _mm_mul_epu32(a, b);
+    __m128i odd = _mm_mul_epu32(_mm_srli_epi64(a, 32), _mm_srli_epi64(b, 32));
+    return _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(0, 0, 2, 0)),
+                              _mm_shuffle_epi32(odd, _MM_SHUFFLE(0, 0, 2, 0)));
+}
+static inline vi vi_srl(vi a, int n) { return _mm_srl_epi32(a, _mm_cvtsi32_si128(n)); }
 static inline void vi_store(int32_t *p, vi a) { _mm_storeu_si128((__m128i *)p, a); }
 /* Bit l: lane l is not zero. */
 static inline unsigned vi_nonzero_bits(vi a)
@@ -108,59 +80,16 @@ static inline unsigned vi_nonzero_bits(vi a)
 static inline unsigned vi_signs(vi a) { return (unsigned)_mm_movemask_ps(_mm_castsi128_ps(a)); }
 
 /* --- masks --------------------------------------------------------------- */
-static inline unsigned md_bits(vmd m)
+static inline unsigned m_bits(vm m) { return (unsigned)_mm_movemask_ps(m); }
+static inline vm m_and(vm a, vm b) { return _mm_and_ps(a, b); }
+static inline vm m_or(vm a, vm b) { return _mm_or_ps(a, b); }
+static inline vm m_andnot(vm a, vm b) { return _mm_andnot_ps(a, b); } /* !a & b */
+static inline vm m_not(vm a) { return _mm_xor_ps(a, _mm_castsi128_ps(_mm_set1_epi32(-1))); }
+static inline vm m_from_bits(unsigned bits)
 {
-    return (unsigned)(_mm_movemask_pd(m.lo) | (_mm_movemask_pd(m.hi) << 2));
-}
-static inline unsigned mf_bits(vmf m) { return (unsigned)_mm_movemask_ps(m); }
-static inline vmd md_and(vmd a, vmd b)
-{
-    vmd m;
-    m.lo = _mm_and_pd(a.lo, b.lo);
-    m.hi = _mm_and_pd(a.hi, b.hi);
-    return m;
-}
-static inline vmd md_or(vmd a, vmd b)
-{
-    vmd m;
-    m.lo = _mm_or_pd(a.lo, b.lo);
-    m.hi = _mm_or_pd(a.hi, b.hi);
-    return m;
-}
-static inline vmd md_andnot(vmd a, vmd b) /* !a & b */
-{
-    vmd m;
-    m.lo = _mm_andnot_pd(a.lo, b.lo);
-    m.hi = _mm_andnot_pd(a.hi, b.hi);
-    return m;
-}
-static inline vmd md_not(vmd a)
-{
-    __m128d ones = _mm_castsi128_pd(_mm_set1_epi32(-1));
-    vmd m;
-    m.lo = _mm_xor_pd(a.lo, ones);
-    m.hi = _mm_xor_pd(a.hi, ones);
-    return m;
-}
-static inline vmd md_from_bits(unsigned bits)
-{
-    vmd m;
-    m.lo = _mm_castsi128_pd(_mm_set_epi32(-(int)((bits >> 1) & 1), -(int)((bits >> 1) & 1),
-                                          -(int)(bits & 1), -(int)(bits & 1)));
-    m.hi = _mm_castsi128_pd(_mm_set_epi32(-(int)((bits >> 3) & 1), -(int)((bits >> 3) & 1),
-                                          -(int)((bits >> 2) & 1), -(int)((bits >> 2) & 1)));
-    return m;
-}
-static inline vmd mf_to_md(vmf m)
-{
-    vmd r;
-    r.lo = _mm_castps_pd(_mm_unpacklo_ps(m, m));
-    r.hi = _mm_castps_pd(_mm_unpackhi_ps(m, m));
-    return r;
-}
-static inline vmf md_to_mf(vmd m)
-{
-    return _mm_shuffle_ps(_mm_castpd_ps(m.lo), _mm_castpd_ps(m.hi), _MM_SHUFFLE(2, 0, 2, 0));
+    const __m128i lane_bits = _mm_setr_epi32(1, 2, 4, 8);
+    __m128i b = _mm_and_si128(_mm_set1_epi32((int)bits), lane_bits);
+    return _mm_castsi128_ps(_mm_cmpeq_epi32(b, lane_bits));
 }
 
 /* --- loads lane by lane ----------------------------------------------------- */

@@ -361,6 +361,21 @@ static void test_golden_images(void)
             printf("     (golden %s: not built into this library, not compared)\n", isa);
             continue;
         }
+        /* An ISA without any golden image was never generated (README:
+         * `make golden` writes only the ISAs its CPU runs): say so; one
+         * with some but not all of them is damaged and fails below. */
+        size_t present = 0;
+        for (size_t n = 0; n < SCENE_COUNT; n++) {
+            char path[1024];
+            float want[GOLDEN_FLOATS];
+            snprintf(path, sizeof path, "%s/%s.%s.f32", dir, scenes[n].name, isa);
+            present += (size_t)read_golden(path, want);
+        }
+        if (present == 0) {
+            printf("     (golden %s: no images in %s, not compared: run `make golden` on a "
+                   "CPU that runs %s)\n", isa, dir, isa);
+            continue;
+        }
         for (size_t n = 0; n < SCENE_COUNT; n++) {
             char name[128], path[1024];
             float got[GOLDEN_FLOATS], want[GOLDEN_FLOATS];

@@ -101,6 +101,7 @@ static void compare_src_trc(const char *scene, const segcast_volume *v,
     segcast_settings_default(&s);
     s.step = 0.5;
     s.method = SEGCAST_TRC;
+    s.early_stop = 1.0; /* the same samples: no termination */
     segcast_stats trc_stats, src_stats;
     float *trc = render(v, cam, &s, size, size, &trc_stats);
     s.method = SEGCAST_SRC;
@@ -120,6 +121,10 @@ static void compare_src_trc(const char *scene, const segcast_volume *v,
         /* Both took the same lattice samples, and SRC merged some. */
         CHECK(src_stats.samples == trc_stats.samples, "samples %llu vs %llu",
               (unsigned long long)src_stats.samples, (unsigned long long)trc_stats.samples);
+        CHECK(src_stats.terminated_rays == 0 && trc_stats.terminated_rays == 0,
+              "terminated rays %llu, %llu with early_stop = 1",
+              (unsigned long long)src_stats.terminated_rays,
+              (unsigned long long)trc_stats.terminated_rays);
         CHECK(src_stats.composites < trc_stats.composites, "SRC merged nothing");
         /* Not a blank image: the scene is visible. */
         double sum = 0;
@@ -229,15 +234,33 @@ static void over(const float *front, const float *back, float *dst, size_t pixel
             dst[4 * p + c] = front[4 * p + c] + (1.0f - front[4 * p + 3]) * back[4 * p + c];
 }
 
+static void check_halves_on(const segcast_volume *v, const segcast_camera *cam, int axis,
+                            size_t cut, int upper_in_front, const char *what,
+                            segcast_isa isa, double bound);
+
 /* Splits the volume at index `cut` on `axis`; `upper_in_front` says which
  * half the rays meet first. */
 static void check_halves(const segcast_volume *v, const segcast_camera *cam, int axis,
                          size_t cut, int upper_in_front, const char *what)
 {
+    /* The scalar renderer composites in double; the SIMD ones in float
+     * (segcast.h, "Numerics"), which bounds how well halves add up. */
+    const segcast_isa isas[2] = {SEGCAST_ISA_SCALAR, SEGCAST_ISA_AUTO};
+    const double bounds[2] = {1e-6, 1e-5};
+    for (int i = 0; i < 2; i++) check_halves_on(v, cam, axis, cut, upper_in_front, what,
+                                                isas[i], bounds[i]);
+}
+
+static void check_halves_on(const segcast_volume *v, const segcast_camera *cam, int axis,
+                            size_t cut, int upper_in_front, const char *what,
+                            segcast_isa isa, double bound)
+{
     const uint32_t w = 96, h = 96;
     segcast_settings s;
     segcast_settings_default(&s);
     s.method = SEGCAST_TRC;
+    s.isa = isa;
+    s.early_stop = 1.0; /* halves compose to the whole only without termination */
     segcast_stats whole_stats, lo_stats, hi_stats;
     float *whole = render(v, cam, &s, w, h, &whole_stats);
     s.use_region = 1;
@@ -265,8 +288,8 @@ static void check_halves(const segcast_volume *v, const segcast_camera *cam, int
             if (d > max_diff) max_diff = d;
             if (i % 4 == 3 && whole[i] > max_alpha) max_alpha = whole[i];
         }
-        CHECK(max_diff <= 1e-6, "%s: halves over each other differ from the whole by %g",
-              what, max_diff);
+        CHECK(max_diff <= bound, "%s, %s: halves over each other differ from the whole by "
+              "%g", what, segcast_isa_name(isa), max_diff);
         CHECK(max_alpha > 0.2, "%s: nothing visible (max alpha %g)", what, max_alpha);
         free(sum);
     }

@@ -3,12 +3,16 @@
  * G, with M = 1 and with M > 16; fixed SRC, also with n > 16) and per
  * voxel type (uint8, uint16, int16, float32 with NaNs), with and without
  * empty-space skipping, early termination, a background, a region and a
- * perspective camera.  The SIMD kernels do the scalar operations in the
- * scalar order (lib/simd/render_kernel.h), so images must be bit-identical
- * and every counter equal; the tolerance of the brief, 1e-5 per channel,
- * is reported beside as the looser bound.  Also: the sampling-only tile
- * functions, $SEGCAST_ISA and settings.isa, and unsupported ISAs.
- * ISAs the machine lacks are skipped with the reason. */
+ * perspective camera.  The SIMD kernels work in float32 lanes with
+ * positions relative to a per-ray anchor (lib/simd/render_kernel.h), the
+ * scalar renderer in double: images must agree within 1e-5 per channel
+ * (segcast.h, "Numerics"), the work counters exactly where they do not
+ * depend on rounding (rays; samples + skipped samples of TRC and fixed SRC
+ * without termination) and within 0.1 % elsewhere.  The position bound of
+ * the anchors is checked on the longest ray of a 1024-voxel axis seen from
+ * 10^5 voxels away.  Also: the sampling-only tile functions, $SEGCAST_ISA
+ * and settings.isa, and unsupported ISAs.  ISAs the machine lacks are
+ * skipped with the reason. */
 #include "check.h"
 #include "internal.h"
 
@@ -202,16 +206,59 @@ static void settings_for(const config *c, const scene *sc, segcast_isa isa,
     }
 }
 
-static int stats_equal(const segcast_stats *a, const segcast_stats *b)
+/* Whether counters a and b agree within rel (relative, at least 2). */
+static int near_count(uint64_t a, uint64_t b, double rel)
 {
-    return a->rays == b->rays && a->samples == b->samples &&
-           a->gradient_samples == b->gradient_samples &&
-           a->skipped_samples == b->skipped_samples && a->tf_lookups == b->tf_lookups &&
-           a->composites == b->composites && a->terminated_rays == b->terminated_rays;
+    double d = fabs((double)a - (double)b);
+    return d <= 2.0 || d <= rel * (double)(a > b ? a : b);
 }
 
-/* Renders config c of scene sc with the scalar renderer and with isa; both
- * images and statistics must be the same. */
+/* The SIMD path's counters against the scalar ones (see the top). */
+static void check_stats(const char *what, const config *c, const segcast_stats *sa,
+                        const segcast_stats *sb)
+{
+    CHECK(sa->rays == sb->rays, "%s: rays %llu vs %llu", what,
+          (unsigned long long)sa->rays, (unsigned long long)sb->rays);
+    if (c->method != SEGCAST_SRC && c->early_stop >= 1.0)
+        CHECK(sa->samples + sa->skipped_samples == sb->samples + sb->skipped_samples,
+              "%s: samples + skipped %llu vs %llu", what,
+              (unsigned long long)(sa->samples + sa->skipped_samples),
+              (unsigned long long)(sb->samples + sb->skipped_samples));
+    const double rel = 1e-3;
+    CHECK(near_count(sa->samples, sb->samples, rel) &&
+          near_count(sa->skipped_samples, sb->skipped_samples, rel) &&
+          near_count(sa->tf_lookups, sb->tf_lookups, rel) &&
+          near_count(sa->composites, sb->composites, rel) &&
+          near_count(sa->terminated_rays, sb->terminated_rays, rel) &&
+          near_count(sa->gradient_samples, sb->gradient_samples, rel),
+          "%s: statistics differ: samples %llu/%llu skipped %llu/%llu lookups %llu/%llu "
+          "composites %llu/%llu terminated %llu/%llu gradient %llu/%llu", what,
+          (unsigned long long)sa->samples, (unsigned long long)sb->samples,
+          (unsigned long long)sa->skipped_samples, (unsigned long long)sb->skipped_samples,
+          (unsigned long long)sa->tf_lookups, (unsigned long long)sb->tf_lookups,
+          (unsigned long long)sa->composites, (unsigned long long)sb->composites,
+          (unsigned long long)sa->terminated_rays, (unsigned long long)sb->terminated_rays,
+          (unsigned long long)sa->gradient_samples, (unsigned long long)sb->gradient_samples);
+}
+
+/* The largest channel difference of two images (NaN counts as infinite). */
+static double max_difference(const float *a, const float *b, size_t floats, size_t *where)
+{
+    double max_diff = 0.0;
+    *where = 0;
+    for (size_t i = 0; i < floats; i++) {
+        double d = fabs((double)a[i] - (double)b[i]);
+        if (!(d <= max_diff)) {
+            max_diff = d == d ? d : INFINITY;
+            *where = i;
+        }
+    }
+    return max_diff;
+}
+
+/* Renders config c of scene sc with the scalar renderer and with isa: the
+ * images agree within 1e-5 per channel, the statistics as check_stats
+ * says. */
 static void compare_one(const config *c, const scene *sc, segcast_isa isa,
                         const segcast_camera *cam)
 {
@@ -230,26 +277,14 @@ static void compare_one(const config *c, const scene *sc, segcast_isa isa,
     if (st != SEGCAST_OK) return;
     CHECK(sb.isa == isa, "stats.isa %s, want %s", segcast_isa_name(sb.isa),
           segcast_isa_name(isa));
-    double max_diff = 0.0;
-    size_t differ = 0, first = 0;
-    for (size_t i = 0; i < 4 * W * H; i++) {
-        double d = fabs((double)ref[i] - (double)img[i]);
-        if (!(d <= max_diff)) max_diff = d; /* NaN too */
-        if (memcmp(&ref[i], &img[i], sizeof(float)) != 0 && differ++ == 0) first = i;
-    }
-    CHECK(differ == 0, "%s %s %s: %zu channels differ from scalar (first %zu: %.9g vs "
-          "%.9g), max %.3g%s", sc->name, c->name, segcast_isa_name(isa), differ, first,
-          (double)ref[first], (double)img[first], max_diff,
-          max_diff <= 1e-5 ? " (within 1e-5)" : "");
-    CHECK(stats_equal(&sa, &sb), "%s %s %s: statistics differ: samples %llu/%llu "
-          "skipped %llu/%llu lookups %llu/%llu composites %llu/%llu terminated %llu/%llu "
-          "gradient %llu/%llu", sc->name, c->name, segcast_isa_name(isa),
-          (unsigned long long)sa.samples, (unsigned long long)sb.samples,
-          (unsigned long long)sa.skipped_samples, (unsigned long long)sb.skipped_samples,
-          (unsigned long long)sa.tf_lookups, (unsigned long long)sb.tf_lookups,
-          (unsigned long long)sa.composites, (unsigned long long)sb.composites,
-          (unsigned long long)sa.terminated_rays, (unsigned long long)sb.terminated_rays,
-          (unsigned long long)sa.gradient_samples, (unsigned long long)sb.gradient_samples);
+    size_t at;
+    double max_diff = max_difference(ref, img, 4 * W * H, &at);
+    CHECK(max_diff <= 1e-5, "%s %s %s: differs from scalar by %.3g (channel %zu: %.9g vs "
+          "%.9g)", sc->name, c->name, segcast_isa_name(isa), max_diff, at, (double)ref[at],
+          (double)img[at]);
+    char what[160];
+    snprintf(what, sizeof what, "%s %s %s", sc->name, c->name, segcast_isa_name(isa));
+    check_stats(what, c, &sa, &sb);
     /* The scene must exercise what the config names. */
     CHECK(sa.samples > 1000, "%s %s: only %llu samples", sc->name, c->name,
           (unsigned long long)sa.samples);
@@ -278,6 +313,78 @@ static void compare_isa(segcast_isa isa)
 static void test_sse2_matches_scalar(void) { compare_isa(SEGCAST_ISA_SSE2); }
 static void test_avx2_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX2); }
 static void test_avx512_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX512); }
+
+/* --- Positions on the longest ray ------------------------------------------ */
+
+/* The worst case for float positions: the longest ray a 1024 x 3 x 3 box
+ * allows (1023 voxels, 2000 samples, no skipping), from an eye 10^5 voxels
+ * away, so that the lattice index reaches 2 10^5 and an absolute float
+ * position would be off by up to ulp(10^5) / 2 = 0.004 voxel.  The volume
+ * is the ramp v = x; the TF is transparent up to v = 1000, opaque from
+ * v = 1001, and its red channel a triangle wave of slope 1 per voxel, so
+ * the pixel is made of the two or three samples 1000 voxels into the ray
+ * and a position error of e voxel there changes it by about e: the image
+ * must agree with the scalar one within 1e-4. */
+static void long_ray_isa(segcast_isa isa)
+{
+    enum { NX = 1024, NY = 3, NZ = 3, LW = 6, LH = 5 };
+    static float ramp[NX * NY * NZ];
+    for (size_t n = 0; n < NX * NY * NZ; n++) ramp[n] = (float)(n % NX);
+    const size_t dims[3] = {NX, NY, NZ};
+    const double spacing[3] = {1.0, 1.0, 1.0};
+    segcast_volume *vol = NULL;
+    CHECK_STATUS(segcast_volume_create(ctx, ramp, SEGCAST_FLOAT32, dims, spacing,
+                                       SEGCAST_VOLUME_BORROW, &vol), SEGCAST_OK);
+    static double color[4 * NX];
+    for (int i = 0; i < NX; i++) {
+        color[4 * i] = i;
+        color[4 * i + 1] = (double)(i % 2);
+        color[4 * i + 2] = 0.5;
+        color[4 * i + 3] = 0.25;
+    }
+    const double opacity[] = {0.0, 0.0, 1000.0, 0.0, 1001.0, 1.0, (double)(NX - 1), 1.0};
+    segcast_tf *tf = NULL;
+    CHECK_STATUS(segcast_tf_create_points(ctx, opacity, 4, color, NX, 0.0, NX - 1.0, NX,
+                                          1.0, &tf), SEGCAST_OK);
+    /* Across the box: 1023 voxels along x while y and z change by 1. */
+    const double dir[3] = {1023.0, 1.0, 0.5}, center[3] = {511.5, 1.0, 1.0};
+    const double up[3] = {0.0, 0.0, 1.0}, far = 1e5 / 1023.0;
+    double eye[3];
+    for (int a = 0; a < 3; a++) eye[a] = center[a] - far * dir[a];
+    segcast_camera *cam = NULL;
+    CHECK_STATUS(segcast_camera_create_orthographic(ctx, eye, center, up, 1.0, &cam),
+                 SEGCAST_OK);
+    static float ref[4 * LW * LH], img[4 * LW * LH];
+    segcast_settings s;
+    segcast_settings_default(&s);
+    s.method = SEGCAST_TRC;
+    s.early_stop = 1.0;
+    s.step = 0.5;
+    s.empty_space_skipping = 0;
+    s.isa = SEGCAST_ISA_SCALAR;
+    segcast_stats sa, sb;
+    CHECK_STATUS(segcast_render(ctx, vol, tf, cam, &s, LW, LH, ref, 4 * LW * LH, &sa),
+                 SEGCAST_OK);
+    s.isa = isa;
+    CHECK_STATUS(segcast_render(ctx, vol, tf, cam, &s, LW, LH, img, 4 * LW * LH, &sb),
+                 SEGCAST_OK);
+    size_t at;
+    double max_diff = max_difference(ref, img, 4 * LW * LH, &at);
+    CHECK(max_diff <= 1e-4, "%s: the long ray differs from scalar by %.3g (channel %zu: "
+          "%.9g vs %.9g)", segcast_isa_name(isa), max_diff, at, (double)ref[at],
+          (double)img[at]);
+    /* Every pixel's ray crosses the box up to x = 1001. */
+    CHECK(sa.samples >= (uint64_t)LW * LH * 1990 && sa.samples == sb.samples,
+          "%s: samples %llu vs %llu", segcast_isa_name(isa), (unsigned long long)sa.samples,
+          (unsigned long long)sb.samples);
+    segcast_camera_destroy(cam);
+    segcast_tf_release(tf);
+    segcast_volume_release(vol);
+}
+
+static void test_long_ray_sse2(void) { long_ray_isa(SEGCAST_ISA_SSE2); }
+static void test_long_ray_avx2(void) { long_ray_isa(SEGCAST_ISA_AVX2); }
+static void test_long_ray_avx512(void) { long_ray_isa(SEGCAST_ISA_AVX512); }
 
 /* --- The sampling-only tile functions ---------------------------------------- */
 
@@ -319,8 +426,14 @@ static void sample_isa(segcast_isa isa)
     /* Two uneven tiles, as the scheduler would hand them out. */
     fn(&job, 0, 0, 29, H, &kb);
     fn(&job, 29, 0, W, H, &kb);
-    CHECK(memcmp(ref, img, sizeof ref) == 0, "%s: sums differ from scalar",
-          segcast_isa_name(isa));
+    /* Sums of ~100 samples in float, of slightly different positions. */
+    double worst = 0.0;
+    for (size_t i = 0; i < 4 * W * H; i++) {
+        double d = fabs((double)ref[i] - (double)img[i]) / (1.0 + fabs((double)ref[i]));
+        if (!(d <= worst)) worst = d == d ? d : INFINITY;
+    }
+    CHECK(worst <= 1e-5, "%s: sums differ from scalar by %.3g (relative)",
+          segcast_isa_name(isa), worst);
     CHECK(ka.samples == kb.samples && ka.rays == kb.rays && ka.samples > 10000,
           "%s: samples %llu vs %llu, rays %llu vs %llu", segcast_isa_name(isa),
           (unsigned long long)ka.samples, (unsigned long long)kb.samples,
@@ -429,6 +542,9 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_sse2_matches_scalar);
     RUN_ON(SEGCAST_ISA_AVX2, test_avx2_matches_scalar);
     RUN_ON(SEGCAST_ISA_AVX512, test_avx512_matches_scalar);
+    RUN_ON(SEGCAST_ISA_SSE2, test_long_ray_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_long_ray_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_long_ray_avx512);
     RUN_ON(SEGCAST_ISA_SSE2, test_sample_fn_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_sample_fn_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_sample_fn_avx512);
