@@ -93,21 +93,47 @@
  *   t_0, t_n, t_2n, ..., with the exact opacity correction for n samples.
  *
  * Early ray termination.  After each composition, a ray stops when
- * A >= early_stop.  early_stop = 1 disables it in effect: a ray that reaches
- * A = 1 exactly (an opaque sample) stops, which changes nothing since nothing
- * behind it can contribute.
+ * A >= early_stop.  The default, SEGCAST_DEFAULT_EARLY_STOP = 1 - 2^-9,
+ * follows from an error argument: with opacity A reached, what lies behind
+ * adds (1 - A) (C_rest - A_rest bg) to the output, between -(1 - A) bg and
+ * (1 - A) for colours and background in [0, 1]; so stopping at
+ * A >= 1 - 2^-9 changes no output channel by more than 2^-9 = 0.00195,
+ * less than half a step of an 8-bit image (1/510 = 0.00196) -- an 8-bit
+ * rendering moves by at most one level, and only where a value sits at a
+ * rounding boundary.  (VTK's fixed-point mapper stops at 0.9922, about
+ * 1 - 2^-7; its GPU mapper at 1 - 1/255.)  early_stop = 1 is the exact
+ * mode: a ray stops only when A reaches 1 exactly (an opaque sample), which
+ * changes nothing since nothing behind it can contribute.
  *
  * Output.  Premultiplied RGBA float32, composited over the (premultiplied)
  * background:  rgb_out = C + (1 - A) * bg_rgb,   a_out = A + (1 - A) * bg_a.
  *
- * Numerics.  Classification and sampling are float32; the composition
- * accumulators are double, so rays of 1e6 faint samples keep their digits.
+ * Numerics.  Classification and sampling are float32.  The scalar CPU
+ * renderer (SEGCAST_ISA_SCALAR, the reference of every test) computes
+ * positions origin + (k dt) dir and the composition accumulators in
+ * double, so rays of 1e6 faint samples keep their digits.  The SIMD CPU
+ * renderers (SSE2, AVX2, AVX-512: 4, 8, 16 rays per vector) work in
+ * float32 lanes: positions relative to per-ray anchors (an exact double
+ * position every <= 256 voxels of path, split into an integer cell and a
+ * float offset), so every sample position is within 2^-24 * 1027 =
+ * 6.2e-5 voxel of the scalar one whatever the volume size, camera distance
+ * or ray length; accumulators in float32 (transmittance 1 - A rather than
+ * A, so early_stop = 1 still stops only at an opaque sample); FMA where the
+ * ISA has one.  They agree with the scalar renderer within 1e-5 per output
+ * channel on the test scenes (tests/c/test_simd.c: every ISA, voxel type,
+ * method and camera kind), and take the same rays and lattice points: the
+ * statistics are equal but where a sample lies within rounding of an empty
+ * brick's face or a ray's opacity within rounding of early_stop, which can
+ * move a few samples between stats.samples and stats.skipped_samples or
+ * stop a ray one sample earlier or later.
  * W(A, n) is evaluated in the stable form A*W = -expm1(n log1p(-A)), with
  * the exact limits W -> n as A -> 0 and W = 1 at A = 1.
  *
  * Threads.  A render is split into square tiles computed by `threads`
  * pthreads.  Every pixel is computed by the same operations whatever the
- * thread count or tile size, so images and statistics are bit-identical.
+ * thread count or tile size, so images and statistics are bit-identical
+ * for a given ISA (across ISAs: within the bounds of "Numerics"), and with
+ * and without empty-space skipping for TRC and fixed SRC.
  * There is no global mutable state: distinct contexts may render at the same
  * time from one shared, read-only volume and transfer function.  One context
  * must not be used by two threads at once.
@@ -184,6 +210,10 @@ SEGCAST_API const char *segcast_status_name(segcast_status status);
                                                segcast_render answers
                                                SEGCAST_ERROR_LIMIT */
 #define SEGCAST_MAX_THREADS    256u
+
+/* The default early_stop, 1 - 2^-9: at most half an 8-bit step of error
+ * (see "Early ray termination" above); 1 is the exact mode. */
+#define SEGCAST_DEFAULT_EARLY_STOP 0.998046875
 
 /* --- Context -------------------------------------------------------------- */
 
@@ -355,7 +385,9 @@ typedef struct segcast_settings {
                                      < 0 disables it (default -1) */
     uint32_t fixed_length;        /* n >= 1 for SEGCAST_SRC_FIXED; default 3 */
     segcast_representative representative; /* default SEGCAST_REP_LAST */
-    double early_stop;            /* in (0, 1]; default 1 (see above) */
+    double early_stop;            /* in (0, 1]; default
+                                     SEGCAST_DEFAULT_EARLY_STOP = 1 - 2^-9;
+                                     1 = exact (see above) */
     float background[4];          /* premultiplied RGBA; default 0, 0, 0, 0 */
     uint32_t threads;             /* 0 = all online cores; default 0 */
     uint32_t tile_size;           /* pixels per tile side; 0 = default (32) */

@@ -20,7 +20,8 @@ void segcast_settings_default(segcast_settings *settings)
     /* n = 3: the paper's GPU variant. */
     settings->fixed_length = 3;
     settings->representative = SEGCAST_REP_LAST;
-    settings->early_stop = 1.0;
+    /* The error argument of segcast.h, "Early ray termination". */
+    settings->early_stop = SEGCAST_DEFAULT_EARLY_STOP;
     settings->threads = 0;
     settings->tile_size = 0;
     settings->backend = SEGCAST_BACKEND_CPU;

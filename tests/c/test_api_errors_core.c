@@ -161,7 +161,7 @@ static void test_settings_defaults(void)
     segcast_settings_default(&s);
     CHECK(s.method == SEGCAST_SRC && s.step == 0.5 && s.similarity == 3.0 && s.max_length == 3 &&
           s.gradient_similarity < 0 && s.fixed_length == 3 && s.representative == SEGCAST_REP_LAST &&
-          s.early_stop == 1.0 && s.threads == 0 && s.tile_size == 0 &&
+          s.early_stop == SEGCAST_DEFAULT_EARLY_STOP && s.threads == 0 && s.tile_size == 0 &&
           s.backend == SEGCAST_BACKEND_CPU && s.isa == SEGCAST_ISA_AUTO &&
           s.empty_space_skipping == 1 && s.opencl_device == NULL && s.use_region == 0,
           "documented defaults");

@@ -38,6 +38,9 @@ static segcast_settings settings_for(segcast_method method, double step)
     segcast_settings_default(&s);
     s.method = method;
     s.step = step;
+    /* The exact mode: these tests compare SRC's closed forms with TRC,
+     * which early termination would cut at different samples. */
+    s.early_stop = 1.0;
     return s;
 }
 
@@ -81,7 +84,7 @@ static void test_src_m1_is_trc(void)
     CHECK(memcmp(trc, src, sizeof trc) == 0, "SRC with M = 1 must be TRC bit for bit");
     CHECK(st_trc.composites == st_src.composites && st_trc.samples == st_src.samples &&
           st_trc.tf_lookups == st_src.tf_lookups, "same work");
-    /* The default early_stop 1 may stop some rays: same ones. */
+    /* early_stop 1 may stop some rays (at A = 1): the same ones. */
     CHECK(st_trc.terminated_rays == st_src.terminated_rays, "same terminations");
     free(v);
     segcast_tf_release(tf);

@@ -97,15 +97,19 @@ typedef struct scene {
     int perspective;
 } scene;
 
+/* The scenes but src-gradient-mean render in the exact mode, early_stop
+ * = 1, as they did before the default became 1 - 2^-9. */
 static void setup_trc(segcast_settings *s)
 {
     s->method = SEGCAST_TRC;
     s->step = 0.5;
+    s->early_stop = 1.0;
 }
 
 static void setup_src(segcast_settings *s)
 {
     s->method = SEGCAST_SRC;   /* S = 3, M = 3, last sample: the paper's */
+    s->early_stop = 1.0;
     s->background[2] = 0.25f;
     s->background[3] = 0.5f;
 }
@@ -124,6 +128,7 @@ static void setup_src_gradient(segcast_settings *s)
 static void setup_fixed_region(segcast_settings *s)
 {
     s->method = SEGCAST_SRC_FIXED;
+    s->early_stop = 1.0;
     s->fixed_length = 4;
     s->step = 0.8;
     s->use_region = 1;

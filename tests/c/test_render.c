@@ -387,6 +387,54 @@ static void test_empty_space_skipping_exact(void)
     segcast_volume_release(v);
 }
 
+/* The default early termination (segcast.h): no channel of the output
+ * moves by more than 1 - SEGCAST_DEFAULT_EARLY_STOP = 2^-9 against the
+ * exact mode, over a background too, on the scalar and the best ISA; and
+ * it does terminate rays. */
+static void test_default_early_stop_within_bound(void)
+{
+    segcast_volume *v = shepp_logan_128();
+    if (!v) {
+        CHECK(0, "phantom volume");
+        return;
+    }
+    segcast_camera *cam = NULL;
+    CHECK_STATUS(segcast_camera_create_looking(ctx, v, "-y", "+z", 0.0, &cam), SEGCAST_OK);
+    const segcast_method methods[3] = {SEGCAST_TRC, SEGCAST_SRC, SEGCAST_SRC_FIXED};
+    const segcast_isa isas[2] = {SEGCAST_ISA_SCALAR, SEGCAST_ISA_AUTO};
+    const double bound = 1.0 - SEGCAST_DEFAULT_EARLY_STOP;
+    CHECK(bound == 1.0 / 512.0, "the default is 1 - 2^-9, not 1 - %g", bound);
+    for (int i = 0; i < 2 && cam; i++)
+        for (int m = 0; m < 3; m++) {
+            segcast_settings s;
+            segcast_settings_default(&s);
+            s.method = methods[m];
+            s.isa = isas[i];
+            s.background[0] = 0.2f;
+            s.background[1] = 0.9f;
+            s.background[3] = 1.0f;
+            segcast_stats fast, exact;
+            float *def = render(v, cam, &s, 64, 64, &fast);
+            s.early_stop = 1.0;
+            float *ref = render(v, cam, &s, 64, 64, &exact);
+            if (def && ref) {
+                double max_diff = 0;
+                for (size_t c = 0; c < (size_t)4 * 64 * 64; c++)
+                    max_diff = fmax(max_diff, fabs((double)def[c] - (double)ref[c]));
+                CHECK(max_diff <= bound, "method %d %s: default early_stop moves a channel "
+                      "by %g > 2^-9", (int)methods[m], segcast_isa_name(isas[i]), max_diff);
+                CHECK(fast.terminated_rays > 0 && fast.samples < exact.samples,
+                      "method %d: the default terminated %llu rays, %llu of %llu samples",
+                      (int)methods[m], (unsigned long long)fast.terminated_rays,
+                      (unsigned long long)fast.samples, (unsigned long long)exact.samples);
+            }
+            free(def);
+            free(ref);
+        }
+    segcast_camera_destroy(cam);
+    segcast_volume_release(v);
+}
+
 int main(void)
 {
     if (segcast_context_create(&ctx) != SEGCAST_OK ||
@@ -400,6 +448,7 @@ int main(void)
     RUN(test_threads_and_tiles_bit_identical);
     RUN(test_region_halves_compose_to_whole);
     RUN(test_empty_space_skipping_exact);
+    RUN(test_default_early_stop_within_bound);
     segcast_tf_release(mri_soft);
     segcast_context_destroy(ctx);
     return TEST_SUMMARY();

@@ -4,14 +4,20 @@
 # Writes build/bench/bench.md (the table, with date, CPU model and git
 # revision, and the goals worked out) and build/bench/bench.json (every
 # figure), plus the images under build/bench/ for a visual check.  The
-# references (TRC at step 1/16) are cached in build/bench-cache/, so a rerun
-# only renders the timed frames.  Ratios are only meaningful within one run.
+# references (TRC at step 1/16 on the scalar oracle, exact) are cached in
+# build/bench-cache/, so a rerun only renders the timed frames.  Ratios are
+# only meaningful within one run.
 #
-#   ch2-anterior 512x512 step 0.5, BENCH_THREADS threads: TRC, SRC (S=3,
-#     M=3) and the sampling microbenchmark for scalar and each SIMD ISA the
-#     CPU runs; fixed SRC n=3 on the best ISA; OpenCL when a platform exists;
+#   ch2-anterior 512x512 step 0.5, BENCH_THREADS threads: TRC and SRC (S=3,
+#     M=3) with the default early termination (1 - 2^-9) and exact
+#     (early_stop 1), and the sampling microbenchmark, for scalar and each
+#     SIMD ISA the CPU runs; fixed SRC n=3 on the best ISA; TRC at step 50
+#     (ns per ray: the cost of ray setup); OpenCL when a platform exists;
 #     VTK's vtkFixedPointVolumeRayCastMapper (tools/bench/vtk_bench.py, in
 #     build/bench-venv, set up by tools/bench/setup-bench.sh).
+#   the baseline: the segcast of git revision BENCH_BASELINE (before the
+#     float32 SIMD path), built into build/bench-baseline, its TRC timed in
+#     rounds alternating with this build's (tools/bench/paired.py).
 #   the other scenes: TRC and SRC on the best ISA.
 
 BENCH_DIR     := $(B)/bench
@@ -21,16 +27,34 @@ BENCH_REPEAT  ?= 5
 BENCH_RUN      = $(B)/segcast bench --threads $(BENCH_THREADS) --repeat $(BENCH_REPEAT) \
                  --cache-dir $(B)/bench-cache
 BENCH_JSON     = $(BENCH_DIR)/ch2-isa.json $(BENCH_DIR)/ch2-fixed.json \
+                 $(BENCH_DIR)/ch2-step50.json $(BENCH_DIR)/paired.json \
                  $(BENCH_DIR)/ch2-opencl.json $(BENCH_DIR)/scenes.json $(BENCH_DIR)/vtk.json
+# The baseline of the goal "TRC >= 2.5x today's exact TRC": main before the
+# float32 SIMD path (issue 11).  Built from `git archive`, once per revision.
+BENCH_BASELINE ?= 2b1fe6d
+BENCH_BASELINE_DIR := $(B)/bench-baseline
 
 bench: $(B)/.deps-ok
 	$(MAKE) all
 	sh tools/bench/setup-bench.sh $(BENCH_VENV) $(PYTHON)
 	@mkdir -p $(BENCH_DIR)
 	rm -f $(BENCH_JSON)
-	$(BENCH_RUN) --scene ch2-anterior --method trc,src,sample --isa all \
+	$(BENCH_RUN) --scene ch2-anterior --method trc,src,sample --isa all --early-stop default,1 \
 	  --save-images $(BENCH_DIR) --json $(BENCH_DIR)/ch2-isa.json
-	$(BENCH_RUN) --scene ch2-anterior --method src-fixed --json $(BENCH_DIR)/ch2-fixed.json
+	$(BENCH_RUN) --scene ch2-anterior --method src-fixed --early-stop default,1 \
+	  --json $(BENCH_DIR)/ch2-fixed.json
+	$(BENCH_RUN) --scene ch2-anterior --method trc,sample --step 50 --early-stop default,1 \
+	  --json $(BENCH_DIR)/ch2-step50.json
+	if [ ! -x $(BENCH_BASELINE_DIR)/build/segcast ]; then \
+	  rm -rf $(BENCH_BASELINE_DIR) && mkdir -p $(BENCH_BASELINE_DIR) && \
+	  git archive $(BENCH_BASELINE) | tar -x -C $(BENCH_BASELINE_DIR) && \
+	  $(MAKE) -C $(BENCH_BASELINE_DIR) build/.deps-ok build/segcast >/dev/null || \
+	  echo "bench: cannot build the baseline $(BENCH_BASELINE): no paired rows"; fi
+	if [ -x $(BENCH_BASELINE_DIR)/build/segcast ]; then \
+	  $(PYTHON) tools/bench/paired.py --segcast $(B)/segcast \
+	    --baseline $(BENCH_BASELINE_DIR)/build/segcast --baseline-name $(BENCH_BASELINE) \
+	    --threads $(BENCH_THREADS) --repeat $(BENCH_REPEAT) --cache-dir $(B)/bench-cache \
+	    --json $(BENCH_DIR)/paired.json; fi
 	$(BENCH_RUN) --scene ch2-anterior --backend opencl --method trc,src,src-fixed \
 	  --json $(BENCH_DIR)/ch2-opencl.json || echo "bench: no OpenCL figures in this run"
 	$(BENCH_RUN) --scene shepp-logan-256,marschner-lobb-128,noise-256,ch2better-anterior \

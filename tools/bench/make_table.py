@@ -19,6 +19,7 @@ import sys
 
 SIMD_ISAS = ("sse2", "avx2", "avx512")
 HEADLINE = "ch2-anterior"
+DEFAULT_EARLY_STOP = 1.0 - 2.0 ** -9  # SEGCAST_DEFAULT_EARLY_STOP
 
 
 def cpu_model():
@@ -58,8 +59,12 @@ def params_text(r):
         text += f" S={p['S']:g} M={p['M']}"
     if "n" in p:
         text += f" n={p['n']}"
+    if "early_stop" in p:
+        text += " ERT exact" if p["early_stop"] >= 1.0 else f" ERT {p['early_stop']:.9g}"
     if p.get("empty_space_skipping") is False:
         text += " no-skip"
+    if r.get("build"):
+        text += f" ({r['build']}, {r.get('paired_rounds')} alternating rounds)"
     return text
 
 
@@ -73,8 +78,9 @@ def engine_text(r):
 
 def table(results):
     lines = ["| scene | size | method | parameters | backend | threads | median ms | min-max ms "
-             "| setup ms | Msamples/s | samples | TF lookups | composites | PSNR dB | RMSE | max error |",
-             "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| setup ms | Msamples/s | ns/ray | samples | TF lookups | composites | PSNR dB | RMSE "
+             "| max error |",
+             "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
         def count(key):
             return str(r[key]) if r.get(key) is not None else "-"
@@ -82,7 +88,7 @@ def table(results):
             f"| {r['scene']} | {r['width']}x{r['height']} | {r['method']} | {params_text(r)} "
             f"| {engine_text(r)} | {r.get('threads') or '-'} | {fmt(r['median_ms'])} "
             f"| {fmt(r['min_ms'])}-{fmt(r['max_ms'])} | {fmt(r.get('setup_ms'), 3)} "
-            f"| {fmt(r.get('msamples_per_s'), 1)} "
+            f"| {fmt(r.get('msamples_per_s'), 1)} | {fmt(r.get('ns_per_ray'), 1)} "
             f"| {count('samples')} | {count('tf_lookups')} | {count('composites')} "
             f"| {fmt(r.get('psnr'))} | {fmt(r.get('rmse'), 5)} | {fmt(r.get('max_error'), 4)} |")
     return lines
@@ -100,12 +106,21 @@ def pick(results, **want):
 def goals(results):
     """The goals of the issue, from this run's figures; None where a figure is missing."""
     lines = []
-    ch2 = [r for r in results if r["scene"] == HEADLINE and r.get("width") == 512
-           and (r.get("parameters") or {}).get("step") == 0.5]
+    def early_stop(r):
+        return (r.get("parameters") or {}).get("early_stop", DEFAULT_EARLY_STOP)
 
-    def one(method, isa=None, backend="cpu"):
-        rows = [r for r in ch2 if r["method"] == method and r.get("backend") == backend
-                and (isa is None or r.get("isa") == isa)]
+    at_512 = [r for r in results if r["scene"] == HEADLINE and r.get("width") == 512
+              and not r.get("build")]
+    ch2 = [r for r in at_512 if (r.get("parameters") or {}).get("step") == 0.5]
+
+    def one(method, isa=None, backend="cpu", exact=False, rows_from=None):
+        """The fastest row; TRC and SRC rows with the default early_stop
+        (exact: with early_stop 1)."""
+        rows = [r for r in (ch2 if rows_from is None else rows_from)
+                if r["method"] == method and r.get("backend") == backend
+                and (isa is None or r.get("isa") == isa)
+                and (method in ("sample", "vtk-fixed-point")
+                     or (early_stop(r) >= 1.0) == exact)]
         return min(rows, key=lambda r: r["median_ms"]) if rows else None
 
     simd_trc = [one("trc", isa) for isa in SIMD_ISAS]
@@ -120,10 +135,76 @@ def goals(results):
     def verdict(ok):
         return "met" if ok else "NOT met"
 
-    lines.append(f"Headline scene {HEADLINE}, 512x512, step 0.5; best ISA here: {best_isa or '-'}.")
+    lines.append(f"Headline scene {HEADLINE}, 512x512, step 0.5; best ISA here: {best_isa or '-'}; "
+                 f"TRC and SRC rows with the default early termination (early_stop 1 - 2^-9) "
+                 f"unless \"exact\".")
     lines.append("")
     lines.append("| goal | figure | result |")
     lines.append("|---|---|---|")
+    # Issue 11: the float32 fast path.
+    if vtk and vtk.get("paired_segcast_trc"):
+        p = vtk["paired_segcast_trc"]
+        speed = vtk["median_ms"] / p["median_ms"]
+        lines.append(f"| TRC (default early termination) >= 4x VTK, both at step 0.5 | "
+                     f"{speed:.2f}x ({fmt(p['median_ms'])} vs {fmt(vtk['median_ms'])} ms, "
+                     f"alternating runs; PSNR {fmt(p.get('psnr'))} vs {fmt(vtk.get('psnr'))} dB) "
+                     f"| {verdict(speed >= 4.0)} |")
+    else:
+        lines.append("| TRC (default early termination) >= 4x VTK, both at step 0.5 | VTK not "
+                     "run | - |")
+    paired = [r for r in results if r.get("build") and r["scene"] == HEADLINE]
+    base = next((r for r in paired if r["build"].startswith("baseline")), None)
+    this_default = next((r for r in paired if not r["build"].startswith("baseline")
+                         and early_stop(r) < 1.0), None)
+    this_exact = next((r for r in paired if not r["build"].startswith("baseline")
+                       and early_stop(r) >= 1.0), None)
+    if base and this_default:
+        speed = base["median_ms"] / this_default["median_ms"]
+        text = (f"{speed:.2f}x ({fmt(this_default['median_ms'])} ms, PSNR "
+                f"{fmt(this_default.get('psnr'))} dB vs {base['build']} "
+                f"{fmt(base['median_ms'])} ms, PSNR {fmt(base.get('psnr'))} dB")
+        if this_exact:
+            text += (f"; this build exact: {fmt(this_exact['median_ms'])} ms, "
+                     f"{base['median_ms'] / this_exact['median_ms']:.2f}x")
+        lines.append(f"| TRC (default early termination) >= 2.5x today's exact TRC | {text}; "
+                     f"alternating runs) | {verdict(speed >= 2.5)} |")
+    else:
+        lines.append("| TRC (default early termination) >= 2.5x today's exact TRC | baseline "
+                     "not run | - |")
+    trc_fast = one("trc", best_isa) if best_isa else None
+    if trc_fast and sample_best and trc_fast.get("msamples_per_s") and sample_best.get("msamples_per_s"):
+        share = trc_fast["msamples_per_s"] / sample_best["msamples_per_s"]
+        lines.append(f"| TRC samples/s >= 55 % of pure sampling (float lanes, {best_isa}) | "
+                     f"{100 * share:.0f} % ({fmt(trc_fast['msamples_per_s'], 1)} vs "
+                     f"{fmt(sample_best['msamples_per_s'], 1)} Msamples/s) | "
+                     f"{verdict(share >= 0.55)} |")
+    else:
+        lines.append("| TRC samples/s >= 55 % of pure sampling | missing | - |")
+    step50 = [r for r in at_512 if (r.get("parameters") or {}).get("step") == 50]
+    trc50 = one("trc", best_isa, rows_from=step50) if best_isa else None
+    if trc50 and trc50.get("ns_per_ray"):
+        lines.append(f"| TRC at step 50 <= 30 ns per ray ({best_isa}) | "
+                     f"{fmt(trc50['ns_per_ray'], 1)} ns ({fmt(trc50['median_ms'])} ms for "
+                     f"{trc50.get('rays')} rays, {trc50.get('samples')} samples) | "
+                     f"{verdict(trc50['ns_per_ray'] <= 30.0)} |")
+    else:
+        lines.append("| TRC at step 50 <= 30 ns per ray | missing | - |")
+    trc_exact = one("trc", best_isa, exact=True) if best_isa else None
+    if trc_fast and trc_exact and trc_fast.get("max_error") is not None:
+        lines.append(f"| default early termination: error within 2^-9 of the exact mode | "
+                     f"max error {fmt(trc_fast['max_error'], 4)} vs exact "
+                     f"{fmt(trc_exact.get('max_error'), 4)} (PSNR {fmt(trc_fast.get('psnr'))} "
+                     f"vs {fmt(trc_exact.get('psnr'))} dB); "
+                     f"{fmt(trc_fast['median_ms'])} vs {fmt(trc_exact['median_ms'])} ms | "
+                     f"(tests/c/test_render.c checks the bound) |")
+    for method, name in (("src", "adaptive SRC (S=3, M=3)"), ("src-fixed", "fixed SRC (n=3)")):
+        r = one(method, best_isa) if best_isa else None
+        if r and trc_fast:
+            lines.append(f"| {name} over TRC, same step, default early termination, "
+                         f"{best_isa} | {trc_fast['median_ms'] / r['median_ms']:.2f}x "
+                         f"({fmt(r['median_ms'])} vs {fmt(trc_fast['median_ms'])} ms), PSNR "
+                         f"{fmt(r.get('psnr'))} vs {fmt(trc_fast.get('psnr'))} dB | "
+                         f"(for information) |")
     if vtk and best_trc and vtk.get("psnr") is not None and vtk.get("paired_segcast_trc_steps"):
         # At equal error: of segcast's TRC runs timed in rounds alternating
         # with VTK (the same load for both), the fastest whose PSNR against

@@ -470,6 +470,10 @@ static int reference_get(segcast_context *ctx, const scene *sc, uint32_t threads
     segcast_settings_default(&set);
     set.method = SEGCAST_TRC;
     set.step = SCENE_STEP_REFERENCE;
+    /* The oracle: exact (no early termination), double positions and
+     * accumulators (segcast.h, "Numerics"). */
+    set.early_stop = 1.0;
+    set.isa = SEGCAST_ISA_SCALAR;
     set.threads = threads;
     set_scene_background(&set);
     segcast_stats stats;
@@ -499,6 +503,7 @@ static int reference_get(segcast_context *ctx, const scene *sc, uint32_t threads
 typedef struct bench_config {
     bench_method method;
     double step, similarity;
+    double early_stop;          /* settings.early_stop */
     uint32_t max_length, fixed_length, threads;
     segcast_backend backend;
     segcast_isa isa;
@@ -527,20 +532,32 @@ static void config_settings(const bench_config *c, segcast_settings *set)
     set->backend = c->backend;
     set->isa = c->isa;
     set->empty_space_skipping = c->skipping;
+    set->early_stop = c->early_stop;
     set_scene_background(set);
+}
+
+/* The early termination of a configuration: "ERT exact" (early_stop 1) or
+ * "ERT A"; nothing for the sampling benchmark, which does not terminate. */
+static void config_termination(const bench_config *c, char *buf, size_t size)
+{
+    if (c->method == BENCH_SAMPLE) buf[0] = '\0';
+    else if (c->early_stop >= 1.0) snprintf(buf, size, " ERT exact");
+    else snprintf(buf, size, " ERT %.9g", c->early_stop);
 }
 
 static void config_parameters(const bench_config *c, char *buf, size_t size)
 {
+    char ert[48];
+    config_termination(c, ert, sizeof ert);
     switch (c->method) {
     case BENCH_SRC:
-        snprintf(buf, size, "step %g S=%g M=%u", c->step, c->similarity, c->max_length);
+        snprintf(buf, size, "step %g S=%g M=%u%s", c->step, c->similarity, c->max_length, ert);
         break;
     case BENCH_SRC_FIXED:
-        snprintf(buf, size, "step %g n=%u", c->step, c->fixed_length);
+        snprintf(buf, size, "step %g n=%u%s", c->step, c->fixed_length, ert);
         break;
     default:
-        snprintf(buf, size, "step %g", c->step);
+        snprintf(buf, size, "step %g%s", c->step, ert);
         break;
     }
 }
@@ -564,11 +581,18 @@ static double result_msamples_per_s(const bench_result *r)
         ? (double)r->stats.samples / (r->times.median_ms * 1e3) : 0.0;
 }
 
+/* The frame time per pixel's ray (setup, empty space and samples). */
+static double result_ns_per_ray(const bench_result *r)
+{
+    return r->stats.rays ? r->times.median_ms * 1e6 / (double)r->stats.rays : 0.0;
+}
+
 static void table_header(void)
 {
     printf("| scene | size | method | parameters | backend | threads | median ms | min-max ms "
-           "| setup ms | Msamples/s | samples | TF lookups | composites | PSNR dB | RMSE | max error |\n");
-    printf("|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+           "| setup ms | Msamples/s | ns/ray | samples | TF lookups | composites | PSNR dB | RMSE "
+           "| max error |\n");
+    printf("|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
 }
 
 static void table_row(const bench_result *r)
@@ -582,12 +606,12 @@ static void table_row(const bench_result *r)
     char threads[16] = "-"; /* OpenCL: the device's own */
     if (r->stats.backend == SEGCAST_BACKEND_CPU)
         snprintf(threads, sizeof threads, "%u", r->stats.threads);
-    printf("| %s | %ux%u | %s | %s | %s | %s | %.2f | %.2f-%.2f | %.3f | %.1f | %llu | %llu "
-           "| %llu | %s |\n",
+    printf("| %s | %ux%u | %s | %s | %s | %s | %.2f | %.2f-%.2f | %.3f | %.1f | %.1f | %llu "
+           "| %llu | %llu | %s |\n",
            r->sc->def->name, r->sc->width, r->sc->height,
            bench_method_names[r->config.method], params, engine, threads,
            r->times.median_ms, r->times.min_ms, r->times.max_ms, r->times.setup_ms,
-           result_msamples_per_s(r),
+           result_msamples_per_s(r), result_ns_per_ray(r),
            (unsigned long long)r->stats.samples, (unsigned long long)r->stats.tf_lookups,
            (unsigned long long)r->stats.composites, err);
     fflush(stdout);
@@ -604,6 +628,7 @@ static void json_result(FILE *f, const bench_result *r, const reference *ref)
     if (c->method == BENCH_SRC)
         fprintf(f, ", \"S\": %.6g, \"M\": %u", c->similarity, c->max_length);
     if (c->method == BENCH_SRC_FIXED) fprintf(f, ", \"n\": %u", c->fixed_length);
+    if (c->method != BENCH_SAMPLE) fprintf(f, ", \"early_stop\": %.9g", c->early_stop);
     fprintf(f, ", \"empty_space_skipping\": %s},\n", c->skipping ? "true" : "false");
     fprintf(f, "     \"backend\": \"%s\", \"isa\": ",
             r->stats.backend == SEGCAST_BACKEND_OPENCL ? "opencl" : "cpu");
@@ -620,6 +645,7 @@ static void json_result(FILE *f, const bench_result *r, const reference *ref)
                "\"call_median_ms\": %.4f, \"setup_ms\": %.4f, \"load_ms\": %.4f,\n",
             r->times.median_ms, r->times.min_ms, r->times.max_ms, r->times.call_median_ms,
             r->times.setup_ms, r->sc->load_ms);
+    fprintf(f, "     \"ns_per_ray\": %.4f,\n", result_ns_per_ray(r));
     fprintf(f, "     \"msamples_per_s\": %.4f, \"rays\": %llu, \"samples\": %llu, "
                "\"tf_lookups\": %llu, \"composites\": %llu, \"skipped_samples\": %llu, "
                "\"terminated_rays\": %llu, \"gradient_samples\": %llu,\n",
@@ -664,6 +690,8 @@ static void bench_usage(FILE *f)
 "                      sampling microbenchmark (TRC's samples, no composition)\n"
 "  -S X  -M N  -n N    SRC similarity (3), maximum length (3), fixed length (3)\n"
 "  --step X            sample distance in voxels (default 0.5)\n"
+"  --early-stop LIST   early_stop values, each a number in (0, 1] or default\n"
+"                      (1 - 2^-9); 1 is exact (default: default)\n"
 "  --backend LIST      cpu,opencl (default cpu)\n"
 "  --isa LIST          auto,scalar,sse2,avx2,avx512 or all (supported ones);\n"
 "                      default auto\n"
@@ -688,6 +716,8 @@ typedef struct bench_options {
     int backend_count;
     segcast_isa isas[BENCH_MAX_CHOICES];
     int isa_count;
+    double early_stops[BENCH_MAX_CHOICES];
+    int early_stop_count;
     bench_config base;
     int repeat;
     uint32_t width, height;
@@ -756,6 +786,22 @@ static int parse_isas(const char *text, bench_options *o)
     return 0;
 }
 
+static int parse_early_stops(const char *text, bench_options *o)
+{
+    const char *items[BENCH_MAX_CHOICES];
+    int n = split_list(text, o->list_buf, sizeof o->list_buf, items, BENCH_MAX_CHOICES);
+    if (n < 0) return -1;
+    o->early_stop_count = 0;
+    for (int i = 0; i < n; i++) {
+        double v = SEGCAST_DEFAULT_EARLY_STOP;
+        if (strcmp(items[i], "default") != 0 &&
+            (parse_double(items[i], &v) != 0 || !(v > 0.0) || !(v <= 1.0)))
+            return -1;
+        o->early_stops[o->early_stop_count++] = v;
+    }
+    return 0;
+}
+
 static void list_scenes(void)
 {
     for (size_t i = 0; i < scene_count(); i++) {
@@ -777,11 +823,14 @@ static int bench_parse(int argc, char **argv, bench_options *o)
     o->backend_count = 1;
     o->isas[0] = SEGCAST_ISA_AUTO;
     o->isa_count = 1;
+    o->early_stops[0] = SEGCAST_DEFAULT_EARLY_STOP;
+    o->early_stop_count = 1;
     o->base.step = SCENE_STEP_STANDARD;
     o->base.similarity = 3.0;
     o->base.max_length = 3;
     o->base.fixed_length = 3;
     o->base.skipping = 1;
+    o->base.early_stop = SEGCAST_DEFAULT_EARLY_STOP;
     o->repeat = 5;
     o->cache_dir = default_cache_dir();
     o->use_reference = 1;
@@ -817,6 +866,10 @@ static int bench_parse(int argc, char **argv, bench_options *o)
         } else if ((v = option_value(argc, argv, &i, "--isa", &missing))) {
             if (parse_isas(v, o) != 0)
                 return usage_error(cmd, "--isa %s: a comma list of auto, scalar, sse2, avx2, avx512, all", v);
+        } else if ((v = option_value(argc, argv, &i, "--early-stop", &missing))) {
+            if (parse_early_stops(v, o) != 0)
+                return usage_error(cmd, "--early-stop %s: a comma list of numbers in (0, 1] "
+                                   "or default", v);
         } else if ((v = option_value(argc, argv, &i, "--step", &missing))) {
             if (parse_double(v, &o->base.step) != 0 || o->base.step < SEGCAST_MIN_STEP)
                 return usage_error(cmd, "--step %s: a number >= 1/1024", v);
@@ -957,7 +1010,8 @@ int cmd_bench(int argc, char **argv)
         for (int s = 0; s < o.scene_count; s++) defs[ndefs++] = scene_find(o.scene_names[s]);
     }
 
-    int max_results = ndefs * o.method_count * o.backend_count * o.isa_count;
+    int max_results = ndefs * o.method_count * o.backend_count * o.isa_count *
+                      o.early_stop_count;
     bench_result *results = calloc((size_t)max_results + 1, sizeof *results);
     int *result_ref = calloc((size_t)max_results + 1, sizeof *result_ref);
     scene *scenes = calloc((size_t)ndefs, sizeof *scenes);
@@ -1006,8 +1060,12 @@ int cmd_bench(int argc, char **argv)
             int isas = o.backends[b] == SEGCAST_BACKEND_CPU ? o.isa_count : 1;
             for (int a = 0; a < isas && !failed; a++) {
                 for (int m = 0; m < o.method_count && !failed; m++) {
+                  /* The sampling benchmark does not terminate: one row. */
+                  int stops = o.methods[m] == BENCH_SAMPLE ? 1 : o.early_stop_count;
+                  for (int e = 0; e < stops && !failed; e++) {
                     bench_config c = o.base;
                     c.method = o.methods[m];
+                    c.early_stop = o.early_stops[e];
                     c.backend = o.backends[b];
                     c.isa = o.backends[b] == SEGCAST_BACKEND_CPU ? o.isas[a] : SEGCAST_ISA_AUTO;
                     if (c.method == BENCH_SAMPLE && c.backend != SEGCAST_BACKEND_CPU) continue;
@@ -1025,13 +1083,15 @@ int cmd_bench(int argc, char **argv)
                     table_row(r);
                     if (o.images_dir && c.method != BENCH_SAMPLE) {
                         char what[160];
-                        snprintf(what, sizeof what, "%s-%s", bench_method_names[c.method],
+                        snprintf(what, sizeof what, "%s-%s%s", bench_method_names[c.method],
                                  r->stats.backend == SEGCAST_BACKEND_OPENCL
-                                     ? "opencl" : segcast_isa_name(r->stats.isa));
+                                     ? "opencl" : segcast_isa_name(r->stats.isa),
+                                 c.early_stop >= 1.0 && o.early_stop_count > 1 ? "-exact" : "");
                         if (save_png(o.images_dir, defs[s]->name, what, rgba, sc->width,
                                      sc->height) != 0)
                             failed = 1;
                     }
+                  }
                 }
             }
         }
@@ -1166,6 +1226,7 @@ int cmd_demo(int argc, char **argv)
     c.fixed_length = 3;
     c.threads = threads;
     c.skipping = 1;
+    c.early_stop = SEGCAST_DEFAULT_EARLY_STOP;
     c.backend = SEGCAST_BACKEND_CPU;
     c.isa = SEGCAST_ISA_AUTO;
     if (!failed) {
@@ -1176,8 +1237,8 @@ int cmd_demo(int argc, char **argv)
         c.method = BENCH_SRC;
         failed = bench_one(ctx, &sc, &c, (int)repeat, src, NULL, &r_src) != 0;
     }
-    /* TRC at step 1/16 is 8 TRC frames of work (ch2: 3 s with AVX-512,
-     * 16 s scalar on 2 cores), once: then it comes from the cache. */
+    /* TRC at step 1/16 on the scalar oracle is 8 scalar TRC frames of work
+     * (ch2: about 16 s on 2 cores), once: then it comes from the cache. */
     if (!failed && with_reference)
         failed = reference_get(ctx, &sc, threads, cache_dir, 0, &ref) != 0;
     if (!failed) {

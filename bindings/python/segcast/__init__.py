@@ -512,7 +512,8 @@ def _settings(method, S, M, n, step, representative, early_stop, G, background):
     s.representative = _enum(representative, _REPRESENTATIVES, "representative")
     s.similarity = float(S)
     s.step = float(step)
-    s.early_stop = float(early_stop)
+    if early_stop is not None:  # None: the library's default (1 - 2^-9)
+        s.early_stop = float(early_stop)
     s.gradient_similarity = -1.0 if G is None else float(G)
     # Unsigned fields: out-of-range Python ints would wrap or overflow.
     for field, name, value in (("max_length", "M", M), ("fixed_length", "n", n)):
@@ -592,13 +593,14 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
 
 
 def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, step=0.5,
-           representative="last", early_stop=1.0, backend="cpu", threads=None, G=None,
+           representative="last", early_stop=None, backend="cpu", threads=None, G=None,
            background=None, isa=None, device=None, skip=True, tile_size=None, region=None):
     """Renders `volume` through `camera` with transfer function `tf`
     (segcast_render) into width x height pixels.
 
     method, S, M, n, representative, early_stop, G, background: as in
-    composite(); step is the sample distance in voxels (times the smallest
+    composite(), but early_stop None = the library's default 1 - 2^-9
+    (segcast.h, "Early ray termination"; 1.0 = exact); step is the sample distance in voxels (times the smallest
     spacing).  backend "cpu" or "opencl" (device: an index or name substring);
     threads None = all cores; isa None = the best ("scalar", "sse2", "avx2",
     "avx512"); skip: empty-space skipping; tile_size None = the default;
