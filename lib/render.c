@@ -107,6 +107,10 @@ int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y, sc_ray_span *sp
      * An axis of zero extent (a dimension of 1) has no positive path
      * length: no sample. */
     const double dt = job->dt;
+    /* Reciprocals, so that the slabs and the guesses below multiply: they
+     * are estimates (the exact ends come from face_passed), and divisions
+     * were a good part of a ray's setup. */
+    double inv_dir[3];
     double t_enter = 0.0, t_exit = INFINITY;
     for (int a = 0; a < 3; a++) {
         double lo = job->box_lo[a], hi = job->box_hi[a];
@@ -118,7 +122,8 @@ int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y, sc_ray_span *sp
             if (!face_passed(job, span, a, 0, 0) || !face_passed(job, span, a, 1, 0)) return 0;
             continue;
         }
-        double t1 = (lo - o_a) / d_a, t2 = (hi - o_a) / d_a;
+        inv_dir[a] = 1.0 / d_a;
+        double t1 = (lo - o_a) * inv_dir[a], t2 = (hi - o_a) * inv_dir[a];
         if (t1 > t2) {
             double swap = t1;
             t1 = t2;
@@ -137,11 +142,12 @@ int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y, sc_ray_span *sp
      * the interval between the last "starts passing" and the first "stops
      * passing" of the faces. */
     int64_t k0 = 0, k1 = SC_MAX_K;
+    const double inv_dt = 1.0 / dt;
     for (int a = 0; a < 3; a++) {
         double d_a = span->dir[a];
         if (d_a == 0.0) continue;
-        double o_a = span->origin[a];
-        double t_lo = (job->box_lo[a] - o_a) / d_a / dt, t_hi = (job->box_hi[a] - o_a) / d_a / dt;
+        double o_a = span->origin[a], scale = inv_dir[a] * inv_dt;
+        double t_lo = (job->box_lo[a] - o_a) * scale, t_hi = (job->box_hi[a] - o_a) * scale;
         /* Moving up the axis, the lower face starts passing and the upper
          * one stops; moving down, the other way round. */
         int enter_face = d_a > 0 ? 0 : 1, exit_face = 1 - enter_face;

@@ -329,6 +329,7 @@ typedef struct lanes {
     float len[SC_W], sum[SC_W];           /* adaptive SRC's open segment */
     float first[SC_W], last[SC_W], first_g[SC_W];
     int64_t k_anchor[SC_W];
+    int64_t reach[SC_W];  /* R: lattice steps from one anchor to the next */
     int done[SC_W];
     sc_ray_span span[SC_W];
     uint32_t px[SC_W], py[SC_W];
@@ -369,29 +370,44 @@ static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
 /* The lattice index of lane l. */
 static int64_t lane_k(const lanes *L, int l) { return L->k_anchor[l] + (int64_t)L->j[l]; }
 
+/* Gives lane l its ray's step dt dir and its anchors' spacing R (in
+ * lattice steps), once per ray; the first anchor is set by lane_anchor. */
+static void lane_direction(const sc_render_job *job, lanes *L, int l)
+{
+    const sc_ray_span *span = &L->span[l];
+    float d_max = 0.0f;
+    for (int a = 0; a < 3; a++) {
+        float d = (float)(job->dt * span->dir[a]);
+        L->d[a][l] = d;
+        d = d < 0.0f ? -d : d;
+        d_max = d > d_max ? d : d_max;
+    }
+    int64_t reach = (int64_t)1 << 22;
+    if ((double)d_max * (double)reach > SC_ANCHOR_REACH)
+        reach = (int64_t)(SC_ANCHOR_REACH / (double)d_max);
+    L->reach[l] = reach < 1 ? 1 : reach;
+    L->k_anchor[l] = INT64_MIN; /* no anchor yet */
+}
+
 /* Puts lane l at lattice index k of its span, with the anchor of k's
- * block (see the top). */
+ * block (see the top): the current one while k is in its block. */
 static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
 {
     const sc_ray_span *span = &L->span[l];
-    double d_max = 0.0;
-    for (int a = 0; a < 3; a++) {
-        L->d[a][l] = (float)(job->dt * span->dir[a]);
-        d_max = fmax(d_max, fabs((double)L->d[a][l]));
-    }
-    int64_t reach = (int64_t)1 << 22;
-    if (d_max * (double)reach > SC_ANCHOR_REACH) reach = (int64_t)(SC_ANCHOR_REACH / d_max);
-    if (reach < 1) reach = 1;
-    const int64_t ka = span->k0 + (k - span->k0) / reach * reach;
-    double t = (double)ka * job->dt;
-    for (int a = 0; a < 3; a++) {
-        double p = span->origin[a] + t * span->dir[a], cell = floor(p);
-        L->anchor[a][l] = (float)cell;
-        L->f[a][l] = (float)(p - cell);
+    const int64_t reach = L->reach[l];
+    int64_t ka = L->k_anchor[l];
+    if (ka == INT64_MIN || k < ka || k - ka >= reach) {
+        ka = span->k0 + (k - span->k0) / reach * reach;
+        double t = (double)ka * job->dt;
+        for (int a = 0; a < 3; a++) {
+            double p = span->origin[a] + t * span->dir[a], cell = floor(p);
+            L->anchor[a][l] = (float)cell;
+            L->f[a][l] = (float)(p - cell);
+        }
+        L->k_anchor[l] = ka;
     }
     int64_t last = span->k1 < ka + reach - 1 ? span->k1 : ka + reach - 1;
     int64_t end = span->k1 + 1 - ka < ((int64_t)1 << 24) ? span->k1 + 1 - ka : (int64_t)1 << 24;
-    L->k_anchor[l] = ka;
     L->j[l] = (float)(k - ka);
     L->jstop[l] = (float)(last - ka);
     L->jend[l] = (float)end;
@@ -498,6 +514,7 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
         }
         ray_to_lane(&ray, L, l);
         if (on) {
+            lane_direction(job, L, l);
             lane_anchor(job, L, l, k);
             L->live |= 1u << l;
             return;

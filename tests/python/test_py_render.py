@@ -158,9 +158,12 @@ def test_regions_composite_to_the_whole():
     vol = segcast.Volume(segcast.phantom("shepp-logan", 24))
     tf = segcast.TransferFunction.preset("shepp-logan")
     cam = segcast.Camera.looking(vol, "-y", "+z")   # the eye is at +y
-    whole, _ = segcast.render(vol, tf, cam, 32, 32, method="trc")
-    front, _ = segcast.render(vol, tf, cam, 32, 32, method="trc", region=((0, 10, 0), (23, 23, 23)))
-    back, _ = segcast.render(vol, tf, cam, 32, 32, method="trc", region=((0, 0, 0), (23, 10, 23)))
+    # Exactly so in the exact mode (early_stop 1) on the double-precision
+    # scalar path; tests/c/test_render.c bounds the float SIMD paths.
+    exact = dict(method="trc", early_stop=1.0, isa="scalar")
+    whole, _ = segcast.render(vol, tf, cam, 32, 32, **exact)
+    front, _ = segcast.render(vol, tf, cam, 32, 32, region=((0, 10, 0), (23, 23, 23)), **exact)
+    back, _ = segcast.render(vol, tf, cam, 32, 32, region=((0, 0, 0), (23, 10, 23)), **exact)
     over = front + (1 - front[..., 3:]) * back
     np.testing.assert_allclose(over, whole, atol=2e-6)
 
