@@ -102,14 +102,26 @@ def test_sampling_takes_trcs_lattice(four_methods):
 def test_reference_is_trc_at_one_sixteenth_and_cached(four_methods):
     tmp, _, first = four_methods
     assert first[0]["reference"]["cached"] is False
-    p, again = bench(tmp, "--method", "trc", "--step", "0.0625")
+    p, again = bench(tmp, "--method", "trc", "--step", "0.0625", "--isa", "scalar",
+                     "--early-stop", "1")
     r = again[0]
     assert r["reference"]["cached"] is True
     assert "from the cache" in p.stderr
-    # The reference is exactly this render.
+    # The reference is exactly this render: the scalar oracle, exact mode.
     assert r["rmse"] == 0 and r["max_error"] == 0 and r["psnr"] is None
     p, third = bench(tmp, "--method", "trc")
     assert third[0]["rmse"] == pytest.approx(first[0]["rmse"], rel=1e-6)
+
+
+def test_early_stop_rows(tmp_path):
+    # One row per early_stop; the default is 1 - 2^-9 and stops rays, the
+    # exact mode takes every sample and is as close to the reference.
+    _, rows = bench(tmp_path, "--method", "trc", "--early-stop", "default,1", "--no-cache")
+    assert [r["parameters"]["early_stop"] for r in rows] == [1 - 2 ** -9, 1.0]
+    fast, exact = rows
+    assert fast["terminated_rays"] > 0 and fast["samples"] < exact["samples"]
+    assert fast["max_error"] <= exact["max_error"] + 2 ** -9
+    assert fast["ns_per_ray"] > 0
 
 
 def test_saved_images(tmp_path):
@@ -133,6 +145,8 @@ def test_usage_errors():
     usage_fails("bench", "--size", "0x10")
     usage_fails("bench", "--repeat")
     usage_fails("bench", "--frobnicate")
+    usage_fails("bench", "--early-stop", "1.5")
+    usage_fails("bench", "--early-stop", "default,")
     usage_fails("demo", "--size", "12")
 
 
