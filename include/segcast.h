@@ -121,9 +121,9 @@
  * position every <= 256 voxels of path, split into an integer cell and a
  * float offset), so every sample position is within 2^-24 * 1027 =
  * 6.2e-5 voxel of the scalar one whatever the volume size, camera distance
- * or ray length; accumulators in float32 (transmittance 1 - A rather than
- * A, so early_stop = 1 still stops only at an opaque sample); FMA where the
- * ISA has one.  They agree with the scalar renderer within 1e-5 per output
+ * or ray length; accumulators in float32 (so a ray whose 1 - A falls below
+ * 2^-25 stops also with early_stop = 1, where nothing behind it can change
+ * the image by more); FMA where the ISA has one.  They agree with the scalar renderer within 1e-5 per output
  * channel on the test scenes (tests/c/test_simd.c: every ISA, voxel type,
  * method and camera kind), and take the same rays and lattice points: the
  * statistics are equal but where a sample lies within rounding of an empty

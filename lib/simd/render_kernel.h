@@ -322,8 +322,7 @@ typedef struct lanes {
     float j[SC_W];       /* lattice steps since the anchor */
     float jstop[SC_W];   /* the last step before an event: k1 or the reach */
     float jend[SC_W];    /* k1 + 1 - k_a (at most 2^24): fixed SRC's lengths */
-    float c[3][SC_W];
-    float t[SC_W];       /* the transmittance 1 - A (see packet_over) */
+    float c[3][SC_W], a[SC_W];
     float len[SC_W], sum[SC_W];           /* adaptive SRC's open segment */
     float first[SC_W], last[SC_W], first_g[SC_W];
     int64_t k_anchor[SC_W];
@@ -333,7 +332,7 @@ typedef struct lanes {
     uint32_t px[SC_W], py[SC_W];
     unsigned live;                        /* bit l: lane l has a ray */
     int sums_only;                        /* the sampling benchmark */
-    float t_stop;                         /* a ray stops at t <= 1 - early_stop */
+    float early_stop;
 } lanes;
 
 /* The pixels of a tile, row by row. */
@@ -344,7 +343,7 @@ typedef struct pixel_queue {
 static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 {
     for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
-    ray->a = 1.0 - (double)L->t[l];
+    ray->a = L->a[l];
     ray->done = L->done[l];
     ray->len = (uint32_t)L->len[l];
     ray->first = L->first[l];
@@ -356,7 +355,7 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
 {
     for (int c = 0; c < 3; c++) L->c[c][l] = (float)ray->c[c];
-    L->t[l] = (float)(1.0 - ray->a);
+    L->a[l] = (float)ray->a;
     L->done[l] = ray->done;
     L->len[l] = (float)ray->len;
     L->first[l] = ray->first;
@@ -528,7 +527,7 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
-    L->t_stop = (float)(1.0 - job->params.early_stop);
+    L->early_stop = (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
     q->y1 = y1;
@@ -544,7 +543,7 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 static void lane_event(const sc_render_job *job, lanes *L, int l, pixel_queue *q,
                        sc_counters *cnt)
 {
-    if (!L->sums_only && L->t[l] <= L->t_stop) {
+    if (!L->sums_only && L->a[l] >= L->early_stop) {
         L->done[l] = 1;
         cnt->terminated_rays++;
     } else if (L->j[l] > L->jstop[l]) {
@@ -564,7 +563,7 @@ static unsigned popcount(unsigned bits) { return (unsigned)__builtin_popcount(bi
 
 /* The vectors of a packet that all methods use. */
 typedef struct packet {
-    vf anchor[3], f[3], d[3], j, jstop, jend, c[3], t;
+    vf anchor[3], f[3], d[3], j, jstop, jend, c[3], a;
 } packet;
 
 static inline void packet_load(packet *p, const lanes *L)
@@ -578,7 +577,7 @@ static inline void packet_load(packet *p, const lanes *L)
     p->j = vf_load(L->j);
     p->jstop = vf_load(L->jstop);
     p->jend = vf_load(L->jend);
-    p->t = vf_load(L->t);
+    p->a = vf_load(L->a);
 }
 
 /* Only what the inner loops change. */
@@ -586,7 +585,7 @@ static inline void packet_store(const packet *p, lanes *L)
 {
     for (int a = 0; a < 3; a++) vf_store(L->c[a], p->c[a]);
     vf_store(L->j, p->j);
-    vf_store(L->t, p->t);
+    vf_store(L->a, p->a);
 }
 
 /* The packet's current points, relative to their anchors. */
@@ -596,16 +595,18 @@ SC_INLINE void packet_position(const packet *p, vf s[3])
     for (int a = 0; a < 3; a++) s[a] = vf_madd(p->j, p->d[a], p->f[a]);
 }
 
-/* Eq. 2 / eq. 9: C += (1 - A) SA rgb, A += (1 - A) SA, with T = 1 - A
- * kept instead of A: T -= T SA.  In float, A would round to 1 once T is
- * below 2^-25, and stop the ray with early_stop = 1; T reaches 0 only at an
- * opaque sample, as A reaches 1 on the scalar path. */
+/* Eq. 2 / eq. 9: C += (1 - A) SA rgb, A += (1 - A) SA.  A (not the
+ * transmittance 1 - A) is accumulated: faint rays, whose A stays small,
+ * keep their digits (1 - A near 1 would lose them at every step).  The
+ * price: A rounds to 1 once 1 - A is below 2^-25, which stops a ray also
+ * with early_stop = 1 where nothing behind it could change the image by
+ * more than that. */
 SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
 {
-    vf w = vf_mul(p->t, sa);
+    vf w = vf_mul(vf_sub(vf_set1(1.0f), p->a), sa);
     SC_UNROLL
     for (int c = 0; c < 3; c++) p->c[c] = vf_madd(w, rgb[c], p->c[c]);
-    p->t = vf_sub(p->t, w);
+    p->a = vf_add(p->a, w);
 }
 
 /* --- TRC and fixed SRC ------------------------------------------------------ */
@@ -627,7 +628,7 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
-    const vf t_stop = vf_set1(L.t_stop);
+    const vf early_stop = vf_set1(L.early_stop);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
@@ -652,7 +653,7 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
             packet_over(&p, sa, rgb);
             p.j = vf_add(p.j, stride);
             steps++;
-            events = m_bits(m_and(live, m_or(vf_le(p.t, t_stop), vf_gt(p.j, p.jstop))));
+            events = m_bits(m_and(live, m_or(vf_ge(p.a, early_stop), vf_gt(p.j, p.jstop))));
             if (events) break;
         }
         packet_store(&p, &L);
@@ -749,7 +750,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
-    const vf t_stop = vf_set1(L.t_stop);
+    const vf early_stop = vf_set1(L.early_stop);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
@@ -838,7 +839,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                 vf sa = segment_alpha(alpha, vf_load(slots.len + s * SC_W), max_len);
                 packet_over(&p, vf_blend(m_from_bits(todo), sa, zero), rgb);
                 composed += popcount(todo);
-                unsigned now = todo & m_bits(vf_le(p.t, t_stop));
+                unsigned now = todo & m_bits(vf_ge(p.a, early_stop));
                 for (unsigned b = now; b; b &= b - 1) stop_slot[__builtin_ctz(b)] = s;
                 stopped |= now;
             }

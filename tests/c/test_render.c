@@ -118,13 +118,18 @@ static void compare_src_trc(const char *scene, const segcast_volume *v,
                (unsigned long long)trc_stats.composites,
                (double)src_stats.composites / (double)trc_stats.composites);
         CHECK(psnr >= MIN_PSNR_DB, "%s: PSNR %.2f dB < %.1f", scene, psnr, MIN_PSNR_DB);
-        /* Both took the same lattice samples, and SRC merged some. */
-        CHECK(src_stats.samples == trc_stats.samples, "samples %llu vs %llu",
-              (unsigned long long)src_stats.samples, (unsigned long long)trc_stats.samples);
-        CHECK(src_stats.terminated_rays == 0 && trc_stats.terminated_rays == 0,
-              "terminated rays %llu, %llu with early_stop = 1",
-              (unsigned long long)src_stats.terminated_rays,
-              (unsigned long long)trc_stats.terminated_rays);
+        /* Both took the same lattice samples, and SRC merged some; on the
+         * float SIMD paths a ray whose 1 - A falls below 2^-25 stops even
+         * with early_stop = 1 (segcast.h, "Numerics"), at a different
+         * sample in TRC and SRC: then only nearly the same. */
+        uint64_t a = src_stats.samples, b = trc_stats.samples, d = a > b ? a - b : b - a;
+        if (src_stats.terminated_rays == 0 && trc_stats.terminated_rays == 0)
+            CHECK(d == 0, "samples %llu vs %llu", (unsigned long long)a, (unsigned long long)b);
+        else
+            CHECK(d * 1000 <= b, "samples %llu vs %llu, terminated %llu, %llu",
+                  (unsigned long long)a, (unsigned long long)b,
+                  (unsigned long long)src_stats.terminated_rays,
+                  (unsigned long long)trc_stats.terminated_rays);
         CHECK(src_stats.composites < trc_stats.composites, "SRC merged nothing");
         /* Not a blank image: the scene is visible. */
         double sum = 0;
