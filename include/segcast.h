@@ -125,7 +125,12 @@
  * 2^-25 stops also with early_stop = 1, where nothing behind it can change
  * the image by more); FMA where the ISA has one.  They agree with the scalar renderer within 1e-5 per output
  * channel on the test scenes (tests/c/test_simd.c: every ISA, voxel type,
- * method and camera kind), and take the same rays and lattice points: the
+ * method and camera kind; about 1e-6 measured).  In general the float
+ * accumulators add up to 2^-23 per composited sample, so a ray of n
+ * samples is within 1e-5 + n 2^-23 (the fuzzer's bound; it matters only
+ * for rays of thousands of samples, e.g. steps of 1/1024 voxel), and a
+ * value within rounding of a threshold (a TF step, S, G, early_stop) may
+ * go either way.  They take the same rays and lattice points: the
  * statistics are equal but where a sample lies within rounding of an empty
  * brick's face or a ray's opacity within rounding of early_stop, which can
  * move a few samples between stats.samples and stats.skipped_samples or

@@ -304,7 +304,19 @@ static void fuzz_render(input *in)
         if (memcmp(ref, other, floats * sizeof *ref) != 0)
             finding("render scalar", "other bits with other threads or tiles");
     }
-    /* Every SIMD ISA against the scalar reference. */
+    /* Every SIMD ISA against the scalar reference, within segcast.h's
+     * bound for float32 lanes: SIMD_TOLERANCE plus 2^-23 per sample a ray
+     * can composite (float accumulation; the box diagonal over dt). */
+    double tolerance = SIMD_TOLERANCE;
+    if (SIMD_TOLERANCE > 0) {
+        size_t d[3] = {1, 1, 1};
+        double sp[3] = {1, 1, 1}, diag = 0.0;
+        segcast_volume_info(volume, d, sp, NULL, NULL, NULL);
+        double min_sp = fmin(sp[0], fmin(sp[1], sp[2]));
+        for (int a = 0; a < 3; a++) diag += pow((double)(d[a] - 1) * sp[a], 2.0);
+        if (s.step > 0.0 && min_sp > 0.0)
+            tolerance += 0x1p-23 * (sqrt(diag) / (s.step * min_sp) + 2.0);
+    }
     for (segcast_isa isa = SEGCAST_ISA_SSE2; isa <= SEGCAST_ISA_AVX512; isa++) {
         if (!segcast_isa_supported(isa)) continue;
         s.isa = isa;
@@ -320,7 +332,7 @@ static void fuzz_render(input *in)
         }
         if (st != SEGCAST_OK) continue;
         for (size_t i = 0; i < floats; i++)
-            if (!(fabs((double)other[i] - (double)ref[i]) <= SIMD_TOLERANCE)) {
+            if (!(fabs((double)other[i] - (double)ref[i]) <= tolerance)) {
                 char detail[192];
                 snprintf(detail, sizeof detail, "%s: pixel (%zu, %zu) channel %zu: %.9g, "
                          "scalar %.9g", segcast_isa_name(isa), i / 4 % w, i / 4 / w, i % 4,
