@@ -43,6 +43,8 @@ static void scalar_settings(segcast_settings *s, segcast_method method)
     s->isa = SEGCAST_ISA_SCALAR;
     s->threads = 1;
     s->method = method;
+    /* The exact mode, the default of 0.1 whose images are compared. */
+    s->early_stop = 1.0;
 }
 
 /* Renders into img (FLOATS); 0 on failure (reported). */
