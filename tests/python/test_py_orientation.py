@@ -199,7 +199,8 @@ def test_oblique_30_degrees_matches_numpy_reference(projection):
         eye = np.array(vol.center) + (30.0, 40.0, 20.0)
         cam = segcast.Camera.perspective(eye, vol.center, (0, 0, 1), 40.0)
         origins, dirs = ref.camera_rays(eye, vol.center, (0, 0, 1), 44, 36, fov=40.0)
-    got, _ = segcast.render(vol, TF, cam, 44, 36, method="trc", step=0.5, isa="scalar")
+    got, _ = segcast.render(vol, TF, cam, 44, 36, method="trc", step=0.5, isa="scalar",
+                            early_stop=1.0)  # the reference does not terminate
     want = ref.render_trc(data, a, TF, origins, dirs, step=0.5)
     # Measured: 3e-8, the float32 rounding of the output.
     check_close(got, want, tol=1e-6)
