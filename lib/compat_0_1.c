@@ -140,6 +140,9 @@ void sc_settings_default_0_1(sc_settings_0_1 *old)
     segcast_settings_default(&s);
     memset(old, 0, sizeof *old);
     settings_to_0_1(&s, old);
+    /* 0.1's default: 0.2 made it 1 - 2^-9 (an error bound), which changes
+     * pixels; a 0.1 program keeps rendering what it rendered. */
+    old->early_stop = 1.0;
 }
 
 segcast_status sc_render_0_1(segcast_context *ctx,

@@ -84,6 +84,9 @@ int main(int argc, char **argv)
     segcast_settings s;
     segcast_settings_default(&s);
     put_settings(f, &s);
+    /* From here on the same settings whichever header: the default of
+     * early_stop changed in 0.2 (the 0.1 entry point keeps 1). */
+    s.early_stop = 1.0;
 
     /* Every 0.1 field away from its default. */
     segcast_settings all = s;

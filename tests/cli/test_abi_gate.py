@@ -8,7 +8,8 @@
   against the 0.1 symbol set (a stub with soname libsegcast.so.0 exporting
   the baseline's symbols @SEGCAST_0, as the 0.1 library did) runs against
   this library and writes exactly what the same program built with the
-  current header writes: settings defaults, statistics, image bits.
+  current header writes (statistics, image bits), except that its
+  defaults are 0.1's (early_stop 1: the image it rendered before).
   Without the compat entry points it would not (a negative control).
 
 The broken copies are linked from the objects of the plain build
@@ -191,8 +192,12 @@ def test_a_0_1_program_renders_the_same_bits(clients):
     assert r.returncode == 0, r.stderr
     r = run_client(new, BUILD, b)
     assert r.returncode == 0, r.stderr
-    assert a.read_bytes() == b.read_bytes()
-    assert a.read_bytes().startswith(b"method 1 step 0.5 S 3 M 3")
+    old_defaults, old_rest = a.read_bytes().split(b"\n", 1)
+    new_defaults, new_rest = b.read_bytes().split(b"\n", 1)
+    assert old_rest == new_rest
+    # The defaults are the header's: 0.1 had early_stop 1, 0.2 1 - 2^-9.
+    assert old_defaults == b"method 1 step 0.5 S 3 M 3 G -1 n 3 rep 0 stop 1"
+    assert new_defaults == b"method 1 step 0.5 S 3 M 3 G -1 n 3 rep 0 stop 0.998046875"
 
 
 def test_without_the_compat_entry_points_it_would_break(clients, tmp_path):
