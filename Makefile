@@ -26,6 +26,8 @@ CFLAGS   += $(OPT) -g -fPIC -fvisibility=hidden -ffp-contract=off $(WARN)
 LDLIBS_LIB := -lm -lpthread -ldl
 PNG_CFLAGS := $(shell pkg-config --cflags libpng 2>/dev/null)
 PNG_LIBS   := $(shell pkg-config --libs libpng 2>/dev/null || echo -lpng) -lz
+# The CLI's NRRD reader: the bzip2 encoding.
+BZ2_LIBS   := -lbz2
 
 ISA_FLAGS_sse2   := -msse2
 ISA_FLAGS_avx2   := -mavx2 -mfma
@@ -99,7 +101,7 @@ $(B)/tools/segcast/%.o: tools/segcast/%.c include/segcast.h $(wildcard tools/seg
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -Itools/segcast $(PNG_CFLAGS) $(CFLAGS) -c $< -o $@
 $(B)/segcast: $(CLI_OBJ) $(B)/libsegcast.a
-	$(CC) $(LDFLAGS) $(CLI_OBJ) $(B)/libsegcast.a -o $@ $(PNG_LIBS) $(LDLIBS_LIB)
+	$(CC) $(LDFLAGS) $(CLI_OBJ) $(B)/libsegcast.a -o $@ $(PNG_LIBS) $(BZ2_LIBS) $(LDLIBS_LIB)
 
 # --- tests -----------------------------------------------------------------
 

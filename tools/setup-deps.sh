@@ -5,7 +5,8 @@
 set -u
 PKGS="gcc make pkg-config libpng-dev zlib1g-dev ocl-icd-libopencl1 ocl-icd-opencl-dev
 opencl-headers pocl-opencl-icd clinfo mricron-data groff-base mandoc clang
-libclang-rt-14-dev valgrind"
+libclang-rt-14-dev valgrind libbz2-dev teem-apps"
+# libbz2-dev: NRRD's bzip2 encoding; teem-apps: `unu`, a writer of test files.
 # A Python that can make a venv (Debian's python3 needs python3-venv).
 if ! command -v python3 >/dev/null 2>&1; then
     PKGS="$PKGS python3 python3-venv"

@@ -11,6 +11,8 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PIP="$VENV/bin/python -m pip -q --disable-pip-version-check"
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
 $PIP install "cffi>=1.15" "numpy>=1.24" "pytest>=7" "setuptools>=61" wheel
+# Test-only: the writers whose files the orientation tests read (tests/cli).
+$PIP install "nibabel>=5" "pynrrd>=1" "SimpleITK>=2.2"
 [ -f "$ROOT/build/libsegcast.a" ] || ${MAKE:-make} -C "$ROOT" lib
 # No build isolation: the venv's setuptools and cffi build it, offline.
 SEGCAST_ROOT=$ROOT $PIP install --no-build-isolation --force-reinstall --no-deps \

@@ -8,7 +8,7 @@
 #                       to build/fuzz/corpus-TARGET/, crashes to build/fuzz/
 #
 # The readers parse memory buffers and never call the library, so a target
-# links only the reader sources and zlib.
+# links only the reader sources, zlib and libbz2.
 
 FUZZ_SECONDS ?= 60
 FUZZ_CC      ?= clang
@@ -16,7 +16,8 @@ FUZZ_CFLAGS  := -std=c99 -g -O1 -fno-omit-frame-pointer \
                 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
                 -D_POSIX_C_SOURCE=200809L -Iinclude -Itools/segcast
 FUZZ_READERS := tools/segcast/nrrd.c tools/segcast/nifti.c tools/segcast/raw.c \
-                tools/segcast/convert.c tools/segcast/gz.c tools/segcast/tffile.c
+                tools/segcast/convert.c tools/segcast/gz.c tools/segcast/bz2.c \
+                tools/segcast/orient.c tools/segcast/tffile.c
 FUZZ_TARGETS := nrrd nifti tf
 
 .PHONY: fuzz-build
@@ -24,7 +25,7 @@ fuzz-build: $(FUZZ_TARGETS:%=$(B)/fuzz/fuzz_%)
 
 $(B)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_READERS) tools/segcast/reader.h include/segcast.h
 	@mkdir -p $(@D)
-	$(FUZZ_CC) $(FUZZ_CFLAGS) $< $(FUZZ_READERS) -o $@ -lz -lm
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $< $(FUZZ_READERS) -o $@ -lz -lbz2 -lm
 
 fuzz: fuzz-build
 	@for t in $(FUZZ_TARGETS); do \

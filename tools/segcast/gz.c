@@ -93,10 +93,9 @@ int cli_gunzip_prefix(cli_bytes in, uint8_t *buf, size_t size, size_t *got,
     return rc;
 }
 
-int cli_gunzip_exact(cli_bytes in, uint64_t skip, uint64_t size, uint8_t **out,
-                     char *err, size_t errsize)
+int cli_gunzip_into(cli_bytes in, uint64_t skip, uint8_t *buf, uint64_t size,
+                    char *err, size_t errsize)
 {
-    *out = NULL;
     if (size > SIZE_MAX)
         return cli_set_err(err, errsize, "gzip: %llu bytes do not fit in memory",
                            (unsigned long long)size);
@@ -118,40 +117,44 @@ int cli_gunzip_exact(cli_bytes in, uint64_t skip, uint64_t size, uint8_t **out,
             goto fail;
         }
     }
-    uint8_t *buf = malloc(size ? (size_t)size : 1);
-    if (!buf) {
-        cli_set_err(err, errsize, "gzip: out of memory for %llu bytes",
-                    (unsigned long long)size);
-        goto fail;
-    }
     size_t got;
-    if (gz_read(&r, buf, (size_t)size, &got, err, errsize)) {
-        free(buf);
-        goto fail;
-    }
+    if (gz_read(&r, buf, (size_t)size, &got, err, errsize)) goto fail;
     if (got < size) {
         cli_set_err(err, errsize,
                     "gzip: stream gives %zu bytes of data, %llu declared", got,
                     (unsigned long long)size);
-        free(buf);
         goto fail;
     }
     size_t extra;
-    if (gz_read(&r, scratch, 1, &extra, err, errsize)) {
-        free(buf);
-        goto fail;
-    }
+    if (gz_read(&r, scratch, 1, &extra, err, errsize)) goto fail;
     if (extra > 0) {
         cli_set_err(err, errsize,
                     "gzip: stream holds more than the %llu declared bytes",
                     (unsigned long long)size);
-        free(buf);
         goto fail;
     }
     gz_close(&r);
-    *out = buf;
     return 0;
 fail:
     gz_close(&r);
     return -1;
+}
+
+int cli_gunzip_exact(cli_bytes in, uint64_t skip, uint64_t size, uint8_t **out,
+                     char *err, size_t errsize)
+{
+    *out = NULL;
+    if (size > SIZE_MAX)
+        return cli_set_err(err, errsize, "gzip: %llu bytes do not fit in memory",
+                           (unsigned long long)size);
+    uint8_t *buf = malloc(size ? (size_t)size : 1);
+    if (!buf)
+        return cli_set_err(err, errsize, "gzip: out of memory for %llu bytes",
+                           (unsigned long long)size);
+    if (cli_gunzip_into(in, skip, buf, size, err, errsize)) {
+        free(buf);
+        return -1;
+    }
+    *out = buf;
+    return 0;
 }

@@ -10,8 +10,9 @@
 static const char info_help[] =
 "usage: segcast info [FILE] [OPTIONS]\n"
 "\n"
-"With FILE (- for stdin): its format, dims, type, spacing, value range,\n"
-"byte order, encoding and NIfTI scaling.  Without: the library version,\n"
+"With FILE (- for stdin): its format, dims, type, spacing, orientation\n"
+"(RAS world: axis codes, origin, direction), value range, byte order,\n"
+"encoding and NIfTI scaling.  Without: the library version,\n"
 "backends, ISAs and OpenCL devices.\n"
 "\n"
 CLI_VOLUME_OPTIONS_HELP
@@ -56,6 +57,26 @@ static int info_library(void)
     printf("\n");
     segcast_context_destroy(ctx);
     return 0;
+}
+
+/* The grid in the CLI's world (RAS): where it came from, its axis codes,
+ * origin and direction (row-major; column c is index axis c). */
+static void print_orientation(const cli_volume_data *m)
+{
+    char code[4];
+    cli_axis_codes(m->direction, code);
+    printf("orientation: %s\n", code);
+    printf("orientation from: %s%s\n", m->orientation_from,
+           m->sheared ? " (sheared: the nearest rotation is used)" : "");
+    if (m->space[0]) printf("space: %s\n", m->space);
+    if (m->units && m->units[0]) printf("units: %s\n", m->units);
+    printf("origin: %.9g %.9g %.9g\n", m->origin[0] + 0.0, m->origin[1] + 0.0,
+           m->origin[2] + 0.0);
+    printf("direction:");
+    for (int r = 0; r < 3; r++)
+        printf("%s %.9g %.9g %.9g", r ? ";" : "", m->direction[3 * r] + 0.0,
+               m->direction[3 * r + 1] + 0.0, m->direction[3 * r + 2] + 0.0);
+    printf("\n");
 }
 
 int cmd_info(int argc, char **argv)
@@ -113,6 +134,7 @@ int cmd_info(int argc, char **argv)
     if (strcmp(cli_stype_name(m.stored), cli_dtype_name(m.type)) != 0)
         printf("converted to: %s\n", cli_dtype_name(m.type));
     printf("spacing: %.9g %.9g %.9g\n", m.spacing[0], m.spacing[1], m.spacing[2]);
+    print_orientation(&m);
     printf("value range: %.9g %.9g\n", lo, hi);
     printf("endian: %s\n", cli_stype_size(m.stored) == 1 ? "(single bytes)"
                            : m.big_endian ? "big" : "little");

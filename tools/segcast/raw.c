@@ -28,6 +28,9 @@ const char *cli_sniff_format(cli_bytes in)
     if (have >= 4 && ((hdr[0] == 0x5c && hdr[1] == 1 && !hdr[2] && !hdr[3]) ||
                       (!hdr[0] && !hdr[1] && hdr[2] == 1 && hdr[3] == 0x5c)))
         return "NIfTI-1"; /* sizeof_hdr 348 in either byte order */
+    if (have >= 4 && ((hdr[0] == 0x1c && hdr[1] == 2 && !hdr[2] && !hdr[3]) ||
+                      (!hdr[0] && !hdr[1] && hdr[2] == 2 && hdr[3] == 0x1c)))
+        return "NIfTI-2"; /* sizeof_hdr 540 */
     return NULL;
 }
 
@@ -50,6 +53,9 @@ int cli_read_raw(cli_bytes in, const cli_read_opts *opts,
     out->type = cli_stype_memory(opts->raw_type);
     out->big_endian = opts->raw_big_endian;
     out->data_offset = opts->raw_offset;
+    cli_grid_identity(out);
+    out->orientation_from = "options";
+    out->units = "";
     uint64_t bytes;
     uint64_t max = opts->max_bytes ? opts->max_bytes : CLI_DEFAULT_MAX_BYTES;
     if (cli_check_size(out->dims, out->stored, out->type, max, &bytes, err, errsize))

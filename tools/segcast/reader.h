@@ -1,9 +1,11 @@
 /*
- * reader.h -- the volume readers (NRRD, NIfTI-1, raw) and the gzip helper.
+ * reader.h -- the volume readers (NRRD, NIfTI-1/2, raw), the gzip and bzip2
+ * helpers and the grid orientation they share.
  *
  * Choice: small own readers rather than Teem's nrrd or nifti_clib from
  * Debian: we need four voxel types, two formats and strict size checks; the
- * readers are ~1000 lines, fuzzed, and add no run-time dependency but zlib.
+ * readers are small, fuzzed, and add no run-time dependency but zlib and
+ * libbz2 (NRRD's bzip2 encoding).
  *
  * Every reader parses a memory buffer (a mapped file, stdin read to memory,
  * or a fuzzer's input) and never calls the library, so the fuzz targets link
@@ -59,7 +61,11 @@ typedef void (*cli_release_fn)(void *user, void *handle);
 /* Parameters of raw input (and a limit for all). */
 typedef struct cli_read_opts {
     uint64_t max_bytes;         /* 0 = CLI_DEFAULT_MAX_BYTES */
-    cli_fetch_fn fetch;         /* NULL: detached NRRD data is an error */
+    const char *name;           /* the input's file name (NULL or "" for a
+                                   stream): a NIfTI .hdr finds its .img by it */
+    cli_fetch_fn fetch;         /* NULL: detached NRRD data (or a NIfTI
+                                   .img) is an error; names are relative to
+                                   the input's directory */
     cli_release_fn release;
     void *fetch_user;
     /* raw only */
@@ -71,12 +77,26 @@ typedef struct cli_read_opts {
 } cli_read_opts;
 
 /* What a reader found, and the voxels in the library's layout and native
- * byte order. */
+ * byte order.  The grid is in the CLI's world, RAS patient space:
+ * index (i, j, k) lies at origin + direction * diag(spacing) * (i, j, k),
+ * direction row-major with column c the unit world direction of index axis
+ * c (as segcast_volume_create_oriented takes them). */
 typedef struct cli_volume_data {
-    const char *format;         /* "NRRD", "NIfTI-1", "raw" */
-    const char *encoding;       /* "raw", "gzip" */
+    const char *format;         /* "NRRD", "NIfTI-1", "NIfTI-2", "raw" */
+    const char *encoding;       /* "raw", "gzip", "bzip2", "ascii", "hex" */
     size_t dims[3];
     double spacing[3];
+    double origin[3];
+    double direction[9];
+    /* Where the grid came from: "sform", "qform", "pixdim" (NIfTI),
+     * "space directions", "spacings", "none" (NRRD), "options" (raw). */
+    const char *orientation_from;
+    char space[48];             /* the file's space ("RAS", the NRRD space
+                                   field, "" when it has none) */
+    int sheared;                /* the file's axes were not orthogonal: the
+                                   nearest rotation is used */
+    const char *units;          /* the file's spatial unit ("mm", "um", "m",
+                                   "" when it names none: mm assumed) */
     cli_stype stored;           /* the type in the file */
     segcast_dtype type;         /* the type of voxels */
     int big_endian;             /* byte order in the file */
@@ -84,7 +104,9 @@ typedef struct cli_volume_data {
     int has_scaling;            /* NIfTI: scl_slope, scl_inter present */
     double scl_slope, scl_inter;
     int scaling_applied;        /* slope != 0 and (slope, inter) != (1, 0) */
-    char data_file[256];        /* NRRD detached data file, "" if attached */
+    char data_file[256];        /* NRRD detached data (the first of several
+                                   files) or a NIfTI pair's .img, "" if none */
+    size_t data_files;          /* how many data files (0: attached) */
     const void *voxels;         /* dims product, type, native order */
     void *owned;                /* free() it (may be == voxels or NULL) */
 } cli_volume_data;
@@ -101,8 +123,8 @@ int cli_read_nifti(cli_bytes in, const cli_read_opts *opts,
 int cli_read_raw(cli_bytes in, const cli_read_opts *opts,
                  cli_volume_data *out, char *err, size_t errsize);
 
-/* Which reader a buffer's first bytes call for: "NRRD", "NIfTI-1" (plain
- * or gzip-compressed), or NULL (raw or unknown). */
+/* Which reader a buffer's first bytes call for: "NRRD", "NIfTI-1" or
+ * "NIfTI-2" (plain or gzip-compressed), or NULL (raw or unknown). */
 const char *cli_sniff_format(cli_bytes in);
 
 /* --- shared by the readers (convert.c) ------------------------------------ */
@@ -136,8 +158,41 @@ int cli_gunzip_exact(cli_bytes in, uint64_t skip, uint64_t size, uint8_t **out,
 int cli_gunzip_prefix(cli_bytes in, uint8_t *buf, size_t size, size_t *got,
                       char *err, size_t errsize);
 int cli_is_gzip(cli_bytes in);
+/* Inflates from in into exactly size bytes at out (which the caller owns),
+ * after discarding skip decompressed bytes; the same checks as
+ * cli_gunzip_exact. */
+int cli_gunzip_into(cli_bytes in, uint64_t skip, uint8_t *out, uint64_t size,
+                    char *err, size_t errsize);
 
+/* --- bzip2 over memory (bz2.c) --------------------------------------------- */
+
+/* As cli_gunzip_into, for a bzip2 stream (concatenated streams as one). */
+int cli_bunzip2_into(cli_bytes in, uint64_t skip, uint8_t *out, uint64_t size,
+                     char *err, size_t errsize);
+
+/* --- grid orientation (orient.c) --------------------------------------------- */
+
+/* From the axis vectors of a grid (m row-major, column c = the world step
+ * along index axis c, any length) to spacing (the lengths) and an
+ * orthonormal direction.  Columns orthogonal within 1e-4 are
+ * orthonormalised exactly; *sheared is set when they are further from
+ * orthogonal (the nearest rotation, by polar decomposition, is used).  -1
+ * when a column is zero or not finite or the axes are (nearly) dependent. */
+int cli_grid_from_axes(const double m[9], double spacing[3], double direction[9],
+                       int *sheared);
+/* The three-letter code of a direction (nibabel's aff2axcodes): for each
+ * index axis the world axis it runs closest to, R/L, A/P, S/I.  code gets
+ * 4 bytes. */
+void cli_axis_codes(const double direction[9], char code[4]);
+/* An identity grid: origin 0, direction I. */
+void cli_grid_identity(cli_volume_data *v);
 /* --- transfer function files (tffile.c) ---------------------------------- */
+
+/* How colours between two points are interpolated (VTK's
+ * vtkColorTransferFunction colour spaces). */
+typedef enum cli_tf_space {
+    CLI_TF_RGB = 0, CLI_TF_HSV, CLI_TF_LAB, CLI_TF_DIVERGING
+} cli_tf_space;
 
 /* Control points as segcast_tf_create_points takes them: opacity pairs
  * (value, a) and colour quads (value, r, g, b). */
@@ -146,16 +201,24 @@ typedef struct cli_tf_points {
     size_t opacity_points;
     double *color;
     size_t color_points;
+    cli_tf_space space;
+    /* The values are fractions of the domain: a JSON colour map (a ParaView
+     * preset) or a text file saying `normalized`, with every value in
+     * [0, 1]. */
+    int normalized;
 } cli_tf_points;
 
 #define CLI_TF_MAX_POINTS 65536
 
 /* Parses a TF file: ParaView colour-map JSON when its first non-blank byte
  * is '[' or '{' ("RGBPoints" [v,r,g,b,...], optional "Points"
- * [v,a,mid,sharp,...]; midpoint and sharpness are ignored), else the text
- * format: per line `v a` (opacity) or `v r g b` (colour), `#` comments.
- * Values must increase strictly, a, r, g, b lie in [0, 1], all finite.
- * Either list may be empty (the caller decides).  Errors name the line. */
+ * [v,a,mid,sharp,...]; midpoint and sharpness are ignored; "ColorSpace"),
+ * else the text format: per line `v a` (opacity) or `v r g b` (colour), `#`
+ * comments, and the directives `normalized` and `colorspace NAME`.  A
+ * UTF-8 byte-order mark is skipped.  Values must not decrease (two points
+ * at one value make a step; three are an error), a, r, g, b lie in [0, 1],
+ * all finite.  Either list may be empty (the caller decides).  Errors name
+ * the line. */
 int cli_parse_tf(cli_bytes in, cli_tf_points *out, char *err, size_t errsize);
 void cli_tf_points_free(cli_tf_points *p);
 

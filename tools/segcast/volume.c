@@ -73,6 +73,26 @@ static void release_file(void *user, void *handle)
     }
 }
 
+/* X.img or X.img.gz: the voxels of a NIfTI-1/Analyze pair, whose header
+ * is X.hdr. */
+static int is_image_of_pair(const char *path)
+{
+    size_t n = strlen(path);
+    if (n > 3 && strcmp(path + n - 3, ".gz") == 0) n -= 3;
+    return n > 4 && (strncmp(path + n - 4, ".img", 4) == 0 ||
+                     strncmp(path + n - 4, ".IMG", 4) == 0);
+}
+
+static int image_of_pair_error(const char *path, char *err, size_t errsize)
+{
+    size_t n = strlen(path);
+    if (n > 3 && strcmp(path + n - 3, ".gz") == 0) n -= 3;
+    n -= 4;
+    return cli_set_err(err, errsize,
+                       "the image file of a NIfTI/Analyze pair: give its header, "
+                       "%.*s%s", (int)n, path, path[n + 1] == 'I' ? ".HDR" : ".hdr");
+}
+
 int cli_load_volume_ex(segcast_context *ctx, const char *path,
                        const cli_read_opts *opts_in, int raw,
                        segcast_volume **out, cli_volume_data *meta, char *err,
@@ -87,6 +107,7 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
     opts.fetch = fetch_file;
     opts.release = release_file;
     opts.fetch_user = &fc;
+    opts.name = strcmp(path, "-") == 0 ? "" : path;
     const char *shown = strcmp(path, "-") == 0 ? "stdin" : path;
 
     cli_file file;
@@ -112,14 +133,18 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
         size_t got;
         rc = cli_gunzip_prefix(file.bytes, head, sizeof head, &got, ferr, sizeof ferr);
         if (rc == 0)
-            rc = cli_set_err(ferr, sizeof ferr,
-                             "gzip-compressed, but neither NRRD nor NIfTI-1 inside "
-                             "(raw data needs --dims and --type)");
+            rc = is_image_of_pair(path)
+                ? image_of_pair_error(path, ferr, sizeof ferr)
+                : cli_set_err(ferr, sizeof ferr,
+                              "gzip-compressed, but neither NRRD nor NIfTI inside "
+                              "(raw data needs --dims and --type)");
+    } else if (is_image_of_pair(path) && file.bytes.size > 0) {
+        rc = image_of_pair_error(path, ferr, sizeof ferr);
     } else {
         rc = cli_set_err(ferr, sizeof ferr,
                          file.bytes.size == 0
                              ? "empty input"
-                             : "unknown format: neither NRRD nor NIfTI-1 (raw data "
+                             : "unknown format: neither NRRD nor NIfTI (raw data "
                                "needs --dims and --type)");
     }
     if (rc) {
