@@ -1,22 +1,41 @@
 /*
- * nrrd.c -- the NRRD reader (teem.sourceforge.net/nrrd/format.html) for 3D
+ * nrrd.c -- the NRRD reader (teem.sourceforge.net/nrrd/format.html) for
  * scalar volumes.
  *
- * Supported: NRRD0001..NRRD0005 magic; attached data or a detached header
- * (`data file:` naming one file, fetched through opts->fetch); encodings
- * raw and gzip (also `gz`); `endian` little/big; every scalar type, read
- * into the library's types as cli_stype_memory says; `sizes`; `spacings`,
- * or `space directions` (each axis' spacing is its vector's length);
- * `line skip` and `byte skip` (-1 = the data is the end of a raw file).
- * Rejected with a message: other dimensions, encodings (ascii, hex, bzip2),
- * "block" type, lists of data files, a field given twice.  Unknown fields,
- * comments and key:=value pairs are ignored, as the format asks.
+ * Supported: NRRD0001..NRRD0005 magic; attached data, a detached header
+ * naming one data file, a list (`data file: LIST [SUBDIM]`, the names on
+ * the lines that follow) or a numbered series (`data file: FMT MIN MAX
+ * STEP [SUBDIM]`, FMT with one %d such as %03d), fetched through
+ * opts->fetch, each file with its own line and byte skip; encodings raw,
+ * gzip (gz), bzip2 (bz2), ascii (txt, text) and hex; `endian`; every
+ * scalar type, read into the library's types as cli_stype_memory says.
+ *
+ * Axes: dimension 3 or more, of which three are the volume; an axis is
+ * non-spatial when its `kinds` entry is not domain, space or ??? (or its
+ * space direction is none).  Non-spatial axes must have one sample and are
+ * dropped, and so are size-1 axes beyond the third (a 4-D file with one
+ * size-1 axis is a volume); anything else is refused with the axis named.
+ *
+ * The grid: `space directions` give each axis' step (any orientation;
+ * sheared axes are replaced by the nearest rotation), else `spacings` (a
+ * negative spacing runs the axis the other way, as `unu make` writes it),
+ * else unit spacing; `space origin` is voxel 0's position (0 without).
+ * The world is turned into the CLI's RAS: for the spaces left-posterior-
+ * superior (LPS) the x and y of directions and origin are negated, for
+ * left-anterior-superior (LAS) x; right-anterior-superior, scanner-xyz,
+ * 3D-right-handed, 3D-left-handed and spaceless files are taken as given.
+ *
+ * Rejected with a message: fewer than 3 dimensions, the "block" type, a
+ * field given twice, sizes that do not add up.  Unknown fields, comments
+ * and key:=value pairs are ignored, as the format asks.
  */
 #include "reader.h"
 
 #include <ctype.h>
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -114,16 +133,25 @@ static int parse_doubles(const char *v, size_t count, double *out)
     return *p ? -1 : 0;
 }
 
-/* "(x,y,z) (x,y,z) (x,y,z)" into the vectors' lengths; "none" is an error
- * here since all three axes of a volume are spatial. */
-static int parse_directions(const char *v, int space_dim, double lengths[3])
+#define NRRD_MAX_DIM 16
+#define NRRD_MAX_FILES 65536
+
+/* The axis vectors of "space directions": D entries, each "(a,b,...)" of
+ * space_dim numbers or "none". */
+static int parse_directions(const char *v, int dim, int space_dim,
+                            double vec[][4], int none[])
 {
     const char *p = v;
-    for (int a = 0; a < 3; a++) {
+    for (int a = 0; a < dim; a++) {
         while (isspace((unsigned char)*p)) p++;
+        if (strncmp(p, "none", 4) == 0) {
+            none[a] = 1;
+            p += 4;
+            continue;
+        }
+        none[a] = 0;
         if (*p != '(') return -1;
         p++;
-        double sum = 0.0;
         for (int c = 0; c < space_dim; c++) {
             while (isspace((unsigned char)*p)) p++;
             char *end;
@@ -135,77 +163,571 @@ static int parse_directions(const char *v, int space_dim, double lengths[3])
                 if (*p != ',') return -1;
                 p++;
             }
-            sum += x * x;
+            if (c < 4) vec[a][c] = x;
         }
         if (*p != ')') return -1;
         p++;
-        lengths[a] = sqrt(sum);
     }
     while (isspace((unsigned char)*p)) p++;
     return *p ? -1 : 0;
 }
 
-static int space_dimension_of(const char *space)
+/* The spaces of the format; flip: the rows negated into RAS. */
+static const struct {
+    const char *name, *abbrev;
+    int flip_x, flip_y;
+} nrrd_spaces[] = {
+    {"right-anterior-superior", "RAS", 0, 0},
+    {"left-anterior-superior", "LAS", 1, 0},
+    {"left-posterior-superior", "LPS", 1, 1},
+    {"scanner-xyz", NULL, 0, 0},
+    {"3D-right-handed", NULL, 0, 0},
+    {"3D-left-handed", NULL, 0, 0},
+};
+
+/* 3 or 4 (the "-time" spaces), and the entry, or 0. */
+static int space_lookup(const char *space, int *index)
 {
-    static const char *three[] = {
-        "right-anterior-superior", "RAS", "left-anterior-superior", "LAS",
-        "left-posterior-superior", "LPS", "scanner-xyz", "3D-right-handed",
-        "3D-left-handed"};
-    static const char *four[] = {
-        "right-anterior-superior-time", "RAST", "left-anterior-superior-time",
-        "LAST", "left-posterior-superior-time", "LPST", "scanner-xyz-time",
-        "3D-right-handed-time", "3D-left-handed-time"};
-    for (size_t i = 0; i < sizeof three / sizeof three[0]; i++)
-        if (strcmp(space, three[i]) == 0) return 3;
-    for (size_t i = 0; i < sizeof four / sizeof four[0]; i++)
-        if (strcmp(space, four[i]) == 0) return 4;
+    for (size_t i = 0; i < sizeof nrrd_spaces / sizeof nrrd_spaces[0]; i++) {
+        const char *names[2] = {nrrd_spaces[i].name, nrrd_spaces[i].abbrev};
+        for (int k = 0; k < 2; k++) {
+            if (!names[k]) continue;
+            size_t n = strlen(names[k]);
+            if (strncmp(space, names[k], n) != 0) continue;
+            *index = (int)i;
+            if (space[n] == '\0') return 3;
+            if (strcmp(space + n, k ? "T" : "-time") == 0) return 4;
+        }
+    }
     return 0;
 }
 
-/* The header fields we use; a flag per field to catch repeats. */
+static int spatial_kind(const char *k)
+{
+    return !k[0] || strcmp(k, "domain") == 0 || strcmp(k, "space") == 0 ||
+           strcmp(k, "???") == 0 || strcmp(k, "none") == 0;
+}
+
+/* The header fields we use. */
 typedef struct header {
     int dimension;
     cli_stype type;
-    size_t sizes[3];
-    int have_sizes;
-    char encoding[32];
+    size_t sizes[NRRD_MAX_DIM];
+    char encoding[8];
     int big_endian, have_endian;
-    double spacings[3];
+    double spacings[NRRD_MAX_DIM];
     int have_spacings;
-    double directions[3];
-    int have_directions;
-    int space_dim;
-    char direction_text[1024];
+    char kinds[NRRD_MAX_DIM][32];
+    int space_dim, space;       /* space: index into nrrd_spaces, -1 none */
+    char space_name[48];
+    char direction_text[1024], origin_text[256];
+    int have_directions, have_origin;
     long long line_skip, byte_skip;
+    /* data files: one name, a list, or FMT MIN MAX STEP */
     char data_file[256];
-    int have_type, have_dimension, have_encoding;
+    int list, pattern, subdim;
+    long long first, last, step;
+    line *names;                /* the list's names */
+    size_t n_names;
+    size_t files;
+    int have_type, have_dimension, have_encoding, have_sizes;
 } header;
+
+/* Splits a line's value into blank-separated words (at most max). */
+static int words(char *v, char **w, int max)
+{
+    int n = 0;
+    char *p = v;
+    for (;;) {
+        while (isspace((unsigned char)*p)) *p++ = '\0';
+        if (!*p) return n;
+        if (n == max) return max + 1;
+        w[n++] = p;
+        while (*p && !isspace((unsigned char)*p)) p++;
+    }
+}
+
+static int parse_ll(const char *s, long long *out)
+{
+    char *end;
+    errno = 0;
+    *out = strtoll(s, &end, 10);
+    return end == s || *end || errno ? -1 : 0;
+}
+
+/* `data file:` in its three forms. */
+static int parse_data_file(header *h, const char *value, char *err, size_t errsize)
+{
+    char buf[1024], *w[6];
+    strcpy(buf, value);
+    int n = words(buf, w, 5);
+    if (n >= 1 && n <= 2 && strcmp(w[0], "LIST") == 0) {
+        h->list = 1;
+        h->subdim = 0;
+        if (n == 2) {
+            long long s;
+            if (parse_ll(w[1], &s) || s < 1 || s > NRRD_MAX_DIM)
+                return cli_set_err(err, errsize, "data file: LIST \"%s\": SUBDIM must "
+                                   "be a dimension", w[1]);
+            h->subdim = (int)s;
+        }
+        return 0;
+    }
+    if (strchr(value, '%')) {
+        long long v[4] = {0, 0, 0, 0};
+        if (n < 4 || n > 5 || parse_ll(w[1], &v[0]) || parse_ll(w[2], &v[1]) ||
+            parse_ll(w[3], &v[2]) || (n == 5 && parse_ll(w[4], &v[3])))
+            return cli_set_err(err, errsize,
+                               "data file: \"%s\": FORMAT MIN MAX STEP [SUBDIM] expected",
+                               value);
+        /* FORMAT: one %d, optionally %0Nd or %Nd, and no other %. */
+        const char *pc = strchr(w[0], '%');
+        const char *q = pc + 1;
+        if (*q == '0') q++;
+        int digits = 0;
+        while (isdigit((unsigned char)*q) && digits < 3) q++, digits++;
+        if (*q != 'd' || strchr(q, '%'))
+            return cli_set_err(err, errsize,
+                               "data file: \"%s\": the format needs exactly one %%d "
+                               "(such as %%03d)", w[0]);
+        for (int i = 0; i < 3; i++)
+            if (v[i] > 1000000000000LL || v[i] < -1000000000000LL)
+                return cli_set_err(err, errsize, "data file: \"%s\": numbers too large",
+                                   value);
+        long long count = v[2] == 0 ? -1 : (v[1] - v[0]) / v[2] + 1;
+        if (v[2] == 0 || count < 1 || (v[1] - v[0]) % v[2] != 0 || count > NRRD_MAX_FILES)
+            return cli_set_err(err, errsize,
+                               "data file: \"%s\": MIN MAX STEP give no whole number of "
+                               "files (1..%d)", value, NRRD_MAX_FILES);
+        if (strlen(w[0]) + 24 >= sizeof h->data_file)
+            return cli_set_err(err, errsize, "data file: name too long");
+        if (n == 5 && (v[3] < 1 || v[3] > NRRD_MAX_DIM))
+            return cli_set_err(err, errsize, "data file: SUBDIM %lld: must be a dimension",
+                               v[3]);
+        strcpy(h->data_file, w[0]);
+        h->pattern = 1;
+        h->first = v[0], h->last = v[1], h->step = v[2];
+        h->subdim = (int)v[3];
+        h->files = (size_t)count;
+        return 0;
+    }
+    if (strlen(value) >= sizeof h->data_file || !value[0])
+        return cli_set_err(err, errsize, "data file: name empty or too long");
+    strcpy(h->data_file, value);
+    h->files = 1;
+    return 0;
+}
+
+/* The name of data file i (0-based). */
+static void data_file_name(const header *h, size_t i, char *out, size_t size)
+{
+    if (h->list) {
+        size_t n = h->names[i].n < size - 1 ? h->names[i].n : size - 1;
+        memcpy(out, h->names[i].s, n);
+        out[n] = '\0';
+    } else if (h->pattern) {
+        const char *pc = strchr(h->data_file, '%');
+        const char *d = strchr(pc, 'd');
+        int zero = pc[1] == '0';
+        int width = atoi(pc + 1 + zero);
+        long long v = h->first + (long long)i * h->step;
+        if (zero)
+            snprintf(out, size, "%.*s%0*lld%s", (int)(pc - h->data_file), h->data_file,
+                     width, v, d + 1);
+        else
+            snprintf(out, size, "%.*s%*lld%s", (int)(pc - h->data_file), h->data_file,
+                     width, v, d + 1);
+    } else {
+        snprintf(out, size, "%s", h->data_file);
+    }
+}
+
+/* --- one data stream into bytes --------------------------------------------- */
+
+static int hex_digit(int c)
+{
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/* Writes one ascii number as the stored type at dst (native order). */
+static int store_ascii(const char *tok, char **end, cli_stype t, uint8_t *dst)
+{
+    errno = 0;
+    if (t == CLI_S_FLOAT32 || t == CLI_S_FLOAT64) {
+        double v = strtod(tok, end);
+        if (*end == tok) return -1;
+        if (t == CLI_S_FLOAT32) {
+            float f = (float)v;
+            memcpy(dst, &f, 4);
+        } else {
+            memcpy(dst, &v, 8);
+        }
+        return 0;
+    }
+    int is_signed = t == CLI_S_INT8 || t == CLI_S_INT16 || t == CLI_S_INT32 ||
+                    t == CLI_S_INT64;
+    size_t n = cli_stype_size(t);
+    if (is_signed) {
+        long long v = strtoll(tok, end, 10);
+        long long lim = n == 8 ? LLONG_MAX : (1LL << (8 * n - 1)) - 1;
+        if (*end == tok || errno || v > lim || v < -lim - 1) return -1;
+        int8_t a = (int8_t)v;
+        int16_t b = (int16_t)v;
+        int32_t c = (int32_t)v;
+        int64_t d = v;
+        memcpy(dst, n == 1 ? (void *)&a : n == 2 ? (void *)&b : n == 4 ? (void *)&c
+                                                                         : (void *)&d, n);
+    } else {
+        if (*tok == '-') return -1;
+        unsigned long long v = strtoull(tok, end, 10);
+        unsigned long long lim = n == 8 ? ULLONG_MAX : (1ULL << (8 * n)) - 1;
+        if (*end == tok || errno || v > lim) return -1;
+        uint8_t a = (uint8_t)v;
+        uint16_t b = (uint16_t)v;
+        uint32_t c = (uint32_t)v;
+        uint64_t d = v;
+        memcpy(dst, n == 1 ? (void *)&a : n == 2 ? (void *)&b : n == 4 ? (void *)&c
+                                                                         : (void *)&d, n);
+    }
+    return 0;
+}
+
+static int decode_ascii(cli_bytes s, cli_stype t, uint8_t *dst, size_t count,
+                        char *err, size_t errsize)
+{
+    size_t vs = cli_stype_size(t), pos = 0;
+    for (size_t i = 0; i < count; i++) {
+        while (pos < s.size && (isspace(s.data[pos]) || s.data[pos] == ','))
+            pos++;
+        if (pos >= s.size)
+            return cli_set_err(err, errsize, "ascii data: %zu numbers, %zu declared", i,
+                               count);
+        char tok[80];
+        size_t n = 0;
+        while (pos + n < s.size && n < sizeof tok - 1 && !isspace(s.data[pos + n]) &&
+               s.data[pos + n] != ',')
+            n++;
+        memcpy(tok, s.data + pos, n);
+        tok[n] = '\0';
+        char *end;
+        if (store_ascii(tok, &end, t, dst + i * vs) || *end)
+            return cli_set_err(err, errsize, "ascii data, number %zu: \"%.20s\" is not a "
+                               "%s", i + 1, tok, cli_stype_name(t));
+        pos += n;
+    }
+    return 0;
+}
+
+static int decode_hex(cli_bytes s, uint8_t *dst, uint64_t bytes, char *err,
+                      size_t errsize)
+{
+    size_t pos = 0;
+    for (uint64_t i = 0; i < bytes; i++) {
+        int nib[2];
+        for (int k = 0; k < 2; k++) {
+            while (pos < s.size && isspace(s.data[pos])) pos++;
+            if (pos >= s.size)
+                return cli_set_err(err, errsize, "hex data: %llu bytes, %llu declared",
+                                   (unsigned long long)i, (unsigned long long)bytes);
+            nib[k] = hex_digit(s.data[pos++]);
+            if (nib[k] < 0)
+                return cli_set_err(err, errsize, "hex data: '%c' is not a hex digit",
+                                   isprint(s.data[pos - 1]) ? s.data[pos - 1] : '?');
+        }
+        dst[i] = (uint8_t)(nib[0] << 4 | nib[1]);
+    }
+    return 0;
+}
+
+/* Line skip, byte skip and the encoding of one data stream into exactly
+ * `bytes` stored bytes at dst. */
+static int decode_stream(cli_bytes data, const header *h, uint8_t *dst,
+                         uint64_t bytes, size_t count, char *err, size_t errsize)
+{
+    size_t pos = 0;
+    for (long long i = 0; i < h->line_skip; i++) {
+        const uint8_t *nl = pos < data.size
+            ? memchr(data.data + pos, '\n', data.size - pos) : NULL;
+        if (!nl)
+            return cli_set_err(err, errsize, "line skip: %lld: the data has fewer lines",
+                               h->line_skip);
+        pos = (size_t)(nl - data.data) + 1;
+    }
+    cli_bytes s = {data.data + pos, data.size - pos};
+    char zerr[256];
+    if (strcmp(h->encoding, "gzip") == 0 || strcmp(h->encoding, "bzip2") == 0) {
+        int bz = h->encoding[0] == 'b';
+        if ((bz ? cli_bunzip2_into : cli_gunzip_into)(s, (uint64_t)h->byte_skip, dst,
+                                                      bytes, zerr, sizeof zerr))
+            return cli_set_err(err, errsize, "data: %s", zerr);
+        return 0;
+    }
+    uint64_t skip = h->byte_skip >= 0 ? (uint64_t)h->byte_skip : 0;
+    if (h->byte_skip < 0) {
+        if (s.size < bytes)
+            return cli_set_err(err, errsize, "data: %zu bytes, %llu declared", s.size,
+                               (unsigned long long)bytes);
+        skip = s.size - bytes;
+    }
+    if (skip > s.size)
+        return cli_set_err(err, errsize, "byte skip: %llu: the data has fewer bytes",
+                           (unsigned long long)skip);
+    s.data += skip;
+    s.size -= skip;
+    if (strcmp(h->encoding, "ascii") == 0)
+        return decode_ascii(s, h->type, dst, count, err, errsize);
+    if (strcmp(h->encoding, "hex") == 0) return decode_hex(s, dst, bytes, err, errsize);
+    if (s.size < bytes)
+        return cli_set_err(err, errsize,
+                           "data: %llu bytes after %llu skipped, %llu declared "
+                           "(%zux%zux%zu %s)", (unsigned long long)s.size,
+                           (unsigned long long)skip, (unsigned long long)bytes,
+                           h->sizes[0], h->sizes[1], h->sizes[2],
+                           cli_stype_name(h->type));
+    memcpy(dst, s.data, (size_t)bytes);
+    return 0;
+}
+
+/* --- the axes and the grid ----------------------------------------------------- */
+
+/* Which three axes are the volume (see the top of the file), into keep[]. */
+static int volume_axes(const header *h, const int none[], int keep[3], char *err,
+                       size_t errsize)
+{
+    int alive[NRRD_MAX_DIM], n = h->dimension;
+    for (int a = 0; a < h->dimension; a++) {
+        int spatial = spatial_kind(h->kinds[a]) && !(h->have_directions && none[a]);
+        alive[a] = 1;
+        if (spatial) continue;
+        if (h->sizes[a] > 1) {
+            if (!spatial_kind(h->kinds[a]))
+                return cli_set_err(err, errsize,
+                                   "kinds: axis %d is \"%s\" with %zu samples: segcast "
+                                   "renders scalar volumes (axes of kind domain or "
+                                   "space, or of one sample)", a, h->kinds[a], h->sizes[a]);
+            return cli_set_err(err, errsize,
+                               "space directions: axis %d is \"none\" (non-spatial) with "
+                               "%zu samples: segcast renders scalar volumes", a,
+                               h->sizes[a]);
+        }
+        if (n > 3) alive[a] = 0, n--;
+    }
+    for (int a = h->dimension - 1; a >= 0 && n > 3; a--)
+        if (alive[a] && h->sizes[a] == 1) alive[a] = 0, n--;
+    if (n > 3)
+        return cli_set_err(err, errsize,
+                           "sizes: %d axes of more than one sample: segcast renders one "
+                           "3D volume", n);
+    int k = 0;
+    for (int a = 0; a < h->dimension; a++)
+        if (alive[a]) {
+            if (h->have_directions && none[a])
+                return cli_set_err(err, errsize,
+                                   "space directions: axis %d of the volume is \"none\"", a);
+            keep[k++] = a;
+        }
+    return 0;
+}
+
+static int nrrd_grid(const header *h, const int keep[3], double vec[][4],
+                     cli_volume_data *out, char *err, size_t errsize)
+{
+    double m[9];
+    for (int c = 0; c < 3; c++) {
+        int a = keep[c];
+        for (int r = 0; r < 3; r++) {
+            double s = h->have_spacings ? h->spacings[a] : 1.0;
+            m[3 * r + c] = h->have_directions ? vec[a][r] : r == c ? s : 0.0;
+        }
+        if (!h->have_directions && h->have_spacings &&
+            !(h->spacings[a] != 0 && isfinite(h->spacings[a])))
+            return cli_set_err(err, errsize,
+                               "spacings: %g along axis %d: must be non-zero and finite",
+                               h->spacings[a], a);
+    }
+    int sheared = 0;
+    if (cli_grid_from_axes(m, out->spacing, out->direction, &sheared))
+        return cli_set_err(err, errsize,
+                           "space directions: \"%s\": the volume's axes are zero, not "
+                           "finite or dependent", h->direction_text);
+    out->sheared = sheared;
+    out->orientation_from = h->have_directions ? "space directions"
+                            : h->have_spacings ? "spacings" : "none";
+    memset(out->origin, 0, sizeof out->origin);
+    if (h->have_origin) {
+        const char *p = h->origin_text;
+        while (isspace((unsigned char)*p)) p++;
+        double o[4][4];
+        int none[1];
+        if (parse_directions(p, 1, h->space_dim, o, none) || none[0])
+            return cli_set_err(err, errsize, "space origin: \"%s\": a vector of %d "
+                               "numbers expected", h->origin_text, h->space_dim);
+        for (int r = 0; r < 3; r++) {
+            if (isinf(o[0][r]))
+                return cli_set_err(err, errsize, "space origin: not finite");
+            out->origin[r] = isnan(o[0][r]) ? 0.0 : o[0][r];
+        }
+    }
+    if (h->space >= 0) {
+        /* Into RAS: negate the world rows that point the other way. */
+        int flip[3] = {nrrd_spaces[h->space].flip_x, nrrd_spaces[h->space].flip_y, 0};
+        for (int r = 0; r < 3; r++)
+            if (flip[r]) {
+                out->origin[r] = -out->origin[r];
+                for (int c = 0; c < 3; c++)
+                    out->direction[3 * r + c] = -out->direction[3 * r + c];
+            }
+    }
+    snprintf(out->space, sizeof out->space, "%s", h->space_name);
+    out->units = "";
+    return 0;
+}
+
+/* --- the header ---------------------------------------------------------------- */
 
 #define FIELD_MAX 64
 
-int cli_read_nrrd(cli_bytes in, const cli_read_opts *opts,
-                  cli_volume_data *out, char *err, size_t errsize)
+/* Per-axis lists must have one entry per axis. */
+static int need_dimension(const header *h, const char *name, char *err, size_t errsize)
 {
-    memset(out, 0, sizeof *out);
-    header h;
-    memset(&h, 0, sizeof h);
-    char seen[32][FIELD_MAX];
-    size_t n_seen = 0;
+    if (!h->have_dimension)
+        return cli_set_err(err, errsize, "%s: given before dimension", name);
+    return 0;
+}
 
-    size_t pos = 0;
+static int parse_field(header *h, const char *name, char *value, char *err,
+                       size_t errsize)
+{
+    if (strcmp(name, "dimension") == 0) {
+        long long d;
+        if (parse_ll(value, &d))
+            return cli_set_err(err, errsize, "dimension: \"%s\" is not a number", value);
+        if (d < 3 || d > NRRD_MAX_DIM)
+            return cli_set_err(err, errsize,
+                               "dimension: %lld: only volumes (dimension 3, or more "
+                               "with axes of one sample) are supported", d);
+        h->dimension = (int)d;
+        h->have_dimension = 1;
+    } else if (strcmp(name, "type") == 0) {
+        h->have_type = 1;
+        for (size_t i = 0; i < sizeof nrrd_types / sizeof nrrd_types[0]; i++)
+            if (strcmp(value, nrrd_types[i].name) == 0) h->type = nrrd_types[i].type;
+        if (h->type == CLI_S_NONE)
+            return cli_set_err(err, errsize, "type: \"%s\" is not supported", value);
+    } else if (strcmp(name, "sizes") == 0) {
+        if (need_dimension(h, name, err, errsize)) return -1;
+        int bad = parse_sizes(value, (size_t)h->dimension, h->sizes);
+        if (bad == -2)
+            return cli_set_err(err, errsize, "sizes: \"%s\": each must be in 1..%u",
+                               value, SEGCAST_MAX_DIM);
+        for (int a = 0; !bad && a < h->dimension; a++)
+            if (h->sizes[a] < 1) bad = -1;
+        if (bad)
+            return cli_set_err(err, errsize, "sizes: \"%s\": %d positive integers expected",
+                               value, h->dimension);
+        h->have_sizes = 1;
+    } else if (strcmp(name, "encoding") == 0) {
+        static const char *names[][2] = {
+            {"raw", "raw"}, {"gzip", "gzip"}, {"gz", "gzip"}, {"bzip2", "bzip2"},
+            {"bz2", "bzip2"}, {"ascii", "ascii"}, {"txt", "ascii"}, {"text", "ascii"},
+            {"hex", "hex"}};
+        for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+            if (strcmp(value, names[i][0]) == 0) strcpy(h->encoding, names[i][1]);
+        if (!h->encoding[0])
+            return cli_set_err(err, errsize, "encoding: \"%s\" is not supported (raw, "
+                               "gzip, bzip2, ascii, hex)", value);
+        h->have_encoding = 1;
+    } else if (strcmp(name, "endian") == 0) {
+        if (strcmp(value, "little") == 0) h->big_endian = 0;
+        else if (strcmp(value, "big") == 0) h->big_endian = 1;
+        else return cli_set_err(err, errsize, "endian: \"%s\": little or big expected",
+                                value);
+        h->have_endian = 1;
+    } else if (strcmp(name, "spacings") == 0) {
+        if (need_dimension(h, name, err, errsize)) return -1;
+        if (parse_doubles(value, (size_t)h->dimension, h->spacings))
+            return cli_set_err(err, errsize, "spacings: \"%s\": %d numbers expected",
+                               value, h->dimension);
+        h->have_spacings = 1;
+    } else if (strcmp(name, "kinds") == 0) {
+        if (need_dimension(h, name, err, errsize)) return -1;
+        char *w[NRRD_MAX_DIM + 1];
+        if (words(value, w, NRRD_MAX_DIM) != h->dimension)
+            return cli_set_err(err, errsize, "kinds: %d words expected", h->dimension);
+        for (int a = 0; a < h->dimension; a++)
+            snprintf(h->kinds[a], sizeof h->kinds[a], "%s", w[a]);
+    } else if (strcmp(name, "space") == 0) {
+        h->space_dim = space_lookup(value, &h->space);
+        if (!h->space_dim)
+            return cli_set_err(err, errsize, "space: \"%s\" is not known", value);
+        snprintf(h->space_name, sizeof h->space_name, "%s", value);
+    } else if (strcmp(name, "space dimension") == 0) {
+        long long d;
+        if (parse_ll(value, &d) || d < 1 || d > NRRD_MAX_DIM)
+            return cli_set_err(err, errsize, "space dimension: \"%s\": 1..16", value);
+        if (d != 3)
+            return cli_set_err(err, errsize, "space dimension: %lld: segcast needs a 3D "
+                               "space", d);
+        h->space_dim = 3;
+    } else if (strcmp(name, "space directions") == 0) {
+        strcpy(h->direction_text, value);
+        h->have_directions = 1;
+    } else if (strcmp(name, "space origin") == 0) {
+        snprintf(h->origin_text, sizeof h->origin_text, "%s", value);
+        h->have_origin = 1;
+    } else if (strcmp(name, "line skip") == 0 || strcmp(name, "byte skip") == 0) {
+        long long x;
+        int is_byte = name[0] == 'b';
+        if (parse_ll(value, &x) || x < (is_byte ? -1 : 0))
+            return cli_set_err(err, errsize, "%s: \"%s\": %s expected", name, value,
+                               is_byte ? "-1 or a count" : "a count");
+        if (is_byte) h->byte_skip = x;
+        else h->line_skip = x;
+    } else if (strcmp(name, "data file") == 0) {
+        return parse_data_file(h, value, err, errsize);
+    }
+    /* Other fields (content, centers, units, min, max, ...) do not change
+     * how the voxels are read or placed. */
+    return 0;
+}
+
+static int read_header(cli_bytes in, header *h, size_t *data_pos, int *ended_by_blank,
+                       char *err, size_t errsize)
+{
+    char seen[32][FIELD_MAX];
+    size_t n_seen = 0, pos = 0, cap = 0;
     line l;
     int had_nl;
     if (!next_line(in, &pos, &l, &had_nl) || l.n != 8 ||
         memcmp(l.s, "NRRD000", 7) != 0 || l.s[7] < '1' || l.s[7] > '5')
         return cli_set_err(err, errsize,
                            "not a NRRD file (no NRRD0001..NRRD0005 magic line)");
-    int ended_by_blank = 0;
     int line_no = 1;
     while (next_line(in, &pos, &l, &had_nl)) {
         line_no++;
         if (l.n == 0) {
-            ended_by_blank = 1;
+            *ended_by_blank = 1;
             break;
+        }
+        if (h->list) {
+            /* After "data file: LIST" every line is a file name. */
+            if (h->n_names == cap) {
+                cap = cap ? 2 * cap : 64;
+                line *names = cap <= NRRD_MAX_FILES
+                    ? realloc(h->names, cap * sizeof *names) : NULL;
+                if (!names)
+                    return cli_set_err(err, errsize, "data file: LIST: more than %d files",
+                                       NRRD_MAX_FILES);
+                h->names = names;
+            }
+            if (l.n >= sizeof h->data_file)
+                return cli_set_err(err, errsize, "header line %d: file name too long",
+                                   line_no);
+            h->names[h->n_names++] = l;
+            continue;
         }
         if (l.s[0] == '#') continue;
         const char *colon = NULL;
@@ -215,20 +737,18 @@ int cli_read_nrrd(cli_bytes in, const cli_read_opts *opts,
                 break;
             }
         if (!colon)
-            return cli_set_err(err, errsize,
-                               "header line %d: not \"field: value\"", line_no);
+            return cli_set_err(err, errsize, "header line %d: not \"field: value\"",
+                               line_no);
         if (colon[1] == '=') continue; /* key:=value, free for all */
         size_t name_n = (size_t)(colon - l.s);
         if (name_n >= FIELD_MAX)
-            return cli_set_err(err, errsize, "header line %d: field name too long",
-                               line_no);
+            return cli_set_err(err, errsize, "header line %d: field name too long", line_no);
         char name[FIELD_MAX], value[1024];
         memcpy(name, l.s, name_n);
         name[name_n] = '\0';
         size_t vn = l.n - name_n - 2;
         if (vn >= sizeof value)
-            return cli_set_err(err, errsize,
-                               "header line %d: value of \"%s\" too long",
+            return cli_set_err(err, errsize, "header line %d: value of \"%s\" too long",
                                line_no, name);
         copy_value(colon + 2, vn, value, sizeof value);
         if (strcmp(name, "datafile") == 0) strcpy(name, "data file");
@@ -237,226 +757,153 @@ int cli_read_nrrd(cli_bytes in, const cli_read_opts *opts,
             if (strcmp(seen[i], name) == 0)
                 return cli_set_err(err, errsize, "field \"%s\" given twice", name);
         if (n_seen < sizeof seen / sizeof seen[0]) strcpy(seen[n_seen++], name);
-
-        if (strcmp(name, "dimension") == 0) {
-            char *end;
-            long d = strtol(value, &end, 10);
-            if (end == value || *end)
-                return cli_set_err(err, errsize, "dimension: \"%s\" is not a number",
-                                   value);
-            if (d != 3)
-                return cli_set_err(err, errsize,
-                                   "dimension: %ld: only 3D volumes (dimension: 3)"
-                                   " are supported", d);
-            h.dimension = 3;
-            h.have_dimension = 1;
-        } else if (strcmp(name, "type") == 0) {
-            h.have_type = 1;
-            for (size_t i = 0; i < sizeof nrrd_types / sizeof nrrd_types[0]; i++)
-                if (strcmp(value, nrrd_types[i].name) == 0)
-                    h.type = nrrd_types[i].type;
-            if (h.type == CLI_S_NONE)
-                return cli_set_err(err, errsize, "type: \"%s\" is not supported",
-                                   value);
-        } else if (strcmp(name, "sizes") == 0) {
-            if (!h.have_dimension)
-                return cli_set_err(err, errsize, "sizes: given before dimension");
-            int bad = parse_sizes(value, 3, h.sizes);
-            if (bad == -2)
-                return cli_set_err(err, errsize, "sizes: \"%s\": each must be in 1..%u",
-                                   value, SEGCAST_MAX_DIM);
-            if (bad)
-                return cli_set_err(err, errsize,
-                                   "sizes: \"%s\": 3 positive integers expected",
-                                   value);
-            h.have_sizes = 1;
-        } else if (strcmp(name, "encoding") == 0) {
-            if (strcmp(value, "raw") == 0) strcpy(h.encoding, "raw");
-            else if (strcmp(value, "gzip") == 0 || strcmp(value, "gz") == 0)
-                strcpy(h.encoding, "gzip");
-            else
-                return cli_set_err(err, errsize,
-                                   "encoding: \"%s\" is not supported (raw, gzip)",
-                                   value);
-            h.have_encoding = 1;
-        } else if (strcmp(name, "endian") == 0) {
-            if (strcmp(value, "little") == 0) h.big_endian = 0;
-            else if (strcmp(value, "big") == 0) h.big_endian = 1;
-            else
-                return cli_set_err(err, errsize,
-                                   "endian: \"%s\": little or big expected", value);
-            h.have_endian = 1;
-        } else if (strcmp(name, "spacings") == 0) {
-            if (parse_doubles(value, 3, h.spacings))
-                return cli_set_err(err, errsize, "spacings: \"%s\": 3 numbers expected",
-                                   value);
-            h.have_spacings = 1;
-        } else if (strcmp(name, "space") == 0) {
-            h.space_dim = space_dimension_of(value);
-            if (!h.space_dim)
-                return cli_set_err(err, errsize, "space: \"%s\" is not known", value);
-        } else if (strcmp(name, "space dimension") == 0) {
-            char *end;
-            long d = strtol(value, &end, 10);
-            if (end == value || *end || d < 1 || d > 16)
-                return cli_set_err(err, errsize, "space dimension: \"%s\": 1..16",
-                                   value);
-            h.space_dim = (int)d;
-        } else if (strcmp(name, "space directions") == 0) {
-            strcpy(h.direction_text, value);
-            h.have_directions = 1;
-        } else if (strcmp(name, "line skip") == 0 || strcmp(name, "byte skip") == 0) {
-            char *end;
-            errno = 0;
-            long long x = strtoll(value, &end, 10);
-            int is_byte = name[0] == 'b';
-            if (end == value || *end || errno || x < (is_byte ? -1 : 0))
-                return cli_set_err(err, errsize, "%s: \"%s\": %s expected", name,
-                                   value, is_byte ? "-1 or a count" : "a count");
-            if (is_byte) h.byte_skip = x;
-            else h.line_skip = x;
-        } else if (strcmp(name, "data file") == 0) {
-            if (strcmp(value, "LIST") == 0 || strchr(value, ' ') ||
-                strchr(value, '%'))
-                return cli_set_err(err, errsize,
-                                   "data file: \"%s\": lists of data files are not "
-                                   "supported", value);
-            if (strlen(value) >= sizeof h.data_file || !value[0])
-                return cli_set_err(err, errsize, "data file: name empty or too long");
-            strcpy(h.data_file, value);
-        }
-        /* Other fields (content, kinds, centers, space origin, units, min,
-         * max, ...) do not change how the voxels are read. */
+        if (parse_field(h, name, value, err, errsize)) return -1;
     }
-    if (!h.have_dimension) return cli_set_err(err, errsize, "dimension: missing");
-    if (!h.have_type) return cli_set_err(err, errsize, "type: missing");
-    if (!h.have_sizes) return cli_set_err(err, errsize, "sizes: missing");
-    if (!h.have_encoding) return cli_set_err(err, errsize, "encoding: missing");
-    size_t vsize = cli_stype_size(h.type);
-    if (vsize > 1 && !h.have_endian)
+    *data_pos = pos;
+    if (h->list) {
+        if (h->n_names == 0)
+            return cli_set_err(err, errsize, "data file: LIST names no files");
+        h->files = h->n_names;
+    }
+    if (!h->have_dimension) return cli_set_err(err, errsize, "dimension: missing");
+    if (!h->have_type) return cli_set_err(err, errsize, "type: missing");
+    if (!h->have_sizes) return cli_set_err(err, errsize, "sizes: missing");
+    if (!h->have_encoding) return cli_set_err(err, errsize, "encoding: missing");
+    int text = strcmp(h->encoding, "ascii") == 0;
+    if (cli_stype_size(h->type) > 1 && !h->have_endian && !text)
         return cli_set_err(err, errsize, "endian: missing (needed for type %s)",
-                           cli_stype_name(h.type));
-    if (!h.have_endian) h.big_endian = cli_host_big_endian();
-    if (h.byte_skip < 0 && strcmp(h.encoding, "raw") != 0)
+                           cli_stype_name(h->type));
+    /* ascii numbers are read into our own byte order. */
+    if (!h->have_endian || text) h->big_endian = cli_host_big_endian();
+    if (h->byte_skip < 0 && strcmp(h->encoding, "raw") != 0)
         return cli_set_err(err, errsize, "byte skip: -1 works with raw encoding only");
+    if ((h->have_directions || h->have_origin) && h->space_dim == 0)
+        return cli_set_err(err, errsize,
+                           "space directions/origin: given without space or space "
+                           "dimension");
+    return 0;
+}
 
-    double spacing[3] = {1.0, 1.0, 1.0};
-    if (h.have_directions) {
-        if (h.space_dim == 0)
-            return cli_set_err(err, errsize,
-                               "space directions: given without space or space "
-                               "dimension");
-        if (parse_directions(h.direction_text, h.space_dim, spacing))
-            return cli_set_err(err, errsize,
-                               "space directions: \"%s\": 3 vectors of %d numbers "
-                               "expected", h.direction_text, h.space_dim);
-    } else if (h.have_spacings) {
-        memcpy(spacing, h.spacings, sizeof spacing);
+int cli_read_nrrd(cli_bytes in, const cli_read_opts *opts,
+                  cli_volume_data *out, char *err, size_t errsize)
+{
+    memset(out, 0, sizeof *out);
+    header h;
+    memset(&h, 0, sizeof h);
+    h.space = -1;
+    size_t pos = 0;
+    int ended_by_blank = 0, rc = -1;
+    uint8_t *buf = NULL;
+    if (read_header(in, &h, &pos, &ended_by_blank, err, errsize)) goto done;
+
+    double vec[NRRD_MAX_DIM][4];
+    int none[NRRD_MAX_DIM] = {0}, keep[3];
+    memset(vec, 0, sizeof vec);
+    if (h.have_directions &&
+        parse_directions(h.direction_text, h.dimension, h.space_dim, vec, none)) {
+        cli_set_err(err, errsize, "space directions: \"%s\": %d vectors of %d numbers "
+                    "(or none) expected", h.direction_text, h.dimension, h.space_dim);
+        goto done;
     }
-    for (int a = 0; a < 3; a++)
-        if (!(spacing[a] > 0.0) || !isfinite(spacing[a]))
-            return cli_set_err(err, errsize,
-                               "spacing %g along axis %d: must be positive and finite",
-                               spacing[a], a);
+    if (volume_axes(&h, none, keep, err, errsize)) goto done;
+    size_t dims[3] = {h.sizes[keep[0]], h.sizes[keep[1]], h.sizes[keep[2]]};
+    if (nrrd_grid(&h, keep, vec, out, err, errsize)) goto done;
 
     out->format = "NRRD";
-    out->encoding = strcmp(h.encoding, "gzip") == 0 ? "gzip" : "raw";
-    memcpy(out->dims, h.sizes, sizeof out->dims);
-    memcpy(out->spacing, spacing, sizeof spacing);
+    out->encoding = h.encoding;
+    memcpy(out->dims, dims, sizeof dims);
     out->stored = h.type;
     out->type = cli_stype_memory(h.type);
     out->big_endian = h.big_endian;
-    strcpy(out->data_file, h.data_file);
+    out->data_files = h.files;
+    if (h.files) data_file_name(&h, 0, out->data_file, sizeof out->data_file);
 
     uint64_t bytes;
     uint64_t max = opts && opts->max_bytes ? opts->max_bytes : CLI_DEFAULT_MAX_BYTES;
-    if (cli_check_size(h.sizes, h.type, out->type, max, &bytes, err, errsize))
-        return -1;
+    if (cli_check_size(dims, h.type, out->type, max, &bytes, err, errsize)) goto done;
+    size_t count = dims[0] * dims[1] * dims[2];
 
-    /* The data stream: after the blank line, or the detached file. */
-    cli_bytes data;
-    void *handle = NULL;
-    int fetched = 0;
-    if (h.data_file[0]) {
-        if (!opts || !opts->fetch)
-            return cli_set_err(err, errsize,
-                               "data file: \"%s\": detached data cannot be read here",
-                               h.data_file);
-        char ferr[512];
-        if (opts->fetch(opts->fetch_user, h.data_file, &data, &handle, ferr,
-                        sizeof ferr))
-            return cli_set_err(err, errsize, "data file: %s", ferr);
-        fetched = 1;
-    } else {
-        if (!ended_by_blank)
-            return cli_set_err(err, errsize,
-                               "no data: the header ends without a blank line and "
-                               "names no data file");
-        data.data = in.data + pos;
-        data.size = in.size - pos;
-    }
-
-    int rc = -1;
-    size_t dpos = 0;
-    for (long long i = 0; i < h.line_skip; i++) {
-        const uint8_t *nl = dpos < data.size
-            ? memchr(data.data + dpos, '\n', data.size - dpos) : NULL;
-        if (!nl) {
-            cli_set_err(err, errsize, "line skip: %lld: the data has fewer lines",
-                        h.line_skip);
+    if (!h.files) {
+        if (!ended_by_blank) {
+            cli_set_err(err, errsize, "no data: the header ends without a blank line and "
+                        "names no data file");
             goto done;
         }
-        dpos = (size_t)(nl - data.data) + 1;
-    }
-    cli_bytes stream = {data.data + dpos, data.size - dpos};
-    out->data_offset = (uint64_t)(stream.data - (fetched ? data.data : in.data));
-    size_t count = h.sizes[0] * h.sizes[1] * h.sizes[2];
-    if (strcmp(h.encoding, "raw") == 0) {
-        uint64_t skip = h.byte_skip >= 0 ? (uint64_t)h.byte_skip : 0;
-        if (h.byte_skip < 0) {
-            if (stream.size < bytes) {
+        cli_bytes data = {in.data + pos, in.size - pos};
+        out->data_offset = pos;
+        if (strcmp(h.encoding, "raw") == 0 && h.line_skip == 0) {
+            /* Attached raw voxels: converted in place or used as they are. */
+            uint64_t skip = h.byte_skip >= 0 ? (uint64_t)h.byte_skip
+                            : data.size >= bytes ? data.size - bytes : 0;
+            if (skip > data.size || data.size - skip < bytes) {
                 cli_set_err(err, errsize,
-                            "data: %zu bytes, %llu declared", stream.size,
-                            (unsigned long long)bytes);
+                            "data: %llu bytes after %llu skipped, %llu declared "
+                            "(%zux%zux%zu %s)",
+                            (unsigned long long)(skip > data.size ? 0 : data.size - skip),
+                            (unsigned long long)skip, (unsigned long long)bytes,
+                            dims[0], dims[1], dims[2], cli_stype_name(h.type));
                 goto done;
             }
-            skip = stream.size - bytes;
-        }
-        if (skip > stream.size || stream.size - skip < bytes) {
-            cli_set_err(err, errsize,
-                        "data: %llu bytes after %llu skipped, %llu declared "
-                        "(%zux%zux%zu %s)",
-                        (unsigned long long)(skip > stream.size ? 0 : stream.size - skip),
-                        (unsigned long long)skip, (unsigned long long)bytes,
-                        h.sizes[0], h.sizes[1], h.sizes[2], cli_stype_name(h.type));
+            out->data_offset += skip;
+            rc = cli_convert_voxels(data.data + skip, NULL, count, 0, 0, 0, out, err,
+                                    errsize);
             goto done;
         }
-        out->data_offset += skip;
-        if (fetched) {
-            /* The fetched file goes away: copy before converting. */
-            uint8_t *copy = malloc(bytes ? (size_t)bytes : 1);
-            if (!copy) {
-                cli_set_err(err, errsize, "out of memory for %llu bytes",
-                            (unsigned long long)bytes);
-                goto done;
-            }
-            memcpy(copy, stream.data + skip, (size_t)bytes);
-            rc = cli_convert_voxels(copy, copy, count, 0, 0, 0, out, err, errsize);
-        } else {
-            rc = cli_convert_voxels(stream.data + skip, NULL, count, 0, 0, 0, out,
-                                    err, errsize);
+        buf = malloc(bytes ? (size_t)bytes : 1);
+        if (!buf) {
+            cli_set_err(err, errsize, "out of memory for %llu bytes",
+                        (unsigned long long)bytes);
+            goto done;
         }
+        if (decode_stream(data, &h, buf, bytes, count, err, errsize)) goto done;
     } else {
-        uint8_t *raw;
-        char gerr[256];
-        if (cli_gunzip_exact(stream, (uint64_t)h.byte_skip, bytes, &raw, gerr,
-                             sizeof gerr)) {
-            cli_set_err(err, errsize, "data: %s", gerr);
+        if (!opts || !opts->fetch) {
+            cli_set_err(err, errsize, "data file: \"%s\": detached data cannot be read "
+                        "here", out->data_file);
             goto done;
         }
-        rc = cli_convert_voxels(raw, raw, count, 0, 0, 0, out, err, errsize);
+        /* Each file holds the same number of voxels: the slabs of SUBDIM
+         * axes (default: all but the slowest for several files). */
+        size_t per_file = count / h.files;
+        if (h.subdim) {
+            per_file = 1;
+            for (int a = 0; a < h.subdim && a < h.dimension; a++) per_file *= h.sizes[a];
+        }
+        if (per_file == 0 || per_file * h.files != count) {
+            cli_set_err(err, errsize, "data file: %zu files do not hold %zu voxels in "
+                        "equal parts%s", h.files, count,
+                        h.subdim ? " of SUBDIM axes" : "");
+            goto done;
+        }
+        size_t vs = cli_stype_size(h.type);
+        buf = malloc(bytes ? (size_t)bytes : 1);
+        if (!buf) {
+            cli_set_err(err, errsize, "out of memory for %llu bytes",
+                        (unsigned long long)bytes);
+            goto done;
+        }
+        for (size_t i = 0; i < h.files; i++) {
+            char name[256], ferr[512];
+            data_file_name(&h, i, name, sizeof name);
+            cli_bytes data;
+            void *handle = NULL;
+            if (opts->fetch(opts->fetch_user, name, &data, &handle, ferr, sizeof ferr)) {
+                cli_set_err(err, errsize, "data file: %s", ferr);
+                goto done;
+            }
+            int bad = decode_stream(data, &h, buf + i * per_file * vs,
+                                    (uint64_t)per_file * vs, per_file, ferr, sizeof ferr);
+            if (opts->release) opts->release(opts->fetch_user, handle);
+            if (bad) {
+                cli_set_err(err, errsize, "data file %s: %s", name, ferr);
+                goto done;
+            }
+        }
     }
+    rc = cli_convert_voxels(buf, buf, count, 0, 0, 0, out, err, errsize);
+    buf = NULL; /* taken over */
 done:
-    if (fetched && opts->release) opts->release(opts->fetch_user, handle);
+    free(buf);
+    free(h.names);
     return rc;
 }
