@@ -38,6 +38,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 /* One header line, without its end of line. */
 typedef struct line {
@@ -635,7 +636,7 @@ static int parse_field(header *h, const char *name, char *value, char *err,
             {"bz2", "bzip2"}, {"ascii", "ascii"}, {"txt", "ascii"}, {"text", "ascii"},
             {"hex", "hex"}};
         for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
-            if (strcmp(value, names[i][0]) == 0) strcpy(h->encoding, names[i][1]);
+            if (strcasecmp(value, names[i][0]) == 0) strcpy(h->encoding, names[i][1]);
         if (!h->encoding[0])
             return cli_set_err(err, errsize, "encoding: \"%s\" is not supported (raw, "
                                "gzip, bzip2, ascii, hex)", value);
