@@ -90,7 +90,7 @@ def _files():
     f["tf_three_numbers.tf"] = b"0 0 0\n"
     f["tf_not_number.tf"] = b"0 zero\n"
     f["tf_no_opacity.tf"] = b"0 1 1 1\n255 0 0 0\n"
-    f["tf_equal_values.tf"] = b"0 0\n0 1\n"
+    f["tf_equal_values.tf"] = b"0 0\n0 1\n0 0.5\n"  # two make a step; three are an error
     f["tf_bad.json"] = b'[{"RGBPoints": [0, 1, 1, 1, "x"]}]'
     f["tf_unterminated.json"] = b'{"RGBPoints": [0, 1, 1, 1, 255, 0, 0, 0], "Points": [0, 0'
     f["tf_rgb_not4.json"] = b'{"RGBPoints": [0, 1, 1], "Points": [0, 0, 0.5, 0]}'

@@ -17,7 +17,8 @@ FUZZ_CFLAGS  := -std=c99 -g -O1 -fno-omit-frame-pointer \
                 -D_POSIX_C_SOURCE=200809L -Iinclude -Itools/segcast
 FUZZ_READERS := tools/segcast/nrrd.c tools/segcast/nifti.c tools/segcast/raw.c \
                 tools/segcast/convert.c tools/segcast/gz.c tools/segcast/bz2.c \
-                tools/segcast/orient.c tools/segcast/tffile.c
+                tools/segcast/orient.c tools/segcast/tffile.c \
+                tools/segcast/colorspace.c
 FUZZ_TARGETS := nrrd nifti tf
 
 .PHONY: fuzz-build

@@ -160,9 +160,11 @@ int cli_raw_check(const char *cmd, int raw);
 
 /* --tf NAME|FILE with optional --opacity FILE and --tf-domain: a preset
  * when NAME is one, else a file.  domain NULL: the preset's, or the span of
- * the file's points. */
+ * the file's points; a normalised file goes onto domain, else onto
+ * data_range (the volume's value range; NULL: [0, 1]). */
 int cli_load_tf(segcast_context *ctx, const char *spec, const char *opacity_file,
-                const double *domain, segcast_tf **out, char *err, size_t errsize);
+                const double *domain, const double *data_range, segcast_tf **out,
+                char *err, size_t errsize);
 
 /* --- subcommands --------------------------------------------------------- */
 

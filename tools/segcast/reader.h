@@ -220,6 +220,11 @@ typedef struct cli_tf_points {
  * all finite.  Either list may be empty (the caller decides).  Errors name
  * the line. */
 int cli_parse_tf(cli_bytes in, cli_tf_points *out, char *err, size_t errsize);
+/* "RGB", "HSV", "Lab" (or "CIELAB"), "Diverging": 0, else -1. */
+int cli_tf_space_parse(const char *name, cli_tf_space *out);
+/* The colour at t in [0, 1] between colours a and b (colorspace.c). */
+void cli_tf_interpolate(cli_tf_space space, const double a[3], const double b[3],
+                        double t, double out[3]);
 void cli_tf_points_free(cli_tf_points *p);
 
 /* --- errors --------------------------------------------------------------- */

@@ -492,8 +492,10 @@ int cmd_render(int argc, char **argv)
     }
 
     const char *tf_name = o.tf ? o.tf : o.phantom ? o.phantom : "mri-soft";
-    if (cli_load_tf(ctx, tf_name, o.opacity, o.have_domain ? o.domain : NULL, &tf,
-                    err, sizeof err)) {
+    double data_range[2];
+    segcast_volume_info(vol, NULL, NULL, NULL, &data_range[0], &data_range[1]);
+    if (cli_load_tf(ctx, tf_name, o.opacity, o.have_domain ? o.domain : NULL,
+                    data_range, &tf, err, sizeof err)) {
         cli_error_msg(err);
         goto done;
     }

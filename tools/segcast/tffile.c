@@ -4,13 +4,18 @@
  *
  * The JSON parser is a complete, small recursive-descent one (RFC 8259
  * values, depth at most 64) so that malformed input is an error, not a
- * guess; only "RGBPoints" and "Points" of the first colour map (the
- * top-level object, or the first object of a top-level array) are kept.
+ * guess; only "RGBPoints", "Points" and "ColorSpace" of the first colour
+ * map (the top-level object, or the first object of a top-level array) are
+ * kept.  A JSON colour map is a ParaView preset: its values are fractions
+ * of the domain when all lie in [0, 1] (see tfload.c).  A step is two
+ * points at one value, as vtkPiecewiseFunction and
+ * vtkColorTransferFunction allow.
  */
 #include "reader.h"
 
 #include <ctype.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -42,8 +47,8 @@ static int numbers_push(numbers *a, double x)
     return 0;
 }
 
-/* Checks one list: `stride` numbers per point, values strictly increasing,
- * the rest in [0, 1]. */
+/* Checks one list: `stride` numbers per point, values not decreasing (at
+ * most two at one value: a step), the rest in [0, 1]. */
 static int check_points(const double *p, size_t count, size_t stride,
                         const char *what, char *err, size_t errsize)
 {
@@ -56,11 +61,15 @@ static int check_points(const double *p, size_t count, size_t stride,
             if (!isfinite(q[c]))
                 return cli_set_err(err, errsize, "%s point %zu: not finite", what,
                                    i + 1);
-        if (i > 0 && !(q[0] > q[-(ptrdiff_t)stride]))
+        if (i > 0 && q[0] < q[-(ptrdiff_t)stride])
             return cli_set_err(err, errsize,
-                               "%s point %zu: value %g not above the previous %g "
+                               "%s point %zu: value %g below the previous %g "
                                "(values must increase)", what, i + 1, q[0],
                                q[-(ptrdiff_t)stride]);
+        if (i > 1 && q[0] == q[-2 * (ptrdiff_t)stride])
+            return cli_set_err(err, errsize,
+                               "%s point %zu: a third point at value %g (a step is "
+                               "two points at one value)", what, i + 1, q[0]);
         for (size_t c = 1; c < stride; c++)
             if (q[c] < 0.0 || q[c] > 1.0)
                 return cli_set_err(err, errsize,
@@ -72,8 +81,28 @@ static int check_points(const double *p, size_t count, size_t stride,
 
 /* --- text format ---------------------------------------------------------- */
 
-static int parse_text(cli_bytes in, numbers *op, numbers *col, char *err,
-                      size_t errsize)
+/* A directive line: "normalized" (or "normalised"), "colorspace NAME". */
+static int text_directive(const char *p, int line_no, cli_tf_points *out, char *err,
+                          size_t errsize)
+{
+    char word[32], arg[32], extra[2];
+    int n = sscanf(p, "%31s %31s %1s", word, arg, extra);
+    if ((strcmp(word, "normalized") == 0 || strcmp(word, "normalised") == 0) && n == 1) {
+        out->normalized = 1;
+        return 0;
+    }
+    if (strcmp(word, "colorspace") == 0 && n == 2) {
+        if (cli_tf_space_parse(arg, &out->space))
+            return cli_set_err(err, errsize, "line %d: colorspace \"%s\": RGB, HSV, Lab "
+                               "or Diverging", line_no, arg);
+        return 0;
+    }
+    return cli_set_err(err, errsize, "line %d: \"%.40s\" is neither numbers nor "
+                       "\"normalized\" or \"colorspace NAME\"", line_no, p);
+}
+
+static int parse_text(cli_bytes in, numbers *op, numbers *col, cli_tf_points *out,
+                      char *err, size_t errsize)
 {
     size_t pos = 0;
     int line_no = 0;
@@ -93,6 +122,12 @@ static int parse_text(cli_bytes in, numbers *op, numbers *col, char *err,
         double v[5];
         int count = 0;
         char *p = buf;
+        while (isspace((unsigned char)*p)) p++;
+        if (isalpha((unsigned char)*p) && strncmp(p, "nan", 3) != 0 &&
+            strncmp(p, "inf", 3) != 0) {
+            if (text_directive(p, line_no, out, err, errsize)) return -1;
+            continue;
+        }
         for (;;) {
             while (isspace((unsigned char)*p)) p++;
             if (!*p) break;
@@ -122,12 +157,17 @@ static int parse_text(cli_bytes in, numbers *op, numbers *col, char *err,
         size_t prev = to->n;
         for (int i = 0; i < count; i++)
             if (numbers_push(to, v[i])) return cli_set_err(err, errsize, "out of memory");
-        if (prev > 0 && !(v[0] > to->v[prev - (size_t)count]))
+        if (prev > 0 && v[0] < to->v[prev - (size_t)count])
             return cli_set_err(err, errsize,
-                               "line %d: value %g not above the previous %s point's "
+                               "line %d: value %g below the previous %s point's "
                                "%g (values must increase)", line_no, v[0],
                                count == 2 ? "opacity" : "colour",
                                to->v[prev - (size_t)count]);
+        if (prev > (size_t)count && v[0] == to->v[prev - 2 * (size_t)count])
+            return cli_set_err(err, errsize,
+                               "line %d: a third %s point at value %g (a step is two "
+                               "points at one value)", line_no,
+                               count == 2 ? "opacity" : "colour", v[0]);
         for (int i = 1; i < count; i++)
             if (v[i] < 0.0 || v[i] > 1.0)
                 return cli_set_err(err, errsize, "line %d: %g is outside [0, 1]",
@@ -253,7 +293,7 @@ static int json_array(json *j, numbers *into)
 
 /* An object; with op/col given, it is the colour map: its "Points" and
  * "RGBPoints" arrays are collected. */
-static int json_object(json *j, numbers *op, numbers *col)
+static int json_object(json *j, numbers *op, numbers *col, char *space, size_t spacesize)
 {
     j->pos++; /* '{' */
     json_blank(j);
@@ -272,7 +312,11 @@ static int json_object(json *j, numbers *op, numbers *col)
         numbers *target = NULL;
         if (op && strcmp(key, "Points") == 0) target = op;
         if (col && strcmp(key, "RGBPoints") == 0) target = col;
-        if (target) {
+        if (space && strcmp(key, "ColorSpace") == 0) {
+            if (space[0]) return json_fail(j, "ColorSpace given twice");
+            if (json_string(j, space, spacesize)) return -1;
+            if (!space[0]) return json_fail(j, "ColorSpace is empty");
+        } else if (target) {
             if (target->n > 0) return json_fail(j, "points array given twice");
             if (j->pos >= j->n || j->s[j->pos] != '[')
                 return json_fail(j, "an array of numbers expected");
@@ -298,7 +342,7 @@ static int json_value(json *j, numbers *into)
     if (++j->depth > 64) return json_fail(j, "nested too deeply");
     char c = j->s[j->pos];
     int rc;
-    if (c == '{') rc = json_object(j, NULL, NULL);
+    if (c == '{') rc = json_object(j, NULL, NULL, NULL, 0);
     else if (c == '[') rc = json_array(j, NULL);
     else if (c == '"') rc = json_string(j, NULL, 0);
     else if (c == '-' || isdigit((unsigned char)c)) {
@@ -321,10 +365,11 @@ static int json_value(json *j, numbers *into)
     return rc;
 }
 
-static int parse_json(cli_bytes in, numbers *op, numbers *col, char *err,
-                      size_t errsize)
+static int parse_json(cli_bytes in, numbers *op, numbers *col, cli_tf_points *out,
+                      char *err, size_t errsize)
 {
     json j = {(const char *)in.data, in.size, 0, 0, err, errsize};
+    char space[32] = "";
     json_blank(&j);
     if (j.s[j.pos] == '[') {
         /* ParaView writes a list of colour maps: take the first. */
@@ -333,7 +378,7 @@ static int parse_json(cli_bytes in, numbers *op, numbers *col, char *err,
         if (j.pos >= j.n || j.s[j.pos] != '{')
             return json_fail(&j, "a colour map object expected in the array");
         j.depth = 1;
-        if (json_object(&j, op, col)) return -1;
+        if (json_object(&j, op, col, space, sizeof space)) return -1;
         for (;;) {
             json_blank(&j);
             if (j.pos >= j.n) return json_fail(&j, "unterminated array");
@@ -344,7 +389,7 @@ static int parse_json(cli_bytes in, numbers *op, numbers *col, char *err,
         }
     } else {
         j.depth = 1;
-        if (json_object(&j, op, col)) return -1;
+        if (json_object(&j, op, col, space, sizeof space)) return -1;
     }
     json_blank(&j);
     if (j.pos != j.n) return json_fail(&j, "extra text after the JSON value");
@@ -362,6 +407,14 @@ static int parse_json(cli_bytes in, numbers *op, numbers *col, char *err,
         op->v[2 * i + 1] = op->v[4 * i + 1];
     }
     op->n /= 2;
+    if (space[0] && cli_tf_space_parse(space, &out->space))
+        return cli_set_err(err, errsize, "ColorSpace \"%s\" is not supported (RGB, HSV, "
+                           "Lab, Diverging)", space);
+    /* A ParaView preset: normalised when every value is in [0, 1]. */
+    int unit = 1;
+    for (size_t i = 0; i < col->n; i += 4) unit &= col->v[i] >= 0 && col->v[i] <= 1;
+    for (size_t i = 0; i < op->n; i += 2) unit &= op->v[i] >= 0 && op->v[i] <= 1;
+    out->normalized = unit;
     return 0;
 }
 
@@ -369,18 +422,33 @@ int cli_parse_tf(cli_bytes in, cli_tf_points *out, char *err, size_t errsize)
 {
     memset(out, 0, sizeof *out);
     numbers op = {0}, col = {0};
+    /* A UTF-8 byte-order mark, as Windows editors write it. */
+    if (in.size >= 3 && memcmp(in.data, "\xef\xbb\xbf", 3) == 0) {
+        in.data += 3;
+        in.size -= 3;
+    }
     size_t i = 0;
     while (i < in.size && isspace(in.data[i])) i++;
     int is_json = i < in.size && (in.data[i] == '[' || in.data[i] == '{');
-    int rc = is_json ? parse_json(in, &op, &col, err, errsize)
-                     : parse_text(in, &op, &col, err, errsize);
+    int rc = is_json ? parse_json(in, &op, &col, out, err, errsize)
+                     : parse_text(in, &op, &col, out, err, errsize);
     if (rc == 0)
         rc = check_points(op.v, op.n / 2, 2, "opacity", err, errsize);
     if (rc == 0)
         rc = check_points(col.v, col.n / 4, 4, "colour", err, errsize);
+    for (size_t k = 0; rc == 0 && !is_json && out->normalized && k < op.n + col.n; k++) {
+        /* The first number of each point is its value. */
+        int in_op = k < op.n;
+        size_t at = in_op ? k : k - op.n;
+        if (at % (in_op ? 2 : 4)) continue;
+        double v = in_op ? op.v[at] : col.v[at];
+        if (v < 0 || v > 1)
+            rc = cli_set_err(err, errsize, "normalized: value %g is outside [0, 1]", v);
+    }
     if (rc) {
         free(op.v);
         free(col.v);
+        memset(out, 0, sizeof *out);
         return -1;
     }
     out->opacity = op.v;
