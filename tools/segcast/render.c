@@ -51,8 +51,10 @@ CLI_VOLUME_OPTIONS_HELP
 "  --early-stop A      stop rays at opacity A in (0, 1] (default 1)\n"
 "  --no-skip           no empty-space skipping\n"
 "camera:\n"
-"  --look AXIS         view direction +x|-x|+y|-y|+z|-z (default -y)\n"
-"  --up AXIS           view up (default +z)\n"
+"  --look AXIS         view direction +x|-x|+y|-y|+z|-z in the RAS world\n"
+"                      (default -y), or the side the view comes from:\n"
+"                      anterior|posterior|left|right|superior|inferior\n"
+"  --up AXIS           view up (default +z), or superior, anterior, ...\n"
 "  --azimuth DEG       turn about the up axis (default 0)\n"
 "  --elevation DEG     then about the right axis (default 0)\n"
 "  --zoom F            magnify by F (default 1)\n"
@@ -286,9 +288,22 @@ static int parse_options(int argc, char **argv, render_opts *o)
     return 0;
 }
 
-/* "+x" -> (1, 0, 0) ... */
-static int parse_axis(const char *name, double v[3])
+/* The patient-side names of the world (RAS) axes: --look names the side
+ * the view comes from (anterior: the eye in front, looking along -y),
+ * --up the direction that points up in the image (superior: +z). */
+static const struct {
+    const char *name, *look, *up;
+} patient_axes[] = {
+    {"anterior", "-y", "+y"}, {"posterior", "+y", "-y"}, {"left", "+x", "-x"},
+    {"right", "-x", "+x"}, {"superior", "-z", "+z"}, {"inferior", "+z", "-z"},
+};
+
+/* "+x" -> (1, 0, 0) ...; a patient name as --look (is_look) or --up. */
+static int parse_axis(const char *name, int is_look, double v[3])
 {
+    for (size_t i = 0; i < sizeof patient_axes / sizeof patient_axes[0]; i++)
+        if (strcmp(name, patient_axes[i].name) == 0)
+            name = is_look ? patient_axes[i].look : patient_axes[i].up;
     int sign = 1;
     const char *p = name;
     if (*p == '+') p++;
@@ -323,10 +338,12 @@ static int make_camera(segcast_context *ctx, const segcast_volume *vol,
     /* A single voxel has no extent; any positive size frames it. */
     double diag = diag2 > 0 ? sqrt(diag2) : 1.0;
     double d[3], u[3], r[3];
-    if (parse_axis(o->look, d))
-        return cli_set_err(err, errsize, "--look %s: +x, -x, +y, -y, +z or -z", o->look);
-    if (parse_axis(o->up, u))
-        return cli_set_err(err, errsize, "--up %s: +x, -x, +y, -y, +z or -z", o->up);
+    if (parse_axis(o->look, 1, d))
+        return cli_set_err(err, errsize, "--look %s: +x, -x, +y, -y, +z, -z or anterior, "
+                           "posterior, left, right, superior, inferior", o->look);
+    if (parse_axis(o->up, 0, u))
+        return cli_set_err(err, errsize, "--up %s: +x, -x, +y, -y, +z, -z or anterior, "
+                           "posterior, left, right, superior, inferior", o->up);
     if (fabs(d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) > 0.5)
         return cli_set_err(err, errsize, "--up %s: parallel to --look %s", o->up, o->look);
     cross(d, u, r);
