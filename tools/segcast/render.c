@@ -2,9 +2,11 @@
  * render.c -- `segcast render`: a volume, a transfer function and a camera
  * into an image (or a turntable of images).
  *
- * The camera is centred on the volume centre (half the box extent, voxel
- * centres at index * spacing) and looks along a named axis (--look, default
- * -y) with a named up (--up, default +z), the standard anterior view;
+ * The camera is centred on the volume centre (the world position of the
+ * box's centre: the volume's origin and direction applied to half its
+ * extent) and looks along a named world axis (--look, default -y: from
+ * the anterior side in the CLI's RAS world) with a named up (--up,
+ * default +z), the standard anterior view;
  * --azimuth turns the view about the up axis and then --elevation about the
  * right axis (positive: the eye rises towards up).  Orthographic: the eye
  * sits one box diagonal from the centre (as segcast_camera_create_looking),
@@ -327,13 +329,21 @@ static int make_camera(segcast_context *ctx, const segcast_volume *vol,
                        char *err, size_t errsize)
 {
     size_t dims[3];
-    double spacing[3];
+    double spacing[3], origin[3], dir[9];
     segcast_volume_info(vol, dims, spacing, NULL, NULL, NULL);
-    double center[3], diag2 = 0.0;
+    segcast_volume_orientation(vol, origin, dir);
+    double local[3], center[3], diag2 = 0.0;
     for (int a = 0; a < 3; a++) {
         double extent = (double)(dims[a] - 1) * spacing[a];
-        center[a] = extent / 2;
+        local[a] = extent / 2;
         diag2 += extent * extent;
+    }
+    /* The box's centre in the world: origin + D * local (terms of zero
+     * skipped, so that an unoriented volume's centre is exactly local). */
+    for (int r = 0; r < 3; r++) {
+        center[r] = origin[r];
+        for (int c = 0; c < 3; c++)
+            if (dir[3 * r + c] != 0.0) center[r] += dir[3 * r + c] * local[c];
     }
     /* A single voxel has no extent; any positive size frames it. */
     double diag = diag2 > 0 ? sqrt(diag2) : 1.0;

@@ -151,8 +151,10 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
         cli_file_close(&file);
         return cli_set_err(err, errsize, "%s: %s", shown, ferr);
     }
-    segcast_status st = segcast_volume_create(ctx, v.voxels, v.type, v.dims,
-                                              v.spacing, SEGCAST_VOLUME_COPY, out);
+    /* The reader's grid, in the CLI's RAS world (reader.h). */
+    segcast_status st = segcast_volume_create_oriented(ctx, v.voxels, v.type, v.dims,
+                                                       v.spacing, v.origin, v.direction,
+                                                       SEGCAST_VOLUME_COPY, out);
     cli_volume_data_free(&v);
     cli_file_close(&file);
     if (st != SEGCAST_OK) {
