@@ -15,8 +15,9 @@
  * sform_code > 0, else the qform when qform_code > 0 (the quaternion with
  * qfac = -1 when pixdim[0] < 0, else 1, and |pixdim[1..3]|, as nifti_clib
  * builds qto_xyz), else the standard's "method 1", diag(|pixdim|) at origin
- * 0 (what nifti_clib and ITK do; nibabel instead flips x and centres the
- * grid, the Analyze 7.5 guess).  A sform whose axes are sheared gives way
+ * 0, as nifti_clib builds it (ITK takes the identity in its LPS world,
+ * nibabel flips x and centres the grid, the Analyze 7.5 guess: there is no
+ * agreement, and method 1 keeps such files rendering as they did).  A sform whose axes are sheared gives way
  * to a valid qform (as ITK does); without one the nearest rotation is used.
  * The world is NIfTI's RAS+, the CLI's own.  xyzt_units: metres and
  * micrometres are converted to mm (as ITK does), no unit means mm.
