@@ -3,6 +3,7 @@
 prints nothing; cases(DIR) returns (name, argv, exit status) for each: a
 broken file must give exactly one "segcast: " line, exit 1 (2 for usage
 errors), and leave no output file.  Used by test_cli_errors.py."""
+import bz2
 import gzip
 import os
 import struct
@@ -81,6 +82,41 @@ def _files():
         niigz[40:]
     f["nifti_gz_long.nii.gz"] = gzip.compress(g.nifti_bytes((8, 8, 8), "uint8") + b"x" * 10)
 
+    # Issue 13: the new formats, broken.
+    f["nifti_cifti2.nii"] = g.nifti2_bytes((1, 1, 1, 1, 3, 4), "float32", vals=[0.0] * 12,
+                                           intent=3006)
+    f["nifti2_bad_magic.nii"] = g.nifti2_bytes((2, 2, 2), "uint8", magic=b"n+2\0\n\n\x1a\n")
+    f["nifti2_truncated.nii"] = g.nifti2_bytes((4, 4, 4), "uint8")[:-3]
+    f["nifti_image_alone.img"] = bytes(64)
+    f["nifti_pair_no_image.hdr"] = g.nifti_bytes((2, 2, 2), "uint8", vals=[0] * 8,
+                                                 magic=b"ni1\0")[:348]
+    f["nrrd_rgba_kinds.nrrd"] = good.replace(b"dimension: 3",
+                                             b"dimension: 3\nkinds: RGBA-color domain domain")
+    f["nrrd_4d_two_axes.nrrd"] = good.replace(b"dimension: 3", b"dimension: 4").replace(
+        b"sizes: 4 4 4", b"sizes: 2 2 4 4").replace(b"spacings: 1 1 1", b"spacings: 1 1 1 1")
+    f["nrrd_none_axis.nrrd"] = good.replace(b"spacings: 1 1 1", b"space: RAS\n"
+                                            b"space directions: none (0,1,0) (0,0,1)")
+    f["nrrd_parallel_axes.nrrd"] = good.replace(b"spacings: 1 1 1", b"space: LPS\n"
+                                                b"space directions: (1,0,0) (2,0,0) (0,0,1)")
+    f["nrrd_bad_origin.nrrd"] = good.replace(b"spacings: 1 1 1", b"space: LPS\n"
+                                             b"space origin: (1,2)")
+    head = good[:good.index(b"\n\n") + 2]
+    f["nrrd_hex_bad.nrrd"] = head.replace(b"encoding: raw", b"encoding: hex") + b"0a1bzz" * 40
+    f["nrrd_ascii_short.nrrd"] = head.replace(b"encoding: raw", b"encoding: ascii") + \
+        b"1 2 3\n"
+    f["nrrd_ascii_range.nrrd"] = head.replace(b"encoding: raw", b"encoding: ascii") + \
+        b"300 " * 64
+    f["nrrd_bzip2_truncated.nrrd"] = head.replace(b"encoding: raw", b"encoding: bzip2") + \
+        bz2.compress(bytes(64))[:20]
+    f["nrrd_list_missing.nhdr"] = head[:-1].replace(b"encoding: raw\n", b"encoding: raw\n") + \
+        b"data file: LIST\nnot-here-0.raw\nnot-here-1.raw\nnot-here-2.raw\nnot-here-3.raw\n"
+    f["nrrd_pattern_two_d.nhdr"] = head[:-1] + b"data file: s%d%d.raw 1 4 1\n"
+    f["nrrd_pattern_count.nhdr"] = head[:-1] + b"data file: s%03d.raw 1 4 0\n"
+    f["tf_colorspace.json"] = b'{"ColorSpace": "Step", "RGBPoints": [0, 1, 1, 1, 1, 0, 0, 0],' \
+        b' "Points": [0, 0, 0.5, 0, 1, 1, 0.5, 0]}'
+    f["tf_normalized_range.tf"] = b"normalized\n0 0\n2 1\n"
+    f["tf_bad_directive.tf"] = b"colorspace Rainbow\n0 0\n1 1\n"
+
     f["garbage.bin"] = bytes((i * 7919) % 251 for i in range(3000))
     f["raw_short.raw"] = bytes(100)
 
@@ -112,7 +148,7 @@ def cases(directory):
     out = p("out.png")
     c = []
     for name in sorted(_files()):
-        if name.startswith(("nrrd_", "nifti_", "garbage")):
+        if name.startswith(("nrrd_", "nifti", "garbage")):
             c.append((name, ["render", p(name), "-o", out, "--size", "16x16"], 1))
             c.append((name + ":info", ["info", p(name)], 1))
         elif name.startswith("tf_"):

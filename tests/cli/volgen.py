@@ -1,4 +1,4 @@
-"""volgen.py -- small NRRD, NIfTI-1 and raw volumes for the CLI tests and
+"""volgen.py -- small NRRD, NIfTI-1/2 and raw volumes for the CLI tests and
 the fuzz seeds, written with the standard library only (struct, gzip)."""
 import gzip
 import struct
@@ -88,3 +88,20 @@ def nifti_bytes(dims, dtype, vals=None, big=False, spacing=(1.0, 1.0, 1.0),
     pad = b"\0" * (int(vox_offset) - 348) if vox_offset >= 348 else b""
     out = bytes(h) + pad + pack(vals, dtype, big)
     return gzip.compress(out) if gz else out
+
+
+def nifti2_bytes(dims, dtype, vals=None, spacing=(1.0, 1.0, 1.0), ndim=None,
+                 intent=0, magic=b"n+2\0\r\n\x1a\n", vox_offset=544):
+    """A little-endian NIfTI-2 file (sform_code 0, qform_code 0)."""
+    vals = ramp(dims[:3], dtype) if vals is None else vals
+    code = TYPES[dtype][0]
+    h = bytearray(540)
+    struct.pack_into("<i", h, 0, 540)
+    h[4:12] = magic
+    struct.pack_into("<hh", h, 12, TYPES[dtype][2], 8 * struct.calcsize(code))
+    dim = [ndim or len(dims)] + list(dims) + [1] * (7 - len(dims))
+    struct.pack_into("<8q", h, 16, *dim)
+    struct.pack_into("<8d", h, 104, 1.0, *spacing, 1.0, 1.0, 1.0, 1.0)
+    struct.pack_into("<q", h, 168, vox_offset)
+    struct.pack_into("<i", h, 504, intent)
+    return bytes(h) + b"\0" * (vox_offset - 540) + pack(vals, dtype)

@@ -1,5 +1,6 @@
-/* fuzz_nifti.c -- libFuzzer entry point for the NIfTI-1 reader (.nii and
- * .nii.gz) and the raw reader on the same bytes. */
+/* fuzz_nifti.c -- libFuzzer entry point for the NIfTI-1/NIfTI-2 reader
+ * (.nii, .nii.gz, and .hdr pairs, whose .img is fetched from a second copy
+ * of the input) and the raw reader on the same bytes. */
 #include "reader.h"
 
 #include <stddef.h>
@@ -13,12 +14,26 @@ static void touch(const cli_volume_data *v)
     (void)sum;
 }
 
+static int fetch_self(void *user, const char *name, cli_bytes *out,
+                      void **handle, char *err, size_t errsize)
+{
+    (void)name;
+    (void)err;
+    (void)errsize;
+    *out = *(const cli_bytes *)user;
+    *handle = NULL;
+    return 0;
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     cli_bytes in = {data, size};
     cli_read_opts opts = {0};
     opts.max_bytes = (uint64_t)1 << 24;
+    opts.name = "fuzz.hdr";
+    opts.fetch = fetch_self;
+    opts.fetch_user = &in;
     cli_volume_data v;
     if (cli_read_nifti(in, &opts, &v, NULL, 0) == 0) {
         touch(&v);

@@ -414,9 +414,15 @@ static int decode_ascii(cli_bytes s, cli_stype t, uint8_t *dst, size_t count,
         memcpy(tok, s.data + pos, n);
         tok[n] = '\0';
         char *end;
-        if (store_ascii(tok, &end, t, dst + i * vs) || *end)
+        int whole = pos + n == s.size || isspace(s.data[pos + n]) || s.data[pos + n] == ',';
+        if (!whole || memchr(tok, '\0', n) || store_ascii(tok, &end, t, dst + i * vs) ||
+            *end) {
+            /* Binary bytes would not make one clear line. */
+            for (size_t c = 0; c < n; c++)
+                if (!isprint((unsigned char)tok[c])) tok[c] = '?';
             return cli_set_err(err, errsize, "ascii data, number %zu: \"%.20s\" is not a "
                                "%s", i + 1, tok, cli_stype_name(t));
+        }
         pos += n;
     }
     return 0;
