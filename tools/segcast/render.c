@@ -27,7 +27,7 @@ static const char render_help[] =
 "usage: segcast render IN -o OUT [OPTIONS]\n"
 "       segcast render --phantom NAME [--phantom-size N] -o OUT [OPTIONS]\n"
 "\n"
-"IN is a NIfTI-1 (.nii, .nii.gz) or NRRD file, raw data (with --dims), or -\n"
+"IN is a NIfTI-1/2 (.nii, .nii.gz, .hdr) or NRRD file, raw data (--dims), or -\n"
 "for stdin (the format found by its magic bytes).\n"
 "\n"
 "input:\n"
