@@ -24,7 +24,7 @@ FUZZ_TARGETS := nrrd nifti tf
 .PHONY: fuzz-build
 fuzz-build: $(FUZZ_TARGETS:%=$(B)/fuzz/fuzz_%)
 
-$(B)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_READERS) tools/segcast/reader.h include/segcast.h
+$(B)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c tests/fuzz/fuzz_fetch.h $(FUZZ_READERS) tools/segcast/reader.h include/segcast.h
 	@mkdir -p $(@D)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $< $(FUZZ_READERS) -o $@ -lz -lbz2 -lm
 

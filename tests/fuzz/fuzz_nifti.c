@@ -1,6 +1,7 @@
 /* fuzz_nifti.c -- libFuzzer entry point for the NIfTI-1/NIfTI-2 reader
  * (.nii, .nii.gz, and .hdr pairs, whose .img is fetched from a second copy
  * of the input) and the raw reader on the same bytes. */
+#include "fuzz_fetch.h"
 #include "reader.h"
 
 #include <stddef.h>
@@ -12,17 +13,6 @@ static void touch(const cli_volume_data *v)
     volatile uint8_t sum = 0;
     for (size_t i = 0; i < n; i++) sum += ((const uint8_t *)v->voxels)[i];
     (void)sum;
-}
-
-static int fetch_self(void *user, const char *name, cli_bytes *out,
-                      void **handle, char *err, size_t errsize)
-{
-    (void)name;
-    (void)err;
-    (void)errsize;
-    *out = *(const cli_bytes *)user;
-    *handle = NULL;
-    return 0;
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);

@@ -2,21 +2,11 @@
  * a detached header's data file is fetched from a second copy of the input
  * so that that path is fuzzed too).  The voxel limit is kept small so that
  * declared sizes cannot exhaust the fuzzer's memory. */
+#include "fuzz_fetch.h"
 #include "reader.h"
 
 #include <stddef.h>
 #include <stdint.h>
-
-static int fetch_self(void *user, const char *name, cli_bytes *out,
-                      void **handle, char *err, size_t errsize)
-{
-    (void)name;
-    (void)err;
-    (void)errsize;
-    *out = *(const cli_bytes *)user;
-    *handle = NULL;
-    return 0;
-}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
