@@ -278,9 +278,10 @@ static int fetch_image(const cli_read_opts *opts, cli_bytes *data, void **handle
     const char *base = strrchr(name, '/');
     base = base ? base + 1 : name;
     size_t n = strlen(base);
-    if (n + 8 > sizeof out->data_file)
+    /* Room for ".img.gz" after the stem, visibly to the compiler. */
+    char stem[sizeof out->data_file - 8];
+    if (n >= sizeof stem)
         return cli_set_err(err, errsize, "file name too long for its .img");
-    char stem[256];
     memcpy(stem, base, n + 1);
     int upper = 0;
     size_t k = n;

@@ -664,13 +664,17 @@ static int parse_field(header *h, const char *name, char *value, char *err,
         char *w[NRRD_MAX_DIM + 1];
         if (words(value, w, NRRD_MAX_DIM) != h->dimension)
             return cli_set_err(err, errsize, "kinds: %d words expected", h->dimension);
-        for (int a = 0; a < h->dimension; a++)
-            snprintf(h->kinds[a], sizeof h->kinds[a], "%s", w[a]);
+        for (int a = 0; a < h->dimension; a++) {
+            if (strlen(w[a]) >= sizeof h->kinds[a])
+                return cli_set_err(err, errsize, "kinds: \"%.40s\" is not a kind", w[a]);
+            memcpy(h->kinds[a], w[a], strlen(w[a]) + 1);
+        }
     } else if (strcmp(name, "space") == 0) {
         h->space_dim = space_lookup(value, &h->space);
         if (!h->space_dim)
             return cli_set_err(err, errsize, "space: \"%s\" is not known", value);
-        snprintf(h->space_name, sizeof h->space_name, "%s", value);
+        /* A known name: short. */
+        memcpy(h->space_name, value, strlen(value) + 1);
     } else if (strcmp(name, "space dimension") == 0) {
         long long d;
         if (parse_ll(value, &d) || d < 1 || d > NRRD_MAX_DIM)
@@ -683,7 +687,9 @@ static int parse_field(header *h, const char *name, char *value, char *err,
         strcpy(h->direction_text, value);
         h->have_directions = 1;
     } else if (strcmp(name, "space origin") == 0) {
-        snprintf(h->origin_text, sizeof h->origin_text, "%s", value);
+        if (strlen(value) >= sizeof h->origin_text)
+            return cli_set_err(err, errsize, "space origin: too long");
+        memcpy(h->origin_text, value, strlen(value) + 1);
         h->have_origin = 1;
     } else if (strcmp(name, "line skip") == 0 || strcmp(name, "byte skip") == 0) {
         long long x;
