@@ -214,7 +214,7 @@ typedef struct header {
     int dimension;
     cli_stype type;
     size_t sizes[NRRD_MAX_DIM];
-    char encoding[8];
+    const char *encoding;       /* a static name: out->encoding keeps it */
     int big_endian, have_endian;
     double spacings[NRRD_MAX_DIM];
     int have_spacings;
@@ -642,8 +642,8 @@ static int parse_field(header *h, const char *name, char *value, char *err,
             {"bz2", "bzip2"}, {"ascii", "ascii"}, {"txt", "ascii"}, {"text", "ascii"},
             {"hex", "hex"}};
         for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
-            if (strcasecmp(value, names[i][0]) == 0) strcpy(h->encoding, names[i][1]);
-        if (!h->encoding[0])
+            if (strcasecmp(value, names[i][0]) == 0) h->encoding = names[i][1];
+        if (!h->encoding)
             return cli_set_err(err, errsize, "encoding: \"%s\" is not supported (raw, "
                                "gzip, bzip2, ascii, hex)", value);
         h->have_encoding = 1;
