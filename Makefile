@@ -52,6 +52,8 @@ help:
 	@echo "make            build build/libsegcast.so.0, .a, segcast.pc, build/segcast"
 	@echo "make demo       render the default scene to demo.png, print times and error"
 	@echo "make check      build and run every test (C, CLI, Python)"
+	@echo "make check-nvptx  the OpenCL kernels compiled for NVIDIA GPUs (nvptx64)"
+	@echo "make gpu-bench  the GPU benchmark (docs/gpu.md)"
 	@echo "make bench      the standard scenes: speed next to error (tools/bench)"
 	@echo "make report     docs/report.md: speed against error, plots"
 	@echo "make fuzz       each fuzz target for a minute"
@@ -91,7 +93,17 @@ $(B)/libsegcast.so: $(B)/libsegcast.so.$(SOMAJOR)
 $(B)/libsegcast.a: $(LIB_OBJ)
 	rm -f $@
 	$(AR) rcs $@ $(LIB_OBJ)
-$(B)/segcast.pc: tools/segcast.pc.in include/segcast.h
+# segcast.pc names the install paths, so it is remade whenever PREFIX,
+# LIBDIR or INCDIR differ from those it was made with (`make` then `make
+# install PREFIX=X` must not install a .pc that points at /usr/local): the
+# stamp below is rewritten only when they change.
+PC_VARS := $(PREFIX)|$(LIBDIR)|$(INCDIR)|$(VERSION)
+$(B)/segcast.pc.vars: FORCE
+	@mkdir -p $(@D)
+	@[ "$$(cat $@ 2>/dev/null)" = '$(PC_VARS)' ] || printf '%s\n' '$(PC_VARS)' > $@
+FORCE:
+.PHONY: FORCE
+$(B)/segcast.pc: tools/segcast.pc.in $(B)/segcast.pc.vars
 	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' \
 	    -e 's|@INCDIR@|$(INCDIR)|g' -e 's|@VERSION@|$(VERSION)|g' $< > $@
 
@@ -141,6 +153,7 @@ venv: $(VENV)/.ok
 # target for a short fixed time on the committed corpus (tests/sanitize.mk).
 check: $(B)/.deps-ok
 	$(MAKE) all tests
+	$(MAKE) check-nvptx
 	$(MAKE) $(VENV)/.ok
 	sh tests/run.sh
 	$(MAKE) check-sanitize
@@ -153,6 +166,7 @@ demo: $(B)/.deps-ok
 # --- further targets (their recipes live beside their code) -------------------
 
 -include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk
+-include tests/gpu/gpu.mk
 
 # --- install -------------------------------------------------------------------
 
@@ -167,6 +181,7 @@ install: all
 	install -m 755 $(B)/segcast $(DESTDIR)$(BINDIR)/
 	for f in man/*.1; do [ -e "$$f" ] && install -m 644 $$f $(DESTDIR)$(MANDIR)/man1/; done; true
 	for f in man/*.3; do [ -e "$$f" ] && install -m 644 $$f $(DESTDIR)$(MANDIR)/man3/; done; true
+	sh tools/man-links.sh man $(DESTDIR)$(MANDIR)/man3
 
 clean:
 	rm -rf $(B)
