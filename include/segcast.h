@@ -533,9 +533,10 @@ typedef struct segcast_settings {
     /* Progress and cancellation (NULL = none, the default).  segcast_render
      * calls progress(progress_user, fraction) from the thread that called
      * segcast_render, never from a worker and never two at a time: once
-     * with 0 before the first pixel, then after the caller's finished
-     * tiles (CPU) or after bands of rows (OpenCL) once
-     * SEGCAST_PROGRESS_INTERVAL_MS have passed since the last call, and
+     * with 0 before the first pixel, then after its own finished tiles
+     * and while it waits for the workers' last ones (CPU), or after bands
+     * of rows (OpenCL), once SEGCAST_PROGRESS_INTERVAL_MS have passed since
+     * the last call, and
      * once with 1 when the image is complete.  fraction is the share of
      * tiles (CPU) or rows (OpenCL) done.  A non-zero return cancels: no
      * new tile or band starts, those under way finish (so a cancel takes

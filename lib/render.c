@@ -6,6 +6,7 @@
 
 #include <math.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #define SC_DEFAULT_TILE 32u
@@ -207,6 +208,22 @@ static void run_tiles(sc_tile_work *w, int caller)
     }
 }
 
+/* The calling thread has no tile left to take: it keeps reporting (and so
+ * may still cancel) while the workers finish theirs, which with few large
+ * tiles, or a caller that got none, may take a while. */
+static void report_until_done(sc_tile_work *w)
+{
+    const struct timespec pause = {0, 1000000L};
+    for (;;) {
+        size_t taken = __atomic_load_n(&w->next, __ATOMIC_RELAXED);
+        if (taken > w->tile_count) taken = w->tile_count;
+        size_t done = __atomic_load_n(&w->done, __ATOMIC_RELAXED);
+        if (done >= taken) return;
+        sc_progress_step(w->job->progress, done, w->tile_count);
+        nanosleep(&pause, NULL);
+    }
+}
+
 static void *tile_thread(void *arg)
 {
     run_tiles(arg, 0);
@@ -246,7 +263,10 @@ static segcast_status render_tiles(segcast_context *ctx, const sc_render_job *jo
         }
         started++;
     }
-    if (create_error == 0) run_tiles(&w, 1);
+    if (create_error == 0) {
+        run_tiles(&w, 1);
+        if (job->progress->fn && started > 0) report_until_done(&w);
+    }
     for (uint32_t i = 0; i < started; i++) pthread_join(threads[i], NULL);
     if (create_error == 0 && sc_progress_cancelled(job->progress)) {
         /* The tiles never taken get the background (segcast.h). */

@@ -1,5 +1,7 @@
-/* fuzz_nifti.c -- libFuzzer entry point for the NIfTI-1 reader (.nii and
- * .nii.gz) and the raw reader on the same bytes. */
+/* fuzz_nifti.c -- libFuzzer entry point for the NIfTI-1/NIfTI-2 reader
+ * (.nii, .nii.gz, and .hdr pairs, whose .img is fetched from a second copy
+ * of the input) and the raw reader on the same bytes. */
+#include "fuzz_fetch.h"
 #include "reader.h"
 
 #include <stddef.h>
@@ -19,6 +21,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     cli_bytes in = {data, size};
     cli_read_opts opts = {0};
     opts.max_bytes = (uint64_t)1 << 24;
+    opts.name = "fuzz.hdr";
+    opts.fetch = fetch_self;
+    opts.fetch_user = &in;
     cli_volume_data v;
     if (cli_read_nifti(in, &opts, &v, NULL, 0) == 0) {
         touch(&v);

@@ -2,9 +2,11 @@
  * render.c -- `segcast render`: a volume, a transfer function and a camera
  * into an image (or a turntable of images).
  *
- * The camera is centred on the volume centre (half the box extent, voxel
- * centres at index * spacing) and looks along a named axis (--look, default
- * -y) with a named up (--up, default +z), the standard anterior view;
+ * The camera is centred on the volume centre (the world position of the
+ * box's centre: the volume's origin and direction applied to half its
+ * extent) and looks along a named world axis (--look, default -y: from
+ * the anterior side in the CLI's RAS world) with a named up (--up,
+ * default +z), the standard anterior view;
  * --azimuth turns the view about the up axis and then --elevation about the
  * right axis (positive: the eye rises towards up).  Orthographic: the eye
  * sits one box diagonal from the centre (as segcast_camera_create_looking),
@@ -25,7 +27,7 @@ static const char render_help[] =
 "usage: segcast render IN -o OUT [OPTIONS]\n"
 "       segcast render --phantom NAME [--phantom-size N] -o OUT [OPTIONS]\n"
 "\n"
-"IN is a NIfTI-1 (.nii, .nii.gz) or NRRD file, raw data (with --dims), or -\n"
+"IN is a NIfTI-1/2 (.nii, .nii.gz, .hdr) or NRRD file, raw data (--dims), or -\n"
 "for stdin (the format found by its magic bytes).\n"
 "\n"
 "input:\n"
@@ -52,8 +54,10 @@ CLI_VOLUME_OPTIONS_HELP
 "                      0.998046875: under half an 8-bit step; 1 = exact)\n"
 "  --no-skip           no empty-space skipping\n"
 "camera:\n"
-"  --look AXIS         view direction +x|-x|+y|-y|+z|-z (default -y)\n"
-"  --up AXIS           view up (default +z)\n"
+"  --look AXIS         view direction +x|-x|+y|-y|+z|-z in the RAS world\n"
+"                      (default -y), or the side the view comes from:\n"
+"                      anterior|posterior|left|right|superior|inferior\n"
+"  --up AXIS           view up (default +z), or superior, anterior, ...\n"
 "  --azimuth DEG       turn about the up axis (default 0)\n"
 "  --elevation DEG     then about the right axis (default 0)\n"
 "  --zoom F            magnify by F (default 1)\n"
@@ -300,9 +304,22 @@ static int parse_options(int argc, char **argv, render_opts *o)
     return 0;
 }
 
-/* "+x" -> (1, 0, 0) ... */
-static int parse_axis(const char *name, double v[3])
+/* The patient-side names of the world (RAS) axes: --look names the side
+ * the view comes from (anterior: the eye in front, looking along -y),
+ * --up the direction that points up in the image (superior: +z). */
+static const struct {
+    const char *name, *look, *up;
+} patient_axes[] = {
+    {"anterior", "-y", "+y"}, {"posterior", "+y", "-y"}, {"left", "+x", "-x"},
+    {"right", "-x", "+x"}, {"superior", "-z", "+z"}, {"inferior", "+z", "-z"},
+};
+
+/* "+x" -> (1, 0, 0) ...; a patient name as --look (is_look) or --up. */
+static int parse_axis(const char *name, int is_look, double v[3])
 {
+    for (size_t i = 0; i < sizeof patient_axes / sizeof patient_axes[0]; i++)
+        if (strcmp(name, patient_axes[i].name) == 0)
+            name = is_look ? patient_axes[i].look : patient_axes[i].up;
     int sign = 1;
     const char *p = name;
     if (*p == '+') p++;
@@ -326,21 +343,31 @@ static int make_camera(segcast_context *ctx, const segcast_volume *vol,
                        char *err, size_t errsize)
 {
     size_t dims[3];
-    double spacing[3];
+    double spacing[3], origin[3], dir[9];
     segcast_volume_info(vol, dims, spacing, NULL, NULL, NULL);
-    double center[3], diag2 = 0.0;
+    segcast_volume_orientation(vol, origin, dir);
+    double local[3], center[3], diag2 = 0.0;
     for (int a = 0; a < 3; a++) {
         double extent = (double)(dims[a] - 1) * spacing[a];
-        center[a] = extent / 2;
+        local[a] = extent / 2;
         diag2 += extent * extent;
+    }
+    /* The box's centre in the world: origin + D * local (terms of zero
+     * skipped, so that an unoriented volume's centre is exactly local). */
+    for (int r = 0; r < 3; r++) {
+        center[r] = origin[r];
+        for (int c = 0; c < 3; c++)
+            if (dir[3 * r + c] != 0.0) center[r] += dir[3 * r + c] * local[c];
     }
     /* A single voxel has no extent; any positive size frames it. */
     double diag = diag2 > 0 ? sqrt(diag2) : 1.0;
     double d[3], u[3], r[3];
-    if (parse_axis(o->look, d))
-        return cli_set_err(err, errsize, "--look %s: +x, -x, +y, -y, +z or -z", o->look);
-    if (parse_axis(o->up, u))
-        return cli_set_err(err, errsize, "--up %s: +x, -x, +y, -y, +z or -z", o->up);
+    if (parse_axis(o->look, 1, d))
+        return cli_set_err(err, errsize, "--look %s: +x, -x, +y, -y, +z, -z or anterior, "
+                           "posterior, left, right, superior, inferior", o->look);
+    if (parse_axis(o->up, 0, u))
+        return cli_set_err(err, errsize, "--up %s: +x, -x, +y, -y, +z, -z or anterior, "
+                           "posterior, left, right, superior, inferior", o->up);
     if (fabs(d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) > 0.5)
         return cli_set_err(err, errsize, "--up %s: parallel to --look %s", o->up, o->look);
     cross(d, u, r);
@@ -506,8 +533,10 @@ int cmd_render(int argc, char **argv)
     }
 
     const char *tf_name = o.tf ? o.tf : o.phantom ? o.phantom : "mri-soft";
-    if (cli_load_tf(ctx, tf_name, o.opacity, o.have_domain ? o.domain : NULL, &tf,
-                    err, sizeof err)) {
+    double data_range[2];
+    segcast_volume_info(vol, NULL, NULL, NULL, &data_range[0], &data_range[1]);
+    if (cli_load_tf(ctx, tf_name, o.opacity, o.have_domain ? o.domain : NULL,
+                    data_range, &tf, err, sizeof err)) {
         cli_error_msg(err);
         goto done;
     }
