@@ -195,9 +195,10 @@ def test_stdout_default_png(segcast):
 
 
 def test_turntable_progress_on_a_terminal(segcast, tmp_path):
-    """With stderr a terminal, a progress bar; without, nothing (above)."""
+    """--progress on a terminal: the bar with the frame count (a render this
+    short draws none by default: test_cli_output_progress.py)."""
     master, slave = pty.openpty()
-    p = subprocess.run([str(BIN), "render"] + PH + ["--turntable", "2", "-o",
+    p = subprocess.run([str(BIN), "render"] + PH + ["--turntable", "2", "--progress", "-o",
                        str(tmp_path / "t.png")], stderr=slave, stdout=subprocess.PIPE,
                        timeout=60)
     os.close(slave)

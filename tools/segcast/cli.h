@@ -4,7 +4,8 @@
  * main.c holds the command table; render.c, info.c, phantom.c and tf.c the
  * subcommands; nifti.c, nrrd.c and raw.c the volume readers (each parses a
  * memory buffer, so the fuzz targets can call them directly); image.c the
- * image writers; util.c errors, option parsing, file and gzip helpers.
+ * image writers; util.c errors, option parsing, file and output helpers;
+ * interrupt.c SIGINT and SIGTERM; declared.c how much of a stream to read.
  * bench.c and scenes.c (another engineer's) provide `bench` and `demo`.
  */
 #ifndef SEGCAST_CLI_H
@@ -81,35 +82,77 @@ int cli_uint(const char *cmd, const char *opt, const char *text,
 int cli_num_list(const char *cmd, const char *opt, const char *text, int n,
                  double lo, double hi, double *out);
 
-/* Whole files in memory: mapped when regular, read when a pipe ("-" is
- * stdin, read up to `limit` bytes). */
+/* Files in memory, read with read(2) ("-" is stdin).  A regular file that
+ * shrinks while it is read is an error ("changed while being read"). */
 typedef struct cli_file {
     cli_bytes bytes;
-    void *map;          /* munmap when mapped */
-    size_t map_size;
-    void *buf;          /* free when read */
+    uint8_t *buf;       /* malloc'd; cli_file_close frees it */
 } cli_file;
+/* How much of a stream its first bytes declare: the total bytes to read,
+ * or CLI_NEED_MORE when the prefix does not tell yet (at_end: there is no
+ * more).  Called again with each longer prefix until it knows. */
+#define CLI_NEED_MORE UINT64_MAX
+typedef uint64_t (*cli_need_fn)(cli_bytes prefix, int at_end, void *user);
+/* Reads what `need` declares (need NULL: the whole file), at most `limit`
+ * bytes: more than that without `need` is an error. */
+int cli_file_read(const char *path, uint64_t limit, cli_need_fn need,
+                  void *need_user, cli_file *f, char *err, size_t errsize);
 int cli_file_open(const char *path, uint64_t limit, cli_file *f, char *err,
                   size_t errsize);
 void cli_file_close(cli_file *f);
 
-/* Output that appears complete or not at all: written to PATH.tmp.PID
- * beside PATH, renamed on success, unlinked on failure.  "-" is stdout
- * (then written directly). */
+/* Output that appears complete or not at all.  A new or regular PATH is
+ * written to DIR/.segcast-XXXXXXXXXX.tmp beside it (a unique name made with
+ * O_EXCL), synced, and renamed over PATH on success; a replaced file's mode
+ * and owner carry over.  "-" (stdout), a character device (/dev/null) or a
+ * FIFO is written directly.  Anything else (a directory, socket, block
+ * device) is refused, and so is a write-protected file without
+ * CLI_OUT_FORCE.  Temporary files are removed on SIGINT and SIGTERM. */
+#define CLI_OUT_FORCE 1u
 typedef struct cli_out {
     FILE *f;
     int is_stdout;
+    int direct;         /* stdout, device or FIFO: no temporary file */
     int closed;
     char *path;
-    char *tmp;
+    char *tmp;          /* NULL when direct or published */
+    int temp_slot;      /* registered with interrupt.c, -1 if none */
 } cli_out;
-int cli_out_open(cli_out *o, const char *path, char *err, size_t errsize);
-/* Flushes and closes (checking every error); the file stays at tmp. */
+/* Says whether PATH can be written as output (see above), without
+ * touching it: a turntable checks all its names before the first render. */
+int cli_out_check(const char *path, unsigned flags, char *err, size_t errsize);
+int cli_out_open(cli_out *o, const char *path, unsigned flags, char *err,
+                 size_t errsize);
+/* "stdout" or the path, for messages. */
+const char *cli_out_name(const cli_out *o);
+/* Flushes, syncs and closes (checking every error, with its errno text);
+ * the file stays at tmp. */
 int cli_out_close(cli_out *o, char *err, size_t errsize);
-/* Renames tmp to path. */
+/* Renames tmp to path (nothing to do when direct). */
 int cli_out_publish(cli_out *o, char *err, size_t errsize);
 /* Closes and removes tmp; frees.  Safe after publish (then only frees). */
 void cli_out_discard(cli_out *o);
+
+/* --- SIGINT and SIGTERM (interrupt.c) ------------------------------------- */
+
+#include <signal.h>
+
+/* Installs the handlers (each command that writes files calls it). */
+void cli_interrupt_install(void);
+/* Blocks SIGINT and SIGTERM around a critical step. */
+void cli_interrupt_block(sigset_t *saved);
+void cli_interrupt_unblock(const sigset_t *saved);
+/* A temporary file the handler removes: the slot, or -1 when full. */
+int cli_temp_register(const char *path);
+void cli_temp_forget(int slot);
+/* on: a signal only sets cli_interrupted() (a render polls it and stops);
+ * off: a signal removes the temporary files and ends the process. */
+void cli_interrupt_defer(int on);
+/* The signal received (SIGINT, SIGTERM), 0 if none. */
+int cli_interrupted(void);
+/* After a deferred signal: removes the temporary files and dies of it, so
+ * the shell reports 130 or 143.  Returns when no signal came. */
+void cli_interrupt_die(void);
 
 /* --- images (image.c) ------------------------------------------------------ */
 
@@ -138,6 +181,18 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
                        const cli_read_opts *opts, int raw,
                        segcast_volume **out, cli_volume_data *meta, char *err,
                        size_t errsize);
+/* As cli_load_volume_ex, but the volume borrows the buffer the reader
+ * filled instead of copying it (a 2 GiB volume costs 2 GiB, not 4):
+ * *keep holds that memory; cli_volume_keep_free it after the volume's
+ * last release and the context's destruction. */
+typedef struct cli_volume_keep {
+    void *memory;
+} cli_volume_keep;
+int cli_load_volume_borrowing(segcast_context *ctx, const char *path,
+                              const cli_read_opts *opts, int raw,
+                              segcast_volume **out, cli_volume_data *meta,
+                              cli_volume_keep *keep, char *err, size_t errsize);
+void cli_volume_keep_free(cli_volume_keep *keep);
 /* Parses the raw-reader and limit options shared by render and info:
  * returns 1 when opt was one of them (and stored), 0 when not, -1 on a
  * usage error (already printed).  *raw gets bit 0 for --dims, bit 1 for
@@ -156,6 +211,12 @@ int cli_raw_check(const char *cmd, int raw);
 "  --offset BYTES      raw input: bytes before the voxels (default 0)\n" \
 "  --max-bytes N       refuse volumes of more voxel bytes (default 8 GiB)\n"
 
+/* How many bytes of a volume stream to read (declared.c): what the header
+ * in `prefix` declares, CLI_NEED_MORE when it needs more bytes to tell,
+ * `limit` when it cannot tell.  raw: as cli_volume_option sets it. */
+uint64_t cli_declared_size(cli_bytes prefix, int at_end, const cli_read_opts *opts,
+                           int raw, uint64_t limit);
+
 /* --- transfer functions (tfload.c) --------------------------------------- */
 
 /* --tf NAME|FILE with optional --opacity FILE and --tf-domain: a preset
@@ -163,6 +224,24 @@ int cli_raw_check(const char *cmd, int raw);
  * the file's points. */
 int cli_load_tf(segcast_context *ctx, const char *spec, const char *opacity_file,
                 const double *domain, segcast_tf **out, char *err, size_t errsize);
+
+/* --- the progress bar (progress.c) ---------------------------------------- */
+
+typedef struct cli_progress {
+    int mode;           /* -1 --no-progress, 0 automatic, 1 --progress */
+    int terminal;       /* stderr is one */
+    int shown;          /* a bar is on the line now */
+    double start, last_draw;
+    unsigned long long frames, frame;
+    double fraction;    /* of the current frame */
+} cli_progress;
+void cli_progress_init(cli_progress *p, int mode, unsigned long long frames);
+/* The fraction of the current frame done, in [0, 1]; draws when due. */
+void cli_progress_update(cli_progress *p, double fraction);
+void cli_progress_next_frame(cli_progress *p);
+/* Erases the bar before other output on stderr (a newline where stderr is
+ * not a terminal). */
+void cli_progress_clear(cli_progress *p);
 
 /* --- subcommands --------------------------------------------------------- */
 

@@ -9,6 +9,7 @@
  */
 #include "cli.h"
 
+#include <errno.h>
 #include <png.h>
 #include <setjmp.h>
 #include <stdlib.h>
@@ -75,6 +76,33 @@ static void on_png_warning(png_structp png, png_const_charp msg)
     (void)msg; /* nothing to tell the user */
 }
 
+/* libpng's own writer says only "Write Error": this one keeps errno's
+ * text (a full disk says so). */
+typedef struct png_sink {
+    FILE *file;
+    png_failure *failure;
+} png_sink;
+
+static void write_png_data(png_structp png, png_bytep data, png_size_t n)
+{
+    png_sink *sink = png_get_io_ptr(png);
+    if (fwrite(data, 1, n, sink->file) != n) {
+        snprintf(sink->failure->message, sizeof sink->failure->message,
+                 "write failed: %s", strerror(errno));
+        longjmp(sink->failure->jump, 1);
+    }
+}
+
+static void flush_png_data(png_structp png)
+{
+    png_sink *sink = png_get_io_ptr(png);
+    if (fflush(sink->file) != 0) {
+        snprintf(sink->failure->message, sizeof sink->failure->message,
+                 "write failed: %s", strerror(errno));
+        longjmp(sink->failure->jump, 1);
+    }
+}
+
 static int write_png(FILE *file, cli_image_format format, const float *rgba,
                      uint32_t w, uint32_t h, char *err, size_t errsize)
 {
@@ -95,12 +123,15 @@ static int write_png(FILE *file, cli_image_format format, const float *rgba,
     }
     /* Nothing the code below changes lives across the jump but `row`,
      * which is set before it. */
+    png_sink sink = {file, &failure};
     if (setjmp(failure.jump)) {
         png_destroy_write_struct(&png, &info);
         free(row);
+        if (strncmp(failure.message, "write failed", 12) == 0)
+            return cli_set_err(err, errsize, "%s", failure.message);
         return cli_set_err(err, errsize, "PNG: %s", failure.message);
     }
-    png_init_io(png, file);
+    png_set_write_fn(png, &sink, write_png_data, flush_png_data);
     png_set_IHDR(png, info, w, h, depth,
                  channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_RGBA,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
@@ -153,7 +184,7 @@ static int write_nrrd(FILE *file, const float *rgba, uint32_t w, uint32_t h,
             (unsigned)w, (unsigned)h, cli_host_big_endian() ? "big" : "little");
     size_t n = 4 * (size_t)w * (size_t)h;
     if (fwrite(rgba, sizeof *rgba, n, file) != n)
-        return cli_set_err(err, errsize, "write failed");
+        return cli_set_err(err, errsize, "write failed: %s", strerror(errno));
     return 0;
 }
 
@@ -169,10 +200,10 @@ int cli_write_image(const char *path, cli_image_format format,
                     size_t errsize)
 {
     cli_out o;
-    if (cli_out_open(&o, path, err, errsize)) return -1;
+    if (cli_out_open(&o, path, 0, err, errsize)) return -1;
     char werr[256];
     if (cli_write_image_stream(o.f, format, rgba, w, h, werr, sizeof werr)) {
-        cli_set_err(err, errsize, "%s: %s", strcmp(path, "-") ? path : "stdout", werr);
+        cli_set_err(err, errsize, "%s: %s", cli_out_name(&o), werr);
         cli_out_discard(&o);
         return -1;
     }

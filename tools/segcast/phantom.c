@@ -7,19 +7,21 @@
  */
 #include "cli.h"
 
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 #include <zlib.h>
 
 static const char phantom_help[] =
-"usage: segcast phantom NAME SIZE [-o OUT.nrrd] [--gzip]\n"
+"usage: segcast phantom NAME SIZE [-o OUT.nrrd] [--gzip] [--force]\n"
 "\n"
 "Writes the phantom NAME (shepp-logan|marschner-lobb|noise) on SIZE^3\n"
 "voxels (2..1024) as a uint8 NRRD volume to OUT (default: stdout).\n"
 "\n"
 "  -o, --output OUT    the NRRD file; - is stdout\n"
 "  --gzip              gzip encoding instead of raw\n"
+"  --force             replace a write-protected OUT\n"
 "  --help              this text\n";
 
 /* The voxels gzip-compressed (deflate with a gzip wrapper: windowBits 31). */
@@ -46,7 +48,7 @@ static int write_gzip(FILE *f, const uint8_t *data, size_t size, char *err,
         size_t have = sizeof buf - z.avail_out;
         if (have && fwrite(buf, 1, have, f) != have) {
             deflateEnd(&z);
-            return cli_set_err(err, errsize, "write failed");
+            return cli_set_err(err, errsize, "write failed: %s", strerror(errno));
         }
     } while (rc != Z_STREAM_END && (rc == Z_OK || rc == Z_BUF_ERROR));
     deflateEnd(&z);
@@ -58,6 +60,7 @@ int cmd_phantom(int argc, char **argv)
 {
     const char *name = NULL, *size_text = NULL, *output = "-";
     int gzip = 0;
+    unsigned out_flags = 0;
     cli_args a;
     cli_args_init(&a, "phantom", argc, argv);
     const char *opt, *operand;
@@ -75,6 +78,9 @@ int cmd_phantom(int argc, char **argv)
         } else if (strcmp(opt, "--gzip") == 0) {
             if (cli_args_no_value(&a, opt)) return CLI_EXIT_USAGE;
             gzip = 1;
+        } else if (strcmp(opt, "--force") == 0) {
+            if (cli_args_no_value(&a, opt)) return CLI_EXIT_USAGE;
+            out_flags |= CLI_OUT_FORCE;
         } else {
             return cli_usage("phantom", "unknown option %s", opt);
         }
@@ -106,7 +112,8 @@ int cmd_phantom(int argc, char **argv)
     }
     cli_out out;
     char err[1024];
-    if (cli_out_open(&out, output, err, sizeof err)) {
+    cli_interrupt_install();
+    if (cli_out_open(&out, output, out_flags, err, sizeof err)) {
         cli_error_msg(err);
         goto done;
     }
@@ -124,9 +131,10 @@ int cmd_phantom(int argc, char **argv)
             name, n, name, n, n, n, gzip ? "gzip" : "raw");
     int bad = gzip ? write_gzip(out.f, data, bytes, err, sizeof err)
                    : (fwrite(data, 1, bytes, out.f) != bytes
-                          ? cli_set_err(err, sizeof err, "write failed") : 0);
+                          ? cli_set_err(err, sizeof err, "write failed: %s",
+                                        strerror(errno)) : 0);
     if (bad) {
-        cli_error(strcmp(output, "-") ? output : "stdout", "%s", err);
+        cli_error(cli_out_name(&out), "%s", err);
         cli_out_discard(&out);
         goto done;
     }

@@ -39,7 +39,12 @@ CLI_VOLUME_OPTIONS_HELP
 "                      default: by the extension (.png, .nrrd), else png\n"
 "  --size WxH          pixels (default 512x512)\n"
 "  --turntable N       N frames at azimuth + 0, 360/N, ... into OUT-000.EXT...\n"
+"                      (each published as soon as it is written)\n"
+"  --force             replace write-protected output files\n"
 "  --stats             one JSON line of statistics per image on stderr\n"
+"  --progress          a progress bar on stderr (default: on a terminal, for\n"
+"                      renders that take over a second)\n"
+"  --no-progress       no progress bar\n"
 "method:\n"
 "  --method M          trc|src|src-fixed (default src)\n"
 "  -S, --similarity S  SRC similarity, data units (default 3)\n"
@@ -87,6 +92,8 @@ typedef struct render_opts {
     int have_domain;
     double background[4];
     int stats;
+    unsigned out_flags;
+    int progress;       /* -1 --no-progress, 0 automatic, 1 --progress */
     unsigned long long turntable;
     const char *device;
 } render_opts;
@@ -263,6 +270,15 @@ static int parse_options(int argc, char **argv, render_opts *o)
         } else if (IS("--stats")) {
             FLAG();
             o->stats = 1;
+        } else if (IS("--force")) {
+            FLAG();
+            o->out_flags |= CLI_OUT_FORCE;
+        } else if (IS("--progress")) {
+            FLAG();
+            o->progress = 1;
+        } else if (IS("--no-progress")) {
+            FLAG();
+            o->progress = -1;
         } else if (IS("--turntable")) {
             VALUE();
             if (cli_uint("render", opt, v, 1, 100000, &o->turntable)) return 2;
@@ -421,14 +437,111 @@ static char *frame_name(const char *path, unsigned long long frame,
     return name;
 }
 
-static void progress(unsigned long long done, unsigned long long total)
+/* The camera frames the volume's box: its diagonal, squared on the way,
+ * must be a finite, normal number.  Say so in terms of what the user gave
+ * (the spacing, the dims) rather than as an "eye" the camera refuses. */
+#define FRAMEABLE_MIN 1e-100
+#define FRAMEABLE_MAX 1e100
+static int check_extent(const segcast_volume *vol, char *err, size_t errsize)
 {
-    int width = 40, filled = (int)(width * done / total);
-    fprintf(stderr, "\r[");
-    for (int i = 0; i < width; i++) fputc(i < filled ? '#' : ' ', stderr);
-    fprintf(stderr, "] %llu/%llu", done, total);
-    if (done == total) fputc('\n', stderr);
-    fflush(stderr);
+    size_t dims[3];
+    double spacing[3], extent[3], largest = 0.0;
+    segcast_volume_info(vol, dims, spacing, NULL, NULL, NULL);
+    for (int a = 0; a < 3; a++) {
+        extent[a] = (double)(dims[a] - 1) * spacing[a];
+        if (extent[a] > largest) largest = extent[a];
+    }
+    /* A single voxel (no extent) is framed with any size: see make_camera. */
+    if (largest > FRAMEABLE_MAX || (largest > 0.0 && largest < FRAMEABLE_MIN))
+        return cli_set_err(err, errsize,
+                           "spacing %g,%g,%g on %zux%zux%zu voxels spans %g x %g x %g: "
+                           "out of range (the volume's box must measure between %g "
+                           "and %g world units to be framed)",
+                           spacing[0], spacing[1], spacing[2], dims[0], dims[1], dims[2],
+                           extent[0], extent[1], extent[2], FRAMEABLE_MIN, FRAMEABLE_MAX);
+    return 0;
+}
+
+/* The volume to render: a phantom (its voxels borrowed) or a file (the
+ * reader's buffer borrowed).  *keep is freed after the context. */
+static int load_input(segcast_context *ctx, render_opts *o, segcast_volume **vol,
+                      cli_volume_keep *keep)
+{
+    char err[2048];
+    memset(keep, 0, sizeof *keep);
+    if (!o->phantom) {
+        if (cli_load_volume_borrowing(ctx, o->input, &o->read, o->raw, vol, NULL, keep,
+                                      err, sizeof err)) {
+            cli_error_msg(err);
+            return -1;
+        }
+        return 0;
+    }
+    size_t n = (size_t)o->phantom_size, bytes = n * n * n;
+    uint8_t *data = malloc(bytes);
+    if (!data) {
+        cli_error("render", "--phantom: out of memory for %zu bytes", bytes);
+        return -1;
+    }
+    size_t dims[3] = {n, n, n};
+    double spacing[3] = {1, 1, 1};
+    if (segcast_phantom(ctx, o->phantom, n, data, bytes) != SEGCAST_OK ||
+        segcast_volume_create(ctx, data, SEGCAST_UINT8, dims, spacing,
+                              SEGCAST_VOLUME_BORROW, vol) != SEGCAST_OK) {
+        cli_error("--phantom", "%s", segcast_last_error(ctx));
+        free(data);
+        *vol = NULL;
+        return -1;
+    }
+    keep->memory = data;
+    return 0;
+}
+
+/* Every output name, checked before the first render: a turntable that
+ * would fail at frame 7 fails before frame 0. */
+static int check_outputs(const render_opts *o, unsigned long long frames)
+{
+    char err[2048];
+    for (unsigned long long i = 0; i < frames; i++) {
+        char *name = o->turntable ? frame_name(o->output, i, frames) : NULL;
+        if (o->turntable && !name) {
+            cli_error("render", "out of memory");
+            return -1;
+        }
+        int bad = cli_out_check(name ? name : o->output, o->out_flags, err, sizeof err);
+        free(name);
+        if (bad) {
+            cli_error_msg(err);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Writes one image to its name: a temporary file published by rename, or
+ * a device, FIFO or stdout directly. */
+static int write_frame(const render_opts *o, cli_image_format format, const char *name,
+                       const float *rgba, cli_progress *bar)
+{
+    char err[2048], werr[512];
+    cli_out out;
+    int rc = -1;
+    if (cli_out_open(&out, name, o->out_flags, err, sizeof err)) goto fail;
+    if (cli_write_image_stream(out.f, format, rgba, o->width, o->height, werr,
+                               sizeof werr)) {
+        cli_set_err(err, sizeof err, "%s: %s", cli_out_name(&out), werr);
+        goto fail;
+    }
+    if (cli_out_close(&out, err, sizeof err) || cli_out_publish(&out, err, sizeof err))
+        goto fail;
+    rc = 0;
+fail:
+    if (rc) {
+        cli_progress_clear(bar);
+        cli_error_msg(err);
+    }
+    cli_out_discard(&out);
+    return rc;
 }
 
 int cmd_render(int argc, char **argv)
@@ -452,14 +565,18 @@ int cmd_render(int argc, char **argv)
         cli_error("render", "stdout is a terminal: give -o OUT or a pipe");
         return CLI_EXIT_FAILURE;
     }
+    unsigned long long frames = o.turntable ? o.turntable : 1;
+    if (check_outputs(&o, frames)) return CLI_EXIT_FAILURE;
+    cli_interrupt_install();
 
     segcast_context *ctx = NULL;
     segcast_volume *vol = NULL;
+    cli_volume_keep keep = {NULL};
     segcast_tf *tf = NULL;
     segcast_camera *cam = NULL;
     float *rgba = NULL;
-    cli_out *outs = NULL;
-    unsigned long long frames = o.turntable ? o.turntable : 1, made = 0;
+    cli_progress bar;
+    cli_progress_init(&bar, o.progress, frames);
     char err[2048];
     rc = CLI_EXIT_FAILURE;
 
@@ -467,27 +584,9 @@ int cmd_render(int argc, char **argv)
         cli_error("render", "cannot create a segcast context");
         return CLI_EXIT_FAILURE;
     }
-    if (o.phantom) {
-        size_t n = (size_t)o.phantom_size, bytes = n * n * n;
-        uint8_t *data = malloc(bytes);
-        if (!data) {
-            cli_error("render", "--phantom: out of memory for %zu bytes", bytes);
-            goto done;
-        }
-        size_t dims[3] = {n, n, n};
-        double spacing[3] = {1, 1, 1};
-        if (segcast_phantom(ctx, o.phantom, n, data, bytes) != SEGCAST_OK ||
-            segcast_volume_create(ctx, data, SEGCAST_UINT8, dims, spacing,
-                                  SEGCAST_VOLUME_COPY, &vol) != SEGCAST_OK) {
-            cli_error("--phantom", "%s", segcast_last_error(ctx));
-            free(data);
-            vol = NULL;
-            goto done;
-        }
-        free(data);
-    } else if (cli_load_volume_ex(ctx, o.input, &o.read, o.raw, &vol, NULL, err,
-                                  sizeof err)) {
-        cli_error_msg(err);
+    if (load_input(ctx, &o, &vol, &keep)) goto done;
+    if (check_extent(vol, err, sizeof err)) {
+        cli_error("render", "%s", err);
         goto done;
     }
 
@@ -504,16 +603,18 @@ int cmd_render(int argc, char **argv)
 
     size_t floats = 4 * (size_t)o.width * (size_t)o.height;
     rgba = malloc(floats * sizeof *rgba);
-    outs = calloc((size_t)frames, sizeof *outs);
-    if (!rgba || !outs) {
+    if (!rgba) {
         cli_error("render", "out of memory for a %ux%u image", (unsigned)o.width,
                   (unsigned)o.height);
         goto done;
     }
-    int tty = o.turntable && isatty(2);
+    /* Frame by frame: each frame is published as soon as it is written and
+     * never removed again, so a failure or a signal at frame k leaves
+     * frames 0..k-1 new and every other file as it was. */
     for (unsigned long long i = 0; i < frames; i++) {
         double azimuth = o.azimuth + (double)i * 360.0 / (double)frames;
         if (make_camera(ctx, vol, &o, azimuth, &cam, err, sizeof err)) {
+            cli_progress_clear(&bar);
             cli_error_msg(err);
             goto done;
         }
@@ -523,61 +624,34 @@ int cmd_render(int argc, char **argv)
         segcast_camera_destroy(cam);
         cam = NULL;
         if (st != SEGCAST_OK) {
-            if (tty) fputc('\n', stderr);
+            cli_progress_clear(&bar);
             cli_error("render", "%s", segcast_last_error(ctx));
             goto done;
         }
         char *name = o.turntable ? frame_name(o.output, i, frames) : NULL;
         if (o.turntable && !name) {
+            cli_progress_clear(&bar);
             cli_error("render", "out of memory");
             goto done;
         }
-        int bad = cli_out_open(&outs[i], name ? name : o.output, err, sizeof err);
+        int bad = write_frame(&o, format, name ? name : o.output, rgba, &bar);
         free(name);
-        if (bad) {
-            if (tty) fputc('\n', stderr);
-            cli_error_msg(err);
-            goto done;
-        }
-        made = i + 1;
-        char werr[512];
-        if (cli_write_image_stream(outs[i].f, format, rgba, o.width, o.height, werr,
-                                   sizeof werr)) {
-            if (tty) fputc('\n', stderr);
-            cli_error(outs[i].is_stdout ? "stdout" : outs[i].path, "%s", werr);
-            goto done;
-        }
-        if (cli_out_close(&outs[i], err, sizeof err)) {
-            if (tty) fputc('\n', stderr);
-            cli_error_msg(err);
-            goto done;
-        }
+        if (bad) goto done;
         if (o.stats) {
-            if (tty) fprintf(stderr, "\r\033[K");
+            cli_progress_clear(&bar);
             print_stats(&o, &stats, o.turntable ? (long)i : -1);
         }
-        if (tty) progress(i + 1, frames);
+        cli_progress_next_frame(&bar);
     }
-    /* Every frame is written: only now do they appear, all together. */
-    for (unsigned long long i = 0; i < frames; i++)
-        if (cli_out_publish(&outs[i], err, sizeof err)) {
-            cli_error_msg(err);
-            goto done;
-        }
     rc = 0;
 done:
-    if (outs) {
-        for (unsigned long long i = 0; i < made; i++) {
-            if (rc != 0 && !outs[i].tmp && !outs[i].is_stdout && outs[i].path)
-                unlink(outs[i].path); /* published before a later failure */
-            cli_out_discard(&outs[i]);
-        }
-        free(outs);
-    }
+    cli_progress_clear(&bar);
     free(rgba);
     segcast_camera_destroy(cam);
     segcast_tf_release(tf);
     segcast_volume_release(vol);
     segcast_context_destroy(ctx);
+    cli_volume_keep_free(&keep);
+    cli_interrupt_die();
     return rc;
 }

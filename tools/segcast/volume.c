@@ -73,12 +73,29 @@ static void release_file(void *user, void *handle)
     }
 }
 
-int cli_load_volume_ex(segcast_context *ctx, const char *path,
-                       const cli_read_opts *opts_in, int raw,
-                       segcast_volume **out, cli_volume_data *meta, char *err,
+/* The volume stream's header says how much to read (declared.c). */
+typedef struct need_ctx {
+    const cli_read_opts *opts;
+    int raw;
+    uint64_t limit;
+} need_ctx;
+
+static uint64_t need_declared(cli_bytes prefix, int at_end, void *user)
+{
+    const need_ctx *n = user;
+    return cli_declared_size(prefix, at_end, n->opts, n->raw, n->limit);
+}
+
+/* Reads PATH and creates the volume.  keep NULL: the volume copies the
+ * voxels and every buffer is freed here; else it borrows them and *keep
+ * receives what to free after the volume is gone. */
+static int load_volume(segcast_context *ctx, const char *path,
+                       const cli_read_opts *opts_in, int raw, segcast_volume **out,
+                       cli_volume_data *meta, cli_volume_keep *keep, char *err,
                        size_t errsize)
 {
     *out = NULL;
+    if (keep) memset(keep, 0, sizeof *keep);
     cli_read_opts opts;
     if (opts_in) opts = *opts_in;
     else cli_read_opts_default(&opts);
@@ -94,9 +111,10 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
     if (strcmp(path, "-") == 0 && isatty(0))
         return cli_set_err(err, errsize, "stdin: is a terminal; give a file or a pipe");
     /* A header, NIfTI extensions or a compressed stream besides the
-     * voxels: 16 MiB above the voxel limit is room enough for stdin. */
-    if (cli_file_open(path, opts.max_bytes + ((uint64_t)16 << 20), &file, ferr,
-                      sizeof ferr))
+     * voxels: 16 MiB above the voxel limit is room enough.  Only what the
+     * header declares is read: a device or pipe may never end. */
+    need_ctx nc = {&opts, raw, opts.max_bytes + ((uint64_t)16 << 20)};
+    if (cli_file_read(path, nc.limit, need_declared, &nc, &file, ferr, sizeof ferr))
         return cli_set_err(err, errsize, "%s: %s", shown, ferr);
     cli_volume_data v;
     int rc;
@@ -126,8 +144,18 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
         cli_file_close(&file);
         return cli_set_err(err, errsize, "%s: %s", shown, ferr);
     }
-    segcast_status st = segcast_volume_create(ctx, v.voxels, v.type, v.dims,
-                                              v.spacing, SEGCAST_VOLUME_COPY, out);
+    /* The voxels are the reader's own buffer (converted, inflated) or a
+     * range of the file's: the other one can go now. */
+    if (v.owned) cli_file_close(&file);
+    segcast_status st = segcast_volume_create(ctx, v.voxels, v.type, v.dims, v.spacing,
+                                              keep ? SEGCAST_VOLUME_BORROW
+                                                   : SEGCAST_VOLUME_COPY,
+                                              out);
+    if (st == SEGCAST_OK && keep) {
+        keep->memory = v.owned ? v.owned : file.buf;
+        v.owned = NULL;
+        file.buf = NULL;
+    }
     cli_volume_data_free(&v);
     cli_file_close(&file);
     if (st != SEGCAST_OK) {
@@ -136,6 +164,28 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
     }
     if (meta) *meta = v;
     return 0;
+}
+
+int cli_load_volume_ex(segcast_context *ctx, const char *path,
+                       const cli_read_opts *opts, int raw, segcast_volume **out,
+                       cli_volume_data *meta, char *err, size_t errsize)
+{
+    return load_volume(ctx, path, opts, raw, out, meta, NULL, err, errsize);
+}
+
+int cli_load_volume_borrowing(segcast_context *ctx, const char *path,
+                              const cli_read_opts *opts, int raw,
+                              segcast_volume **out, cli_volume_data *meta,
+                              cli_volume_keep *keep, char *err, size_t errsize)
+{
+    return load_volume(ctx, path, opts, raw, out, meta, keep, err, errsize);
+}
+
+void cli_volume_keep_free(cli_volume_keep *keep)
+{
+    if (!keep) return;
+    free(keep->memory);
+    keep->memory = NULL;
 }
 
 int cli_load_volume(segcast_context *ctx, const char *path, segcast_volume **out,
