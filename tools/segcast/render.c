@@ -611,6 +611,7 @@ int cmd_render(int argc, char **argv)
     /* Frame by frame: each frame is published as soon as it is written and
      * never removed again, so a failure or a signal at frame k leaves
      * frames 0..k-1 new and every other file as it was. */
+    cli_progress_update(&bar, 0.0); /* --progress: the bar from the start */
     for (unsigned long long i = 0; i < frames; i++) {
         double azimuth = o.azimuth + (double)i * 360.0 / (double)frames;
         if (make_camera(ctx, vol, &o, azimuth, &cam, err, sizeof err)) {
