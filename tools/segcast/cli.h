@@ -90,9 +90,11 @@ typedef struct cli_file {
 } cli_file;
 /* How much of a stream its first bytes declare: the total bytes to read,
  * or CLI_NEED_MORE when the prefix does not tell yet (at_end: there is no
- * more).  Called again with each longer prefix until it knows. */
+ * more; regular: the input is a regular file, whose size bounds the read
+ * anyway).  Called again with each longer prefix until it knows. */
 #define CLI_NEED_MORE UINT64_MAX
-typedef uint64_t (*cli_need_fn)(cli_bytes prefix, int at_end, void *user);
+typedef uint64_t (*cli_need_fn)(cli_bytes prefix, int at_end, int regular,
+                                void *user);
 /* Reads what `need` declares (need NULL: the whole file), at most `limit`
  * bytes: more than that without `need` is an error. */
 int cli_file_read(const char *path, uint64_t limit, cli_need_fn need,
@@ -213,9 +215,16 @@ int cli_raw_check(const char *cmd, int raw);
 
 /* How many bytes of a volume stream to read (declared.c): what the header
  * in `prefix` declares, CLI_NEED_MORE when it needs more bytes to tell,
- * `limit` when it cannot tell.  raw: as cli_volume_option sets it. */
-uint64_t cli_declared_size(cli_bytes prefix, int at_end, const cli_read_opts *opts,
-                           int raw, uint64_t limit);
+ * `limit` when it cannot tell.  raw: as cli_volume_option sets it.  Called
+ * with ever longer prefixes of one stream; cli_declared_free after. */
+typedef struct cli_declared {
+    const cli_read_opts *opts;
+    int raw;
+    uint64_t limit;
+    struct cli_gz_end *gz;      /* a gzip stream followed to its end */
+} cli_declared;
+uint64_t cli_declared_size(cli_declared *d, cli_bytes prefix, int at_end, int regular);
+void cli_declared_free(cli_declared *d);
 
 /* --- transfer functions (tfload.c) --------------------------------------- */
 

@@ -8,15 +8,18 @@
  * raw.c) can use, never a check: what these functions do not understand
  * they answer with `limit` (--max-bytes plus room for a header), and the
  * reader then says what is wrong.  A gzip stream's compressed size is not
- * declared; deflate expands incompressible data by at most 5 bytes per
- * 16 KiB stored block, so the declared size plus a 1/1024 and a MiB
- * (headers, file names, concatenated members) bounds it.
+ * declared, but its inflated size is, and the readers take exactly that
+ * many inflated bytes: on a pipe the stream is inflated as it arrives and
+ * ends at the member end where that size is reached.  A regular file
+ * needs none of this (its size bounds the read): there deflate's worst
+ * case, the declared size plus a 1/1024 and a MiB, bounds it.
  */
 #include "cli.h"
 
 #include <ctype.h>
 #include <stdlib.h>
 #include <string.h>
+#include <zlib.h>
 
 #define NIFTI_HEADER 348
 /* Past this much text without its blank line a NRRD header is not one. */
@@ -38,13 +41,72 @@ static uint64_t gzip_bound(uint64_t inflated)
     return add_sat(add_sat(inflated, inflated / 1024), (uint64_t)1 << 20);
 }
 
-static uint64_t raw_declared(cli_bytes in, int at_end, const cli_read_opts *o)
+/* A gzip stream followed while it arrives, to find where it ends. */
+struct cli_gz_end {
+    z_stream z;
+    uint64_t start;     /* where the stream begins in the input */
+    uint64_t fed;       /* input bytes given to zlib so far */
+    uint64_t inflated;  /* output so far, over all members */
+    uint64_t want;      /* the inflated size the header declares */
+};
+
+/* Where a gzip stream starting at `start` ends once `inflated` bytes came
+ * out of it (the end of that member), CLI_NEED_MORE until then. */
+static uint64_t gzip_end(cli_declared *d, cli_bytes in, int at_end, uint64_t start,
+                         uint64_t inflated, int regular)
 {
+    if (regular || inflated >= d->limit) return add_sat(start, gzip_bound(inflated));
+    struct cli_gz_end *g = d->gz;
+    if (!g) {
+        g = d->gz = calloc(1, sizeof *g);
+        if (!g) return d->limit;
+        if (inflateInit2(&g->z, 15 + 32) != Z_OK) {
+            free(g);
+            d->gz = NULL;
+            return d->limit;
+        }
+        g->start = g->fed = start;
+        g->want = inflated;
+    }
+    uint8_t scratch[1 << 14];
+    while (g->fed < in.size || g->z.avail_in > 0) {
+        if (g->z.avail_in == 0) {
+            uint64_t left = in.size - g->fed;
+            g->z.next_in = (Bytef *)(uintptr_t)(in.data + g->fed);
+            g->z.avail_in = (uInt)(left < (1u << 30) ? left : (1u << 30));
+            g->fed += g->z.avail_in;
+        }
+        g->z.next_out = scratch;
+        g->z.avail_out = sizeof scratch;
+        int rc = inflate(&g->z, Z_NO_FLUSH);
+        g->inflated += sizeof scratch - g->z.avail_out;
+        if (rc == Z_STREAM_END) {
+            uint64_t end = g->fed - g->z.avail_in;
+            /* Every declared byte out: the readers take no further member. */
+            if (g->inflated >= g->want) return end;
+            if (inflateReset(&g->z) != Z_OK) return in.size;
+        } else if (rc != Z_OK && rc != Z_BUF_ERROR) {
+            return in.size; /* corrupt: the reader says so */
+        }
+    }
+    return at_end ? in.size : CLI_NEED_MORE;
+}
+
+void cli_declared_free(cli_declared *d)
+{
+    if (d->gz) inflateEnd(&d->gz->z);
+    free(d->gz);
+    d->gz = NULL;
+}
+
+static uint64_t raw_declared(cli_declared *d, cli_bytes in, int at_end, int regular)
+{
+    const cli_read_opts *o = d->opts;
     if (in.size < 2 && !at_end) return CLI_NEED_MORE; /* gzip magic? */
     uint64_t bytes = cli_stype_size(o->raw_type);
     for (int a = 0; a < 3; a++) bytes = mul_sat(bytes, o->raw_dims[a]);
     bytes = add_sat(bytes, o->raw_offset);
-    return cli_is_gzip(in) ? gzip_bound(bytes) : bytes;
+    return cli_is_gzip(in) ? gzip_end(d, in, at_end, 0, bytes, regular) : bytes;
 }
 
 static uint32_t get_u32(const uint8_t *p, int big)
@@ -102,8 +164,9 @@ static int field_is(const char *s, size_t n, const char *name, char *value,
     return 1;
 }
 
-static uint64_t nrrd_declared(cli_bytes in, int at_end, uint64_t limit)
+static uint64_t nrrd_declared(cli_declared *d, cli_bytes in, int at_end, int regular)
 {
+    uint64_t limit = d->limit;
     uint64_t voxels = 0, type_bytes = 8, skip = 0;
     int have_sizes = 0, gzip = 0, understood = 1;
     size_t pos = 0;
@@ -118,7 +181,7 @@ static uint64_t nrrd_declared(cli_bytes in, int at_end, uint64_t limit)
         if (n == 0) { /* the blank line: the data follow */
             if (!understood || !have_sizes) return limit;
             uint64_t data = add_sat(mul_sat(voxels, type_bytes), skip);
-            return add_sat(pos, gzip ? gzip_bound(data) : data);
+            return gzip ? gzip_end(d, in, at_end, pos, data, regular) : add_sat(pos, data);
         }
         if (field_is(s, n, "data file", v, sizeof v) ||
             field_is(s, n, "datafile", v, sizeof v))
@@ -151,13 +214,12 @@ static uint64_t nrrd_declared(cli_bytes in, int at_end, uint64_t limit)
     return CLI_NEED_MORE;
 }
 
-uint64_t cli_declared_size(cli_bytes in, int at_end, const cli_read_opts *opts,
-                           int raw, uint64_t limit)
+uint64_t cli_declared_size(cli_declared *d, cli_bytes in, int at_end, int regular)
 {
-    if (raw & 1) return raw_declared(in, at_end, opts);
+    if (d->raw & 1) return raw_declared(d, in, at_end, regular);
     if (in.size < 4 && !at_end) return CLI_NEED_MORE;
     if (in.size >= 4 && memcmp(in.data, "NRRD", 4) == 0)
-        return nrrd_declared(in, at_end, limit);
+        return nrrd_declared(d, in, at_end, regular);
     if (cli_is_gzip(in)) {
         uint8_t hdr[NIFTI_HEADER];
         size_t got = 0;
@@ -168,12 +230,12 @@ uint64_t cli_declared_size(cli_bytes in, int at_end, const cli_read_opts *opts,
         if (bad || got < sizeof hdr) return in.size; /* the reader says why */
         const char *format = cli_sniff_format((cli_bytes){hdr, sizeof hdr});
         if (!format || strcmp(format, "NIfTI-1") != 0) return in.size;
-        return gzip_bound(nifti_declared(hdr, limit));
+        return gzip_end(d, in, at_end, 0, nifti_declared(hdr, d->limit), regular);
     }
     const char *format = cli_sniff_format(in);
     if (format && strcmp(format, "NIfTI-1") == 0) {
         if (in.size < NIFTI_HEADER) return at_end ? in.size : CLI_NEED_MORE;
-        return nifti_declared(in.data, limit);
+        return nifti_declared(in.data, d->limit);
     }
     /* Neither NRRD nor NIfTI-1, nor raw with --dims: the reader refuses
      * it from these bytes. */

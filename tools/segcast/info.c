@@ -95,9 +95,10 @@ int cmd_info(int argc, char **argv)
         return CLI_EXIT_FAILURE;
     }
     segcast_volume *vol = NULL;
+    cli_volume_keep keep;
     cli_volume_data m;
     char err[2048];
-    if (cli_load_volume_ex(ctx, path, &ro, raw, &vol, &m, err, sizeof err)) {
+    if (cli_load_volume_borrowing(ctx, path, &ro, raw, &vol, &m, &keep, err, sizeof err)) {
         cli_error_msg(err);
         segcast_context_destroy(ctx);
         return CLI_EXIT_FAILURE;
@@ -126,6 +127,7 @@ int cmd_info(int argc, char **argv)
     }
     segcast_volume_release(vol);
     segcast_context_destroy(ctx);
+    cli_volume_keep_free(&keep);
     if (fflush(stdout) != 0) {
         cli_error("info", "stdout: write failed");
         return CLI_EXIT_FAILURE;

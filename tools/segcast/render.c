@@ -497,6 +497,14 @@ static int load_input(segcast_context *ctx, render_opts *o, segcast_volume **vol
     return 0;
 }
 
+/* The library's progress callback: draws the bar and cancels the render
+ * once SIGINT or SIGTERM came (interrupt.c defers them meanwhile). */
+static int on_render_progress(void *user, double fraction)
+{
+    cli_progress_update(user, fraction);
+    return cli_interrupted() != 0;
+}
+
 /* Every output name, checked before the first render: a turntable that
  * would fail at frame 7 fails before frame 0. */
 static int check_outputs(const render_opts *o, unsigned long long frames)
@@ -620,10 +628,15 @@ int cmd_render(int argc, char **argv)
             goto done;
         }
         segcast_stats stats = SEGCAST_STATS_INIT;
+        o.settings.progress = on_render_progress;
+        o.settings.progress_user = &bar;
+        cli_interrupt_defer(1);
         segcast_status st = segcast_render(ctx, vol, tf, cam, &o.settings, o.width,
                                            o.height, rgba, floats, &stats);
+        cli_interrupt_defer(0);
         segcast_camera_destroy(cam);
         cam = NULL;
+        if (cli_interrupted()) goto done; /* cancelled: cleaned up, then die */
         if (st != SEGCAST_OK) {
             cli_progress_clear(&bar);
             cli_error("render", "%s", segcast_last_error(ctx));

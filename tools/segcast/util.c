@@ -226,7 +226,7 @@ int cli_file_read(const char *path, uint64_t limit, cli_need_fn need,
     int at_end = 0;
     for (;;) {
         if (target == CLI_NEED_MORE && need) {
-            target = need(f->bytes, at_end, need_user);
+            target = need(f->bytes, at_end, regular, need_user);
             if (target != CLI_NEED_MORE) {
                 if (target > limit) target = limit;
                 if (target > bound) target = bound;

@@ -74,16 +74,9 @@ static void release_file(void *user, void *handle)
 }
 
 /* The volume stream's header says how much to read (declared.c). */
-typedef struct need_ctx {
-    const cli_read_opts *opts;
-    int raw;
-    uint64_t limit;
-} need_ctx;
-
-static uint64_t need_declared(cli_bytes prefix, int at_end, void *user)
+static uint64_t need_declared(cli_bytes prefix, int at_end, int regular, void *user)
 {
-    const need_ctx *n = user;
-    return cli_declared_size(prefix, at_end, n->opts, n->raw, n->limit);
+    return cli_declared_size(user, prefix, at_end, regular);
 }
 
 /* Reads PATH and creates the volume.  keep NULL: the volume copies the
@@ -113,9 +106,11 @@ static int load_volume(segcast_context *ctx, const char *path,
     /* A header, NIfTI extensions or a compressed stream besides the
      * voxels: 16 MiB above the voxel limit is room enough.  Only what the
      * header declares is read: a device or pipe may never end. */
-    need_ctx nc = {&opts, raw, opts.max_bytes + ((uint64_t)16 << 20)};
-    if (cli_file_read(path, nc.limit, need_declared, &nc, &file, ferr, sizeof ferr))
-        return cli_set_err(err, errsize, "%s: %s", shown, ferr);
+    cli_declared declared = {&opts, raw, opts.max_bytes + ((uint64_t)16 << 20), NULL};
+    int bad = cli_file_read(path, declared.limit, need_declared, &declared, &file, ferr,
+                            sizeof ferr);
+    cli_declared_free(&declared);
+    if (bad) return cli_set_err(err, errsize, "%s: %s", shown, ferr);
     cli_volume_data v;
     int rc;
     const char *format = cli_sniff_format(file.bytes);
