@@ -83,8 +83,9 @@ def test_dev_null_as_any_user():
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
 
 
-def test_fifo_is_written_directly(tmp_path):
-    fifo = tmp_path / "pipe.png"
+def render_into_fifo(tmp_path, name):
+    """Renders into a FIFO that `cat` reads; (status, what cat got)."""
+    fifo = tmp_path / name
     os.mkfifo(str(fifo))
     reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE)
     try:
@@ -95,26 +96,61 @@ def test_fifo_is_written_directly(tmp_path):
             reader.kill()
             reader.wait()
     assert p.returncode == 0, p.stderr
-    assert read_png(out)[:2] == (32, 32)
     assert stat.S_ISFIFO(os.stat(str(fifo)).st_mode)
-    assert files_in(tmp_path) == ["pipe.png"]
+    assert files_in(tmp_path) == [name]
+    return out
+
+
+def test_fifo_is_written_directly(tmp_path):
+    assert read_png(render_into_fifo(tmp_path, "pipe.png"))[:2] == (32, 32)
 
 
 def test_fifo_gets_nrrd_too(tmp_path):
-    fifo = tmp_path / "img.nrrd"
+    fields, values = read_nrrd_image(render_into_fifo(tmp_path, "img.nrrd"))
+    assert fields["sizes"] == "4 32 32" and len(values) == 4 * 32 * 32
+
+
+def test_turntable_into_a_fifo_streams_every_frame(tmp_path):
+    """A turntable into a FIFO (a video encoder's input) or a device writes
+    the frames there one after the other, never OUT-000.png files beside."""
+    fifo = tmp_path / "frames"
     os.mkfifo(str(fifo))
     reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE)
     try:
-        p = render(fifo)
+        p = render(fifo, "--turntable", "3")
         out, _ = reader.communicate(timeout=30)
     finally:
         if reader.poll() is None:
             reader.kill()
             reader.wait()
     assert p.returncode == 0, p.stderr
-    fields, values = read_nrrd_image(out)
-    assert fields["sizes"] == "4 32 32" and len(values) == 4 * 32 * 32
-    assert stat.S_ISFIFO(os.stat(str(fifo)).st_mode)
+    pngs = out.split(b"\x89PNG\r\n\x1a\n")[1:]
+    assert len(pngs) == 3
+    for png in pngs:
+        assert read_png(b"\x89PNG\r\n\x1a\n" + png)[:2] == (32, 32)
+    assert files_in(tmp_path) == ["frames"]
+
+
+def test_turntable_into_a_device(tmp_path):
+    null = node(tmp_path, "null", stat.S_IFCHR, 1, 3)
+    p = render(null, "--turntable", "4")
+    assert p.returncode == 0, p.stderr
+    assert files_in(tmp_path) == ["null"] and stat.S_ISCHR(os.stat(str(null)).st_mode)
+
+
+def test_symbolic_link_is_followed(tmp_path):
+    """As cp(1): the file the link names is replaced, the link stays."""
+    (tmp_path / "real").mkdir()
+    target = tmp_path / "real" / "r.png"
+    target.write_bytes(b"old")
+    os.chmod(str(target), 0o600)
+    os.symlink("real/r.png", str(tmp_path / "link.png"))
+    p = render(tmp_path / "link.png")
+    assert p.returncode == 0, p.stderr
+    assert os.path.islink(str(tmp_path / "link.png"))
+    assert read_png(target.read_bytes())[:2] == (32, 32)
+    assert stat.S_IMODE(os.stat(str(target)).st_mode) == 0o600
+    assert files_in(tmp_path / "real") == ["r.png"]
 
 
 def test_socket_is_refused(tmp_path):

@@ -36,6 +36,24 @@ def run_measured(args, stdin=None, timeout=120):
     return p.returncode, err, usage.ru_maxrss * 1024
 
 
+def sanitized():
+    """An ASan build (make check-sanitize): its shadow memory and quarantine
+    make resident sizes say nothing about ours."""
+    with open(str(BIN), "rb") as f:
+        return b"__asan_init" in f.read()
+
+
+_baseline = []
+
+
+def baseline_peak():
+    """The peak resident size of a run that reads 8 bytes: what the
+    process costs before any input."""
+    if not _baseline:
+        _baseline.append(run_measured(["info", "/dev/zero", "--dims", "2,2,2"])[2])
+    return _baseline[0]
+
+
 # --- item 3: a file that shrinks while it is read ---------------------------------
 
 def reading_started(pid, path):
@@ -97,20 +115,21 @@ def test_info_dev_zero_fails_fast_with_little_memory():
     rc, err, peak = run_measured(["info", "/dev/zero", "--max-bytes", "100000000"])
     assert rc == 1
     assert b"unknown format" in err, err
-    assert peak < 40 * MIB, peak
+    assert peak < baseline_peak() + 16 * MIB, (peak, baseline_peak())
 
 
 def test_info_dev_zero_default_limit():
     """Without --max-bytes (8 GiB) too: the format is known from 4 bytes."""
     rc, err, peak = run_measured(["info", "/dev/zero"], timeout=60)
-    assert rc == 1 and b"unknown format" in err and peak < 40 * MIB, (err, peak)
+    assert rc == 1 and b"unknown format" in err, err
+    assert peak < baseline_peak() + 16 * MIB, (peak, baseline_peak())
 
 
 def test_raw_from_dev_zero_reads_only_the_declared_voxels():
     rc, err, peak = run_measured(["info", "/dev/zero", "--dims", "64,64,64", "--type",
                                   "uint16", "--offset", "100"])
     assert rc == 0, err
-    assert peak < 40 * MIB, peak
+    assert peak < baseline_peak() + 16 * MIB, (peak, baseline_peak())
 
 
 def test_render_raw_from_dev_zero(tmp_path):
@@ -134,18 +153,17 @@ VOLUMES = {
 }
 
 
-@pytest.mark.parametrize("kind", sorted(VOLUMES))
-def test_pipe_left_open_after_the_volume(kind):
-    """The writer keeps the pipe open after the volume (a producer that
-    goes on, a FIFO held by a shell): reading stops at the declared end,
-    it does not wait for the end of the stream."""
-    data = VOLUMES[kind]()
+def info_from_open_pipe(args, data, piece=None):
+    """segcast info ARGS - reading `data` from a pipe this process keeps open
+    (written in pieces of `piece` bytes); its stdout once it has ended."""
     r, w = os.pipe()
-    p = subprocess.Popen([str(BIN), "info", "-"], stdin=r, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE)
+    p = subprocess.Popen([str(BIN), "info", "-"] + args, stdin=r,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     os.close(r)
     try:
-        os.write(w, data)
+        step = piece or len(data)
+        for i in range(0, len(data), step):
+            os.write(w, data[i:i + step])
         out, err = p.communicate(timeout=30)
     finally:
         os.close(w)
@@ -153,38 +171,26 @@ def test_pipe_left_open_after_the_volume(kind):
             p.kill()
             p.wait()
     assert p.returncode == 0, err
-    assert b"dims: " in out
+    return out
+
+
+@pytest.mark.parametrize("kind", sorted(VOLUMES))
+def test_pipe_left_open_after_the_volume(kind):
+    """The writer keeps the pipe open after the volume (a producer that
+    goes on, a FIFO held by a shell): reading stops at the declared end,
+    it does not wait for the end of the stream."""
+    assert b"dims: " in info_from_open_pipe([], VOLUMES[kind]())
 
 
 def test_raw_pipe_left_open():
-    r, w = os.pipe()
-    p = subprocess.Popen([str(BIN), "info", "-", "--dims", "4,4,4", "--type", "float32"],
-                         stdin=r, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    os.close(r)
-    try:
-        os.write(w, b"\0" * 256)
-        out, err = p.communicate(timeout=30)
-    finally:
-        os.close(w)
-    assert p.returncode == 0, err
+    out = info_from_open_pipe(["--dims", "4,4,4", "--type", "float32"], b"\0" * 256)
     assert b"dims: 4 4 4" in out
 
 
 def test_volume_of_a_pipe_in_pieces():
-    """Header and voxels arriving in separate writes, slowly."""
+    """Header and voxels arriving in many separate writes."""
     data = nrrd_bytes((40, 30, 20), "uint16")[0]
-    r, w = os.pipe()
-    p = subprocess.Popen([str(BIN), "info", "-"], stdin=r, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE)
-    os.close(r)
-    try:
-        for i in range(0, len(data), 997):
-            os.write(w, data[i:i + 997])
-        out, err = p.communicate(timeout=30)
-    finally:
-        os.close(w)
-    assert p.returncode == 0, err
-    assert b"dims: 40 30 20" in out
+    assert b"dims: 40 30 20" in info_from_open_pipe([], data, piece=997)
 
 
 # --- item 7: no second copy of the volume ------------------------------------------
@@ -201,6 +207,8 @@ def test_one_gib_volume_renders_in_one_gib(tmp_path):
     """A 1 GiB raw volume (1024^3 uint8, a sparse file with a few solid
     slabs) rendered at 16x16: the peak resident size stays under 1.2 GiB,
     so the voxels exist once (the old code copied them: 2 GiB and more)."""
+    if sanitized():
+        pytest.skip("an ASan build: resident sizes are the sanitizer's")
     need = 3 << 30  # the volume, and room for the others on this machine
     if mem_available() < need:
         pytest.skip("needs %d MiB of available memory, %d MiB free"

@@ -106,7 +106,7 @@ void cli_file_close(cli_file *f);
 /* Output that appears complete or not at all.  A new or regular PATH is
  * written to DIR/.segcast-XXXXXXXXXX.tmp beside it (a unique name made with
  * O_EXCL), synced, and renamed over PATH on success; a replaced file's mode
- * and owner carry over.  "-" (stdout), a character device (/dev/null) or a
+ * and owner carry over; a symbolic link to a file has that file replaced.  "-" (stdout), a character device (/dev/null) or a
  * FIFO is written directly.  Anything else (a directory, socket, block
  * device) is refused, and so is a write-protected file without
  * CLI_OUT_FORCE.  Temporary files are removed on SIGINT and SIGTERM. */
@@ -123,6 +123,8 @@ typedef struct cli_out {
 /* Says whether PATH can be written as output (see above), without
  * touching it: a turntable checks all its names before the first render. */
 int cli_out_check(const char *path, unsigned flags, char *err, size_t errsize);
+/* "-", a character device or a FIFO: written directly. */
+int cli_out_is_direct(const char *path);
 int cli_out_open(cli_out *o, const char *path, unsigned flags, char *err,
                  size_t errsize);
 /* "stdout" or the path, for messages. */

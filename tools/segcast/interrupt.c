@@ -51,8 +51,10 @@ static void die_of(int sig)
 
 static void on_signal(int sig)
 {
+    /* A second signal while the render winds down: the user means it. */
+    int again = pending != 0;
     pending = sig;
-    if (deferring) return;
+    if (deferring && !again) return;
     remove_temps();
     die_of(sig);
 }

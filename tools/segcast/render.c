@@ -507,12 +507,12 @@ static int on_render_progress(void *user, double fraction)
 
 /* Every output name, checked before the first render: a turntable that
  * would fail at frame 7 fails before frame 0. */
-static int check_outputs(const render_opts *o, unsigned long long frames)
+static int check_outputs(const render_opts *o, unsigned long long frames, int numbered)
 {
     char err[2048];
     for (unsigned long long i = 0; i < frames; i++) {
-        char *name = o->turntable ? frame_name(o->output, i, frames) : NULL;
-        if (o->turntable && !name) {
+        char *name = numbered ? frame_name(o->output, i, frames) : NULL;
+        if (numbered && !name) {
             cli_error("render", "out of memory");
             return -1;
         }
@@ -574,7 +574,10 @@ int cmd_render(int argc, char **argv)
         return CLI_EXIT_FAILURE;
     }
     unsigned long long frames = o.turntable ? o.turntable : 1;
-    if (check_outputs(&o, frames)) return CLI_EXIT_FAILURE;
+    /* A turntable into a device or FIFO (/dev/null for timing, a pipe to
+     * a video encoder) writes every frame there, one after the other. */
+    int numbered = o.turntable && !cli_out_is_direct(o.output);
+    if (check_outputs(&o, frames, numbered)) return CLI_EXIT_FAILURE;
     cli_interrupt_install();
 
     segcast_context *ctx = NULL;
@@ -642,8 +645,8 @@ int cmd_render(int argc, char **argv)
             cli_error("render", "%s", segcast_last_error(ctx));
             goto done;
         }
-        char *name = o.turntable ? frame_name(o.output, i, frames) : NULL;
-        if (o.turntable && !name) {
+        char *name = numbered ? frame_name(o.output, i, frames) : NULL;
+        if (numbered && !name) {
             cli_progress_clear(&bar);
             cli_error("render", "out of memory");
             goto done;

@@ -3,6 +3,8 @@
  * scanning, strict numbers, files read into memory and output that appears
  * complete or not at all.
  */
+/* realpath(3) is XSI, beyond the POSIX base the Makefile asks for. */
+#define _XOPEN_SOURCE 700
 #include "cli.h"
 
 #include <errno.h>
@@ -10,6 +12,7 @@
 #include <math.h>
 #include <signal.h>
 #include <stdarg.h>
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -339,6 +342,13 @@ static int classify_target(const char *path, unsigned flags, target_kind *kind,
     return 0;
 }
 
+int cli_out_is_direct(const char *path)
+{
+    struct stat st;
+    return strcmp(path, "-") == 0 ||
+           (stat(path, &st) == 0 && (S_ISCHR(st.st_mode) || S_ISFIFO(st.st_mode)));
+}
+
 int cli_out_check(const char *path, unsigned flags, char *err, size_t errsize)
 {
     target_kind kind;
@@ -454,9 +464,14 @@ int cli_out_open(cli_out *o, const char *path, unsigned flags, char *err,
     target_kind kind;
     struct stat st;
     if (classify_target(path, flags, &kind, &st, err, errsize)) return -1;
-    o->path = malloc(strlen(path) + 1);
+    /* A symbolic link to a file: the file is replaced, the link stays (as
+     * cp(1) writes through it). */
+    struct stat lst;
+    o->path = kind == TARGET_REPLACE && lstat(path, &lst) == 0 && S_ISLNK(lst.st_mode)
+                  ? realpath(path, NULL) : NULL;
+    if (!o->path && (o->path = malloc(strlen(path) + 1)) != NULL) strcpy(o->path, path);
     if (!o->path) return cli_set_err(err, errsize, "%s: out of memory", path);
-    strcpy(o->path, path);
+    path = o->path;
     if (kind == TARGET_DIRECT) {
         if (open_direct(o, path, err, errsize)) goto fail;
         return 0;
