@@ -14,6 +14,7 @@
  */
 #include "cli.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -526,29 +527,39 @@ static int check_outputs(const render_opts *o, unsigned long long frames, int nu
     return 0;
 }
 
-/* Writes one image to its name: a temporary file published by rename, or
- * a device, FIFO or stdout directly. */
+/* Writes one image: into `stream` (a turntable's device or FIFO, open for
+ * all its frames: closing it between frames would end the reader's input)
+ * and flushed, or to its own name: a temporary file published by rename,
+ * or a device, FIFO or stdout directly. */
 static int write_frame(const render_opts *o, cli_image_format format, const char *name,
-                       const float *rgba, cli_progress *bar)
+                       cli_out *stream, const float *rgba, cli_progress *bar)
 {
     char err[2048], werr[512];
-    cli_out out;
+    cli_out own, *out = stream ? stream : &own;
     int rc = -1;
-    if (cli_out_open(&out, name, o->out_flags, err, sizeof err)) goto fail;
-    if (cli_write_image_stream(out.f, format, rgba, o->width, o->height, werr,
+    if (!stream && cli_out_open(&own, name, o->out_flags, err, sizeof err)) goto fail;
+    if (cli_write_image_stream(out->f, format, rgba, o->width, o->height, werr,
                                sizeof werr)) {
-        cli_set_err(err, sizeof err, "%s: %s", cli_out_name(&out), werr);
+        cli_set_err(err, sizeof err, "%s: %s", cli_out_name(out), werr);
         goto fail;
     }
-    if (cli_out_close(&out, err, sizeof err) || cli_out_publish(&out, err, sizeof err))
+    if (stream) {
+        if (fflush(stream->f) != 0) {
+            cli_set_err(err, sizeof err, "%s: write failed: %s", cli_out_name(stream),
+                        strerror(errno));
+            goto fail;
+        }
+    } else if (cli_out_close(&own, err, sizeof err) ||
+               cli_out_publish(&own, err, sizeof err)) {
         goto fail;
+    }
     rc = 0;
 fail:
     if (rc) {
         cli_progress_clear(bar);
         cli_error_msg(err);
     }
-    cli_out_discard(&out);
+    if (!stream) cli_out_discard(&own);
     return rc;
 }
 
@@ -579,6 +590,9 @@ int cmd_render(int argc, char **argv)
     int numbered = o.turntable && !cli_out_is_direct(o.output);
     if (check_outputs(&o, frames, numbered)) return CLI_EXIT_FAILURE;
     cli_interrupt_install();
+    cli_out stream;
+    memset(&stream, 0, sizeof stream);
+    int streaming = o.turntable && !numbered;
 
     segcast_context *ctx = NULL;
     segcast_volume *vol = NULL;
@@ -622,6 +636,10 @@ int cmd_render(int argc, char **argv)
     /* Frame by frame: each frame is published as soon as it is written and
      * never removed again, so a failure or a signal at frame k leaves
      * frames 0..k-1 new and every other file as it was. */
+    if (streaming && cli_out_open(&stream, o.output, o.out_flags, err, sizeof err)) {
+        cli_error_msg(err);
+        goto done;
+    }
     cli_progress_update(&bar, 0.0); /* --progress: the bar from the start */
     for (unsigned long long i = 0; i < frames; i++) {
         double azimuth = o.azimuth + (double)i * 360.0 / (double)frames;
@@ -651,7 +669,8 @@ int cmd_render(int argc, char **argv)
             cli_error("render", "out of memory");
             goto done;
         }
-        int bad = write_frame(&o, format, name ? name : o.output, rgba, &bar);
+        int bad = write_frame(&o, format, name ? name : o.output,
+                              streaming ? &stream : NULL, rgba, &bar);
         free(name);
         if (bad) goto done;
         if (o.stats) {
@@ -660,8 +679,14 @@ int cmd_render(int argc, char **argv)
         }
         cli_progress_next_frame(&bar);
     }
+    if (streaming && cli_out_close(&stream, err, sizeof err)) {
+        cli_progress_clear(&bar);
+        cli_error_msg(err);
+        goto done;
+    }
     rc = 0;
 done:
+    if (streaming) cli_out_discard(&stream);
     cli_progress_clear(&bar);
     free(rgba);
     segcast_camera_destroy(cam);
