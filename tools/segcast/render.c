@@ -524,7 +524,7 @@ static int on_render_progress(void *user, double fraction)
 static int check_outputs(const render_opts *o, unsigned long long frames, int numbered)
 {
     char err[2048];
-    for (unsigned long long i = 0; i < frames; i++) {
+    for (unsigned long long i = 0; i < (numbered ? frames : 1); i++) {
         char *name = numbered ? frame_name(o->output, i, frames) : NULL;
         if (numbered && !name) {
             cli_error("render", "out of memory");

@@ -10,13 +10,13 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
+#include <limits.h>
 #include <signal.h>
 #include <stdarg.h>
-#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 /* --- messages ------------------------------------------------------------- */
@@ -253,6 +253,7 @@ int cli_file_read(const char *path, uint64_t limit, cli_need_fn need,
             /* Doubling: stdin of unknown length costs O(n) copies. */
             goal = have < PREFIX_STEP ? PREFIX_STEP : 2 * have;
             if (goal > limit) goal = (size_t)limit;
+            if (goal > bound && bound > have) goal = (size_t)bound;
         }
         if (grow(f, &cap, goal, err, errsize)) goto fail_free;
         size_t ask = goal - have < READ_CHUNK ? goal - have : READ_CHUNK;
