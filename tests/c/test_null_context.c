@@ -92,7 +92,7 @@ static void test_render(void)
     static float a[4 * W * H], b[4 * W * H];
     segcast_settings s;
     segcast_settings_default(&s);
-    segcast_stats sa, sb;
+    segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
     for (int method = SEGCAST_TRC; method <= SEGCAST_SRC_FIXED; method++) {
         s.method = (segcast_method)method;
         CHECK_STATUS(segcast_render(ctx, v, t, c, &s, W, H, a, 4 * W * H, &sa), SEGCAST_OK);

@@ -47,8 +47,7 @@ static segcast_isa rendered_isa(const segcast_volume *volume, segcast_isa isa, i
     s.threads = 1;
     s.empty_space_skipping = skip;
     float rgba[4 * 2 * 2];
-    segcast_stats st;
-    memset(&st, 0, sizeof st);
+    segcast_stats st = SEGCAST_STATS_INIT;
     segcast_status status = segcast_render(ctx, volume, tf, cam, &s, 2, 2, rgba, 16, &st);
     CHECK(status == SEGCAST_OK, "render: %s: %s", segcast_status_name(status),
           segcast_last_error(ctx));
