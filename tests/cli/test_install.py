@@ -12,7 +12,10 @@ import pytest
 
 from conftest import ROOT
 
-SYMBOLS = (ROOT / "tests" / "abi" / "symbols.txt").read_text().split()
+# symbols.txt names each symbol with its version (segcast_render@@SEGCAST_0.2
+# and the 0.1 compat segcast_render@SEGCAST_0): a page per name.
+SYMBOLS = sorted({s.split("@")[0] for s in
+                  (ROOT / "tests" / "abi" / "symbols.txt").read_text().split()})
 HEADER = (ROOT / "include" / "segcast.h").read_text()
 EXAMPLE = re.compile(r'\.\\" example-begin\n(.*?)\.\\" example-end', re.S)
 
