@@ -87,6 +87,13 @@ struct segcast_volume {
     segcast_dtype type;
     size_t dims[3];
     double spacing[3];
+    /* Index to world: w = origin + direction * diag(spacing) * index, the
+     * direction row-major and orthonormal (orientation.c).  identity: origin
+     * 0 and direction I, where world and local frame are one and a render
+     * uses the camera as given. */
+    double origin[3];
+    double direction[9];
+    int identity;
     const void *data;   /* the voxels, borrowed or == owned */
     void *owned;        /* NULL when borrowed */
     double min_value, max_value;   /* NaNs ignored; 0, 0 if all NaN */
@@ -113,6 +120,22 @@ struct segcast_camera {
     double up[3];       /* unit, orthogonal to dir */
     double right[3];    /* dir x up */
 };
+
+/* --- Orientation (orientation.c) ------------------------------------------ */
+
+/* Checks a direction matrix (finite, orthonormal within
+ * SEGCAST_DIRECTION_TOLERANCE) and writes the orthonormal matrix the
+ * volume keeps: the given one when it is orthonormal to rounding, else its
+ * polar factor.  fn names the public caller in messages. */
+segcast_status sc_direction_prepare(segcast_context *ctx, const char *fn,
+                                    const double direction[9], double out[9]);
+/* A point of the volume's local frame (index * spacing) in world
+ * coordinates: origin + direction * local. */
+void sc_local_to_world(const segcast_volume *v, const double local[3], double world[3]);
+/* The world camera moved rigidly into the volume's local frame: points by
+ * D^T (p - origin), vectors (dir, up, right, the given up) by D^T. */
+void sc_camera_to_local(const segcast_volume *v, const segcast_camera *world,
+                        segcast_camera *local);
 
 /* --- Classification (classify.c, inline lookup in compose.h) -------------- */
 
@@ -199,10 +222,10 @@ int sc_progress_cancelled(const sc_progress *p);
 
 /* --- Rendering (render.c, camera.c, sample.c) ----------------------------- */
 
-/* One ray in voxel index coordinates (world / spacing): the sample of
+/* One ray in voxel index coordinates (local frame / spacing): the sample of
  * lattice index k is at pos = origin + (k * dt) * dir, for k0 <= k <= k1
- * (no sample when k1 < k0).  dir is the world unit direction divided by the
- * spacing, so t stays in world units. */
+ * (no sample when k1 < k0).  dir is the unit direction (local frame)
+ * divided by the spacing, so t stays in world units. */
 typedef struct sc_ray_span {
     double origin[3];
     double dir[3];
@@ -214,7 +237,9 @@ typedef struct sc_ray_span {
 typedef struct sc_render_job {
     const segcast_volume *volume;
     const segcast_tf *tf;
-    const segcast_camera *camera;
+    const segcast_camera *camera;    /* in the volume's local frame (the
+                                        caller's camera moved by D^T), so
+                                        every backend works in index space */
     const segcast_settings *settings;
     uint32_t width, height;
     float *rgba;                 /* output, 4 * width * height */
@@ -337,5 +362,13 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
                                 segcast_stats *stats);
 /* Frees the context's OpenCL state (called by segcast_context_destroy). */
 void sc_opencl_context_free(struct segcast_opencl *cl);
+/* What the backend compiles, for the nvptx check (tests/gpu): option set
+ * `index` (0, 1, ... as clBuildProgram gets it) into out, returning 1, or
+ * 0 past the last; the kernel sources' file names in program order (NULL
+ * past the last); the kernel names (NULL past the last), *per_pixel 1 for
+ * the one-work-item-per-pixel kernels that GPUs run. */
+int sc_opencl_program_options(unsigned index, char *out, size_t size);
+const char *sc_opencl_source_name(unsigned index);
+const char *sc_opencl_kernel_name(unsigned index, int *per_pixel);
 
 #endif /* SEGCAST_INTERNAL_H */
