@@ -326,7 +326,7 @@ static void check_motion(const double r[9], const double t[3], segcast_projectio
     segcast_settings s;
     scalar_settings(&s, method);
     static float a[FLOATS], b[FLOATS], c[FLOATS];
-    segcast_stats sa, sb;
+    segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
     if (render(plain, cam, &s, a, &sa) && render(moved, cam2, &s, b, &sb)) {
         if (det3(r) < 0) /* compare with a mirrored left to right */
             for (int y = 0; y < H; y++)
@@ -520,7 +520,7 @@ static void test_regions_in_index_space(void)
     segcast_settings s;
     scalar_settings(&s, SEGCAST_TRC);
     static float whole[FLOATS], lower[FLOATS], upper[FLOATS], sum[FLOATS];
-    segcast_stats sw, sl, su;
+    segcast_stats sw = SEGCAST_STATS_INIT, sl = SEGCAST_STATS_INIT, su = SEGCAST_STATS_INIT;
     int ok = render(v, cam, &s, whole, &sw);
     s.use_region = 1;
     for (int a = 0; a < 3; a++) {
@@ -569,7 +569,7 @@ static void test_backends_agree_on_oblique(void)
     for (int m = 0; m < 3; m++) {
         segcast_settings s;
         scalar_settings(&s, methods[m]);
-        segcast_stats sref;
+        segcast_stats sref = SEGCAST_STATS_INIT;
         if (!render(v, cam, &s, ref, &sref)) continue;
         CHECK(sref.samples > 1000, "method %d: few samples (%llu)", m,
               (unsigned long long)sref.samples);
