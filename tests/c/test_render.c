@@ -101,6 +101,7 @@ static void compare_src_trc(const char *scene, const segcast_volume *v,
     segcast_settings_default(&s);
     s.step = 0.5;
     s.method = SEGCAST_TRC;
+    s.early_stop = 1.0; /* the same samples: no termination */
     segcast_stats trc_stats = SEGCAST_STATS_INIT, src_stats = SEGCAST_STATS_INIT;
     float *trc = render(v, cam, &s, size, size, &trc_stats);
     s.method = SEGCAST_SRC;
@@ -117,9 +118,18 @@ static void compare_src_trc(const char *scene, const segcast_volume *v,
                (unsigned long long)trc_stats.composites,
                (double)src_stats.composites / (double)trc_stats.composites);
         CHECK(psnr >= MIN_PSNR_DB, "%s: PSNR %.2f dB < %.1f", scene, psnr, MIN_PSNR_DB);
-        /* Both took the same lattice samples, and SRC merged some. */
-        CHECK(src_stats.samples == trc_stats.samples, "samples %llu vs %llu",
-              (unsigned long long)src_stats.samples, (unsigned long long)trc_stats.samples);
+        /* Both took the same lattice samples, and SRC merged some; on the
+         * float SIMD paths a ray whose 1 - A falls below 2^-25 stops even
+         * with early_stop = 1 (segcast.h, "Numerics"), at a different
+         * sample in TRC and SRC: then only nearly the same. */
+        uint64_t a = src_stats.samples, b = trc_stats.samples, d = a > b ? a - b : b - a;
+        if (src_stats.terminated_rays == 0 && trc_stats.terminated_rays == 0)
+            CHECK(d == 0, "samples %llu vs %llu", (unsigned long long)a, (unsigned long long)b);
+        else
+            CHECK(d * 1000 <= b, "samples %llu vs %llu, terminated %llu, %llu",
+                  (unsigned long long)a, (unsigned long long)b,
+                  (unsigned long long)src_stats.terminated_rays,
+                  (unsigned long long)trc_stats.terminated_rays);
         CHECK(src_stats.composites < trc_stats.composites, "SRC merged nothing");
         /* Not a blank image: the scene is visible. */
         double sum = 0;
@@ -229,15 +239,33 @@ static void over(const float *front, const float *back, float *dst, size_t pixel
             dst[4 * p + c] = front[4 * p + c] + (1.0f - front[4 * p + 3]) * back[4 * p + c];
 }
 
+static void check_halves_on(const segcast_volume *v, const segcast_camera *cam, int axis,
+                            size_t cut, int upper_in_front, const char *what,
+                            segcast_isa isa, double bound);
+
 /* Splits the volume at index `cut` on `axis`; `upper_in_front` says which
  * half the rays meet first. */
 static void check_halves(const segcast_volume *v, const segcast_camera *cam, int axis,
                          size_t cut, int upper_in_front, const char *what)
 {
+    /* The scalar renderer composites in double; the SIMD ones in float
+     * (segcast.h, "Numerics"), which bounds how well halves add up. */
+    const segcast_isa isas[2] = {SEGCAST_ISA_SCALAR, SEGCAST_ISA_AUTO};
+    const double bounds[2] = {1e-6, 1e-5};
+    for (int i = 0; i < 2; i++) check_halves_on(v, cam, axis, cut, upper_in_front, what,
+                                                isas[i], bounds[i]);
+}
+
+static void check_halves_on(const segcast_volume *v, const segcast_camera *cam, int axis,
+                            size_t cut, int upper_in_front, const char *what,
+                            segcast_isa isa, double bound)
+{
     const uint32_t w = 96, h = 96;
     segcast_settings s;
     segcast_settings_default(&s);
     s.method = SEGCAST_TRC;
+    s.isa = isa;
+    s.early_stop = 1.0; /* halves compose to the whole only without termination */
     segcast_stats whole_stats = SEGCAST_STATS_INIT, lo_stats = SEGCAST_STATS_INIT, hi_stats = SEGCAST_STATS_INIT;
     float *whole = render(v, cam, &s, w, h, &whole_stats);
     s.use_region = 1;
@@ -265,8 +293,8 @@ static void check_halves(const segcast_volume *v, const segcast_camera *cam, int
             if (d > max_diff) max_diff = d;
             if (i % 4 == 3 && whole[i] > max_alpha) max_alpha = whole[i];
         }
-        CHECK(max_diff <= 1e-6, "%s: halves over each other differ from the whole by %g",
-              what, max_diff);
+        CHECK(max_diff <= bound, "%s, %s: halves over each other differ from the whole by "
+              "%g", what, segcast_isa_name(isa), max_diff);
         CHECK(max_alpha > 0.2, "%s: nothing visible (max alpha %g)", what, max_alpha);
         free(sum);
     }
@@ -364,6 +392,54 @@ static void test_empty_space_skipping_exact(void)
     segcast_volume_release(v);
 }
 
+/* The default early termination (segcast.h): no channel of the output
+ * moves by more than 1 - SEGCAST_DEFAULT_EARLY_STOP = 2^-9 against the
+ * exact mode, over a background too, on the scalar and the best ISA; and
+ * it does terminate rays. */
+static void test_default_early_stop_within_bound(void)
+{
+    segcast_volume *v = shepp_logan_128();
+    if (!v) {
+        CHECK(0, "phantom volume");
+        return;
+    }
+    segcast_camera *cam = NULL;
+    CHECK_STATUS(segcast_camera_create_looking(ctx, v, "-y", "+z", 0.0, &cam), SEGCAST_OK);
+    const segcast_method methods[3] = {SEGCAST_TRC, SEGCAST_SRC, SEGCAST_SRC_FIXED};
+    const segcast_isa isas[2] = {SEGCAST_ISA_SCALAR, SEGCAST_ISA_AUTO};
+    const double bound = 1.0 - SEGCAST_DEFAULT_EARLY_STOP;
+    CHECK(bound == 1.0 / 512.0, "the default is 1 - 2^-9, not 1 - %g", bound);
+    for (int i = 0; i < 2 && cam; i++)
+        for (int m = 0; m < 3; m++) {
+            segcast_settings s;
+            segcast_settings_default(&s);
+            s.method = methods[m];
+            s.isa = isas[i];
+            s.background[0] = 0.2f;
+            s.background[1] = 0.9f;
+            s.background[3] = 1.0f;
+            segcast_stats fast, exact;
+            float *def = render(v, cam, &s, 64, 64, &fast);
+            s.early_stop = 1.0;
+            float *ref = render(v, cam, &s, 64, 64, &exact);
+            if (def && ref) {
+                double max_diff = 0;
+                for (size_t c = 0; c < (size_t)4 * 64 * 64; c++)
+                    max_diff = fmax(max_diff, fabs((double)def[c] - (double)ref[c]));
+                CHECK(max_diff <= bound, "method %d %s: default early_stop moves a channel "
+                      "by %g > 2^-9", (int)methods[m], segcast_isa_name(isas[i]), max_diff);
+                CHECK(fast.terminated_rays > 0 && fast.samples < exact.samples,
+                      "method %d: the default terminated %llu rays, %llu of %llu samples",
+                      (int)methods[m], (unsigned long long)fast.terminated_rays,
+                      (unsigned long long)fast.samples, (unsigned long long)exact.samples);
+            }
+            free(def);
+            free(ref);
+        }
+    segcast_camera_destroy(cam);
+    segcast_volume_release(v);
+}
+
 int main(void)
 {
     if (segcast_context_create(&ctx) != SEGCAST_OK ||
@@ -377,6 +453,7 @@ int main(void)
     RUN(test_threads_and_tiles_bit_identical);
     RUN(test_region_halves_compose_to_whole);
     RUN(test_empty_space_skipping_exact);
+    RUN(test_default_early_stop_within_bound);
     segcast_tf_release(mri_soft);
     segcast_context_destroy(ctx);
     return TEST_SUMMARY();
