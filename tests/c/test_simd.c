@@ -362,7 +362,7 @@ static void long_ray_isa(segcast_isa isa)
     s.step = 0.5;
     s.empty_space_skipping = 0;
     s.isa = SEGCAST_ISA_SCALAR;
-    segcast_stats sa, sb;
+    segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
     CHECK_STATUS(segcast_render(ctx, vol, tf, cam, &s, LW, LH, ref, 4 * LW * LH, &sa),
                  SEGCAST_OK);
     s.isa = isa;

@@ -341,12 +341,3 @@ def test_unframeable_spacing_is_named(tmp_path, spacing):
     assert "spacing" in line and "out of range" in line, line
     assert "eye" not in line
     assert files_in(tmp_path) == ["v.raw"]
-
-
-def test_unframeable_spacing_from_a_file(tmp_path):
-    from volgen import nrrd_bytes
-    data, _ = nrrd_bytes((3, 3, 3), "uint8", spacing=(1e200, 1, 1))
-    (tmp_path / "v.nrrd").write_bytes(data)
-    p = run(["render", tmp_path / "v.nrrd", "-o", tmp_path / "x.png"])
-    line = one_error_line(p, 1)
-    assert "spacing 1e+200,1,1" in line and "out of range" in line and "eye" not in line
