@@ -167,9 +167,9 @@ demo: $(B)/.deps-ok
 
 # --- further targets (their recipes live beside their code) -------------------
 
--include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk
+-include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk \
+  tests/abi/abi.mk
 -include tests/gpu/gpu.mk
--include tests/abi/abi.mk
 
 # --- install -------------------------------------------------------------------
 

@@ -266,8 +266,7 @@ static void check_halves_on(const segcast_volume *v, const segcast_camera *cam, 
     s.method = SEGCAST_TRC;
     s.isa = isa;
     s.early_stop = 1.0; /* halves compose to the whole only without termination */
-    segcast_stats whole_stats = SEGCAST_STATS_INIT, lo_stats = SEGCAST_STATS_INIT,
-                  hi_stats = SEGCAST_STATS_INIT;
+    segcast_stats whole_stats = SEGCAST_STATS_INIT, lo_stats = SEGCAST_STATS_INIT, hi_stats = SEGCAST_STATS_INIT;
     float *whole = render(v, cam, &s, w, h, &whole_stats);
     s.use_region = 1;
     for (int a = 0; a < 3; a++) {

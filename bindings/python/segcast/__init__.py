@@ -969,9 +969,6 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
     region ((x0, y0, z0), (x1, y1, z1)) renders only a sub-box of voxel
     indices (see segcast_settings.region).
 
-    width and height are integers in 1..SEGCAST_MAX_IMAGE_DIM (65536),
-    checked before the image is allocated (LimitError past it).
-
     progress: None, or callable(fraction) called from the rendering thread
     at most every few milliseconds with the fraction of the image done
     (0 first, 1 last; segcast_settings.progress); returning True cancels
@@ -980,6 +977,9 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
     An exception raised by progress, or a KeyboardInterrupt (Ctrl-C) while
     render runs in the main thread, cancels the render the same way and
     then propagates from render.
+
+    width and height are integers in 1..SEGCAST_MAX_IMAGE_DIM (65536),
+    checked before the image is allocated (LimitError past it).
 
     Returns (image, stats): image an (height, width, 4) float32 array of
     premultiplied RGBA, row 0 at the top; stats a dict of the C statistics.
