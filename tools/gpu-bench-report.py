@@ -24,16 +24,23 @@ def fps(ms):
 
 
 def rows_of(doc):
-    cpu, gpu = {}, []
+    # The first CPU row of a scene and method (the scalar oracle, which the
+    # fp64 kernels reproduce bit for bit) is what errors are measured
+    # against; the fastest CPU row (the best SIMD ISA) is what the GPU's
+    # speed is compared with.
+    cpu, fastest, gpu = {}, {}, []
     for r in doc["results"]:
         key = (r["scene"], r["method"])
         if r["backend"] == "cpu":
             cpu.setdefault(key, r)
+            if key not in fastest or r["median_ms"] < fastest[key]["median_ms"]:
+                fastest[key] = r
         elif r["backend"] == "opencl":
             gpu.append(r)
     rows = []
     for g in gpu:
         c = cpu.get((g["scene"], g["method"]))
+        f = fastest.get((g["scene"], g["method"]))
         exact = g["rmse"] == 0 and g["max_error"] == 0
         psnr = math.inf if exact else g["psnr"]
         rows.append({
@@ -42,11 +49,11 @@ def rows_of(doc):
             "gpu_median_ms": g["median_ms"], "gpu_min_ms": g["min_ms"],
             "gpu_max_ms": g["max_ms"], "gpu_fps": fps(g["median_ms"]),
             "gpu_setup_ms": g["setup_ms"], "repeat": g["repeat"],
-            "cpu_median_ms": c["median_ms"] if c else None,
-            "cpu_fps": fps(c["median_ms"]) if c else None,
-            "cpu_isa": c["isa"] if c else None, "cpu_threads": c["threads"] if c else None,
-            "gpu_over_cpu": (c["median_ms"] / g["median_ms"]
-                             if c and g["median_ms"] > 0 else None),
+            "cpu_median_ms": f["median_ms"] if f else None,
+            "cpu_fps": fps(f["median_ms"]) if f else None,
+            "cpu_isa": f["isa"] if f else None, "cpu_threads": f["threads"] if f else None,
+            "gpu_over_cpu": (f["median_ms"] / g["median_ms"]
+                             if f and g["median_ms"] > 0 else None),
             # JSON has no Infinity: an exact match is psnr null, exact true.
             "psnr_vs_cpu": None if exact else g["psnr"], "rmse_vs_cpu": g["rmse"],
             "max_error_vs_cpu": g["max_error"], "exact": exact,

@@ -249,9 +249,9 @@ if [ -r "$TEMPLATES/ch2.nii.gz" ]; then
 fi
 left=$((300 - ($(date +%s) - START)))
 [ $left -gt 30 ] || fail "no time left for the bench (${left} s of the 5 minutes)"
-say "segcast bench --scene $scenes --method $methods --backend cpu,opencl --repeat $repeat${size:+ --size $size} (limit ${left} s)"
+say "segcast bench --scene $scenes --method $methods --backend cpu,opencl --isa scalar,auto --repeat $repeat${size:+ --size $size} (limit ${left} s)"
 step "$left" "$SEGCAST" bench --scene "$scenes" --method "$methods" --backend cpu,opencl \
-    --against-cpu --repeat "$repeat" ${size:+--size "$size"} --json "$out/bench.json" ||
+    --isa scalar,auto --against-cpu --repeat "$repeat" ${size:+--size "$size"} --json "$out/bench.json" ||
     fail "segcast bench failed or ran out of time"
 
 # --- 6. tables -----------------------------------------------------------------------
