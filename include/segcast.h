@@ -146,12 +146,17 @@
  * 2^-25 stops also with early_stop = 1, where nothing behind it can change
  * the image by more); FMA where the ISA has one.  They agree with the scalar renderer within 1e-5 per output
  * channel on the test scenes (tests/c/test_simd.c: every ISA, voxel type,
- * method and camera kind; about 1e-6 measured).  In general the float
- * accumulators add up to 2^-23 per composited sample, so a ray of n
- * samples is within 1e-5 + n 2^-23 (the fuzzer's bound; it matters only
- * for rays of thousands of samples, e.g. steps of 1/1024 voxel), and a
- * value within rounding of a threshold (a TF step, S, G, early_stop) may
- * go either way.  They take the same rays and lattice points: the
+ * method and camera kind; about 1e-6 measured).  That figure depends on
+ * the scene.  In general the float accumulators add up to 2^-23 per
+ * composited sample, and the 6.2e-5 voxel of position moves a sample's
+ * value by up to sqrt(3) * 6.2e-5 times the largest difference between
+ * voxels, which the transfer function turns into colour and opacity at its
+ * steepest slope: a ray of n samples is within 1e-5 + n 2^-23 + 2 n L dv,
+ * L the table's largest change of premultiplied colour or opacity per
+ * data unit, dv that value error (the fuzzer's bound, tests/fuzz/
+ * fuzz_api.c).  A steep transfer function on high-contrast data can
+ * therefore differ by more than 1e-5, and a value within rounding of a
+ * threshold (a TF step, S, G, early_stop) may go either way.  They take the same rays and lattice points: the
  * statistics are equal but where a sample lies within rounding of an empty
  * brick's face or a ray's opacity within rounding of early_stop, which can
  * move a few samples between stats.samples and stats.skipped_samples or

@@ -10,7 +10,9 @@
  *  - the scalar renderer giving other bits for another thread count or
  *    tile size (determinism);
  *  - a SIMD ISA answering with another status than the scalar reference, or
- *    a channel more than 1e-5 away from it;
+ *    a channel farther from it than segcast.h's bound for float32 lanes
+ *    (1e-5, plus 2^-23 per sample, plus what 6.2e-5 voxel of position
+ *    error can change through the data and the transfer function);
  *  - segcast_composite giving other bits on a second call.
  *
  * The input is read as a stream of choices (take_* below); an exhausted
@@ -376,8 +378,34 @@ static void fuzz_render(input *in)
         segcast_volume_info(volume, d, sp, NULL, NULL, NULL);
         double min_sp = fmin(sp[0], fmin(sp[1], sp[2]));
         for (int a = 0; a < 3; a++) diag += pow((double)(d[a] - 1) * sp[a], 2.0);
-        if (s.step > 0.0 && min_sp > 0.0)
-            tolerance += 0x1p-23 * (sqrt(diag) / (s.step * min_sp) + 2.0);
+        if (s.step > 0.0 && min_sp > 0.0) {
+            double samples = sqrt(diag) / (s.step * min_sp) + 2.0;
+            tolerance += 0x1p-23 * samples;
+            /* Positions: each SIMD sample lies within 6.2e-5 voxel of the
+             * scalar one (segcast.h), so its value within sqrt(3) * 6.2e-5
+             * times the largest voxel difference, and its classification
+             * within that times the steepest slope of the table (opacity
+             * corrected for the longest segment, premultiplied colour).
+             * Each sample moves a channel by at most its dc + dalpha. */
+            const float *rgba;
+            size_t entries;
+            double lo, hi, unit, vmin = 0.0, vmax = 0.0;
+            segcast_tf_info(tf, &rgba, &entries, &lo, &hi, &unit);
+            segcast_volume_info(volume, NULL, NULL, NULL, &vmin, &vmax);
+            double run = s.method == SEGCAST_SRC_FIXED ? s.fixed_length
+                       : s.method == SEGCAST_SRC ? s.max_length : 1.0;
+            double q = run * s.step * min_sp / unit, slope = 0.0;
+            for (size_t k = 0; k + 1 < entries; k++) {
+                double a0 = 1.0 - pow(1.0 - rgba[4 * k + 3], q);
+                double a1 = 1.0 - pow(1.0 - rgba[4 * k + 7], q);
+                double d = fabs(a1 - a0);
+                for (int c = 0; c < 3; c++)
+                    d = fmax(d, fabs(rgba[4 * k + 4 + c] * a1 - rgba[4 * k + c] * a0));
+                slope = fmax(slope, d);
+            }
+            slope *= (double)(entries - 1) / (hi - lo);
+            tolerance += 2.0 * samples * slope * sqrt(3.0) * 6.2e-5 * (vmax - vmin);
+        }
     }
     for (segcast_isa isa = SEGCAST_ISA_SSE2; isa <= SEGCAST_ISA_AVX512; isa++) {
         if (!segcast_isa_supported(isa)) continue;
