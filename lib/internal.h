@@ -196,6 +196,7 @@ segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
 typedef struct sc_ray_span {
     double origin[3];
     double dir[3];
+    double inv_dir[3];  /* 1 / dir, 0 where dir is 0: estimates only */
     int64_t k0, k1;
 } sc_ray_span;
 

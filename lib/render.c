@@ -110,12 +110,13 @@ int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y, sc_ray_span *sp
     /* Reciprocals, so that the slabs and the guesses below multiply: they
      * are estimates (the exact ends come from face_passed), and divisions
      * were a good part of a ray's setup. */
-    double inv_dir[3];
+    double *inv_dir = span->inv_dir;
     double t_enter = 0.0, t_exit = INFINITY;
     for (int a = 0; a < 3; a++) {
         double lo = job->box_lo[a], hi = job->box_hi[a];
         if (!(hi > lo)) return 0;
         double o_a = span->origin[a], d_a = span->dir[a];
+        inv_dir[a] = 0.0;
         if (d_a == 0.0) {
             /* Parallel to the faces: p = o_a at every k, on the faces
              * included (with the half-open rule, as face_passed). */

@@ -456,10 +456,12 @@ static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
                        sc_counters *cnt)
 {
     sc_ray ray;
-    lane_to_ray(L, l, &ray);
+    /* Only adaptive SRC's open segment can change in settle(). */
+    const int src = job->params.method == SEGCAST_SRC;
+    if (src) lane_to_ray(L, l, &ray);
     int64_t k = lane_k(L, l);
     int on = settle(job, &L->span[l], &ray, &k, empty, cnt);
-    ray_to_lane(&ray, L, l);
+    if (src) ray_to_lane(&ray, L, l);
     if (on) lane_anchor(job, L, l, k);
     return on;
 }
