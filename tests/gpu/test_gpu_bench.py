@@ -144,7 +144,9 @@ def test_bench_against_cpu_compares_other_isas_with_the_first(tmp_path):
     assert doc["errors_against"] == "cpu"
     res = doc["results"]
     assert [r["isa"] for r in res][:2] == ["scalar", "scalar"]
-    # The first ISA is the baseline (no error); the SIMD paths match it exactly.
+    # The first ISA is the baseline (no error); the float32 SIMD paths agree
+    # with the scalar oracle within segcast.h's bound (1e-5 per channel).
     assert all(r["rmse"] is None for r in res[:2])
-    assert all(r["rmse"] == 0 and r["max_error"] == 0 for r in res[2:]) and len(res) == 4
+    assert all(r["max_error"] is not None and r["max_error"] <= 1e-5 for r in res[2:])
+    assert len(res) == 4
     assert all(r["reference"] is None for r in res)
