@@ -216,3 +216,20 @@ def test_scene_is_the_cli_render(tmp_path):
             "--size", "48x40", "--background", "0,0,0,1", "--threads", "2", "-o", str(out))
     assert p.returncode == 0, p.stderr
     assert png_pixels(out) == png_pixels(bench_png)
+
+
+def test_sampling_takes_trcs_lattice_on_an_oriented_volume(tmp_path):
+    # ch2-anterior's NRRD is LPS, so its volume is not in the identity frame:
+    # the microbenchmark must move the camera into the local frame as
+    # segcast_render does, or it samples other rays.
+    out = tmp_path / "b.json"
+    p = run("bench", "--scene", "ch2-anterior", "--size", "48x40", "--repeat", "1",
+            "--method", "trc,sample", "--early-stop", "1", "--no-reference",
+            "--json", str(out))
+    if "not installed" in p.stderr:
+        pytest.skip("ch2-anterior's data is not installed")
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        trc, sample = json.load(f)["results"]
+    assert trc["terminated_rays"] == 0
+    assert sample["samples"] == trc["samples"] + trc["skipped_samples"]

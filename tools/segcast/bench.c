@@ -235,14 +235,19 @@ static segcast_status time_renders(segcast_context *ctx, const scene *sc,
 /* --- The sampling microbenchmark (library internals) --------------------- */
 
 /* The render job as segcast_render prepares it for the whole volume (no
- * region): the same dt, box, view size and tiles, so sc_job_ray gives the
- * very rays and lattice TRC takes. */
+ * region): the same dt, box, view size and tiles, and the camera moved into
+ * the volume's local frame as segcast_render moves it (*local holds it), so
+ * sc_job_ray gives the very rays and lattice TRC takes. */
 static segcast_status sampling_job_init(segcast_context *ctx, const scene *sc,
                                         const segcast_settings *set, float *rgba,
-                                        sc_render_job *job)
+                                        segcast_camera *local, sc_render_job *job)
 {
     const segcast_volume *v = sc->volume;
     const segcast_camera *cam = sc->camera;
+    if (!v->identity) {
+        sc_camera_to_local(v, cam, local);
+        cam = local;
+    }
     memset(job, 0, sizeof *job);
     job->volume = v;
     job->tf = sc->tf;
@@ -347,7 +352,8 @@ static segcast_status time_sampling(segcast_context *ctx, const scene *sc,
     segcast_status st = sc_dispatch_sample_fn(ctx, set->isa, &fn, &used);
     if (st != SEGCAST_OK) return st;
     sc_render_job job;
-    st = sampling_job_init(ctx, sc, set, rgba, &job);
+    segcast_camera local_camera;
+    st = sampling_job_init(ctx, sc, set, rgba, &local_camera, &job);
     if (st != SEGCAST_OK) return st;
     uint32_t threads = set->threads;
     if (threads == 0) {
