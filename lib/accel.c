@@ -435,14 +435,24 @@ static int64_t walk(const sc_render_job *job, const sc_ray_span *span, int64_t k
 {
     const struct sc_accel_cache *c = job->accel;
     if (k > span->k1) return k; /* never move backwards */
-    /* The lattice step in cells along the ray's fastest axis: at coarse
-     * steps a point's box of bricks rarely holds the next point too. */
+    /* The lattice step in cells along the ray's fastest axis. */
     double step_cells = 0.0;
     for (int a = 0; a < 3; a++) {
         double d = fabs(span->dir[a]) * job->dt;
         if (d > step_cells) step_cells = d;
     }
     size_t b[3], lo[3], hi[3];
+    if (step_cells >= (double)SC_BRICK) {
+        /* Coarse steps: each point lies in another brick than the last, so
+         * boxes of bricks save nothing; the points' own bricks, one lookup
+         * each, are the definition of the answer. */
+        for (;; k++) {
+            point_brick(c, job, span, k, b);
+            size_t brick = b[0] + c->bricks[0] * (b[1] + c->bricks[1] * b[2]);
+            if (c->empty[brick] == (uint8_t)want_empty) return k;
+            if (k == span->k1) return k + 1;
+        }
+    }
     point_brick(c, job, span, k, b);
     for (;;) {
         size_t brick = b[0] + c->bricks[0] * (b[1] + c->bricks[1] * b[2]);
@@ -451,19 +461,6 @@ static int64_t walk(const sc_render_job *job, const sc_ray_span *span, int64_t k
         for (int a = 0; a < 3; a++) {
             lo[a] = b[a] > r ? b[a] - r : 0;
             hi[a] = b[a] + r < c->bricks[a] - 1 ? b[a] + r : c->bricks[a] - 1;
-        }
-        if (k < span->k1 && 2.0 * step_cells >= (double)((2 * r + 1) << SC_BRICK_LOG2)) {
-            /* Where the step is at least half the box, test the next point
-             * first: outside the box, it is box_last's answer + 1 (the
-             * box's points are one range of k holding k), found with one
-             * brick lookup instead of the exit estimate and its check. */
-            size_t b_next[3];
-            point_brick(c, job, span, k + 1, b_next);
-            if (!in_box(b_next, lo, hi)) {
-                k++;
-                memcpy(b, b_next, sizeof b);
-                continue;
-            }
         }
         k = box_last(c, job, span, span->inv_dir, k, lo, hi, b) + 1;
         if (k > span->k1) return span->k1 + 1;

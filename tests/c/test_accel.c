@@ -180,6 +180,10 @@ static void test_exact_and_skipping(void)
         CHECK(skipped > 10000, "ball, %s: only %llu samples skipped",
               segcast_isa_name(isas[i]), (unsigned long long)skipped);
         on_off_exact(v, tf, cam, isas[i], 0.3, "ball, step 0.3");
+        /* Steps longer than a brick: the walk tests each point's brick
+         * instead of crossing boxes of bricks (accel.c, walk). */
+        CHECK(on_off_exact(v, tf, cam, isas[i], 16.0, "ball, step 16") > 0,
+              "ball, step 16, %s: nothing skipped", segcast_isa_name(isas[i]));
     }
     segcast_camera_destroy(cam);
     segcast_tf_release(tf);
