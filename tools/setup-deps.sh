@@ -5,9 +5,10 @@
 set -u
 # libclc-14: the OpenCL builtins as nvptx bitcode, so that make check-nvptx
 # makes complete PTX (ptxas can count registers) at half the compile time.
+# abigail-tools: abidw and abidiff for make check-abi (the ABI gate).
 PKGS="gcc make pkg-config libpng-dev zlib1g-dev ocl-icd-libopencl1 ocl-icd-opencl-dev
 opencl-headers pocl-opencl-icd clinfo mricron-data groff-base mandoc clang
-libclang-rt-14-dev libclc-14 valgrind libbz2-dev teem-apps"
+libclang-rt-14-dev libclc-14 valgrind abigail-tools libbz2-dev teem-apps"
 # libbz2-dev: NRRD's bzip2 encoding; teem-apps: `unu`, a writer of test files.
 # A Python that can make a venv (Debian's python3 needs python3-venv).
 if ! command -v python3 >/dev/null 2>&1; then

@@ -102,7 +102,7 @@ static void compare_src_trc(const char *scene, const segcast_volume *v,
     s.step = 0.5;
     s.method = SEGCAST_TRC;
     s.early_stop = 1.0; /* the same samples: no termination */
-    segcast_stats trc_stats, src_stats;
+    segcast_stats trc_stats = SEGCAST_STATS_INIT, src_stats = SEGCAST_STATS_INIT;
     float *trc = render(v, cam, &s, size, size, &trc_stats);
     s.method = SEGCAST_SRC;
     s.similarity = 3.0;
@@ -196,7 +196,7 @@ static void test_threads_and_tiles_bit_identical(void)
         if (s.method == SEGCAST_SRC) s.gradient_similarity = 2.0;
         s.threads = 1;
         s.tile_size = 32;
-        segcast_stats ref_stats;
+        segcast_stats ref_stats = SEGCAST_STATS_INIT;
         float *ref = render(v, cam, &s, w, h, &ref_stats);
         if (!ref) continue;
         CHECK(ref_stats.rays == (uint64_t)w * h, "rays %llu",
@@ -207,7 +207,7 @@ static void test_threads_and_tiles_bit_identical(void)
             for (int z = 0; z < 3; z++) {
                 s.threads = threads[t];
                 s.tile_size = tiles[z];
-                segcast_stats st;
+                segcast_stats st = SEGCAST_STATS_INIT;
                 float *img = render(v, cam, &s, w, h, &st);
                 if (!img) continue;
                 CHECK(memcmp(img, ref, sizeof(float) * 4 * w * h) == 0,
@@ -266,7 +266,7 @@ static void check_halves_on(const segcast_volume *v, const segcast_camera *cam, 
     s.method = SEGCAST_TRC;
     s.isa = isa;
     s.early_stop = 1.0; /* halves compose to the whole only without termination */
-    segcast_stats whole_stats, lo_stats, hi_stats;
+    segcast_stats whole_stats = SEGCAST_STATS_INIT, lo_stats = SEGCAST_STATS_INIT, hi_stats = SEGCAST_STATS_INIT;
     float *whole = render(v, cam, &s, w, h, &whole_stats);
     s.use_region = 1;
     for (int a = 0; a < 3; a++) {
@@ -361,7 +361,7 @@ static void test_empty_space_skipping_exact(void)
         segcast_settings_default(&s);
         s.method = methods[m];
         s.empty_space_skipping = 0;
-        segcast_stats off, on;
+        segcast_stats off = SEGCAST_STATS_INIT, on = SEGCAST_STATS_INIT;
         float *plain = render(v, cam, &s, 96, 96, &off);
         s.empty_space_skipping = 1;
         float *skipping = render(v, cam, &s, 96, 96, &on);
@@ -418,7 +418,7 @@ static void test_default_early_stop_within_bound(void)
             s.background[0] = 0.2f;
             s.background[1] = 0.9f;
             s.background[3] = 1.0f;
-            segcast_stats fast, exact;
+            segcast_stats fast = SEGCAST_STATS_INIT, exact = SEGCAST_STATS_INIT;
             float *def = render(v, cam, &s, 64, 64, &fast);
             s.early_stop = 1.0;
             float *ref = render(v, cam, &s, 64, 64, &exact);

@@ -145,7 +145,7 @@ def test_bench_against_cpu_compares_other_isas_with_the_first(tmp_path):
     res = doc["results"]
     assert [r["isa"] for r in res][:2] == ["scalar", "scalar"]
     # The first ISA is the baseline (no error); the float32 SIMD paths agree
-    # with the scalar oracle within segcast.h's bound (1e-5 per channel).
+    # with it within the 1e-5 per channel that segcast.h states.
     assert all(r["rmse"] is None for r in res[:2])
     assert all(r["max_error"] is not None and r["max_error"] <= 1e-5 for r in res[2:])
     assert len(res) == 4

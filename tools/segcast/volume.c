@@ -93,12 +93,22 @@ static int image_of_pair_error(const char *path, char *err, size_t errsize)
                        "%.*s%s", (int)n, path, path[n + 1] == 'I' ? ".HDR" : ".hdr");
 }
 
-int cli_load_volume_ex(segcast_context *ctx, const char *path,
-                       const cli_read_opts *opts_in, int raw,
-                       segcast_volume **out, cli_volume_data *meta, char *err,
+/* The volume stream's header says how much to read (declared.c). */
+static uint64_t need_declared(cli_bytes prefix, int at_end, int regular, void *user)
+{
+    return cli_declared_size(user, prefix, at_end, regular);
+}
+
+/* Reads PATH and creates the volume.  keep NULL: the volume copies the
+ * voxels and every buffer is freed here; else it borrows them and *keep
+ * receives what to free after the volume is gone. */
+static int load_volume(segcast_context *ctx, const char *path,
+                       const cli_read_opts *opts_in, int raw, segcast_volume **out,
+                       cli_volume_data *meta, cli_volume_keep *keep, char *err,
                        size_t errsize)
 {
     *out = NULL;
+    if (keep) memset(keep, 0, sizeof *keep);
     cli_read_opts opts;
     if (opts_in) opts = *opts_in;
     else cli_read_opts_default(&opts);
@@ -115,10 +125,13 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
     if (strcmp(path, "-") == 0 && isatty(0))
         return cli_set_err(err, errsize, "stdin: is a terminal; give a file or a pipe");
     /* A header, NIfTI extensions or a compressed stream besides the
-     * voxels: 16 MiB above the voxel limit is room enough for stdin. */
-    if (cli_file_open(path, opts.max_bytes + ((uint64_t)16 << 20), &file, ferr,
-                      sizeof ferr))
-        return cli_set_err(err, errsize, "%s: %s", shown, ferr);
+     * voxels: 16 MiB above the voxel limit is room enough.  Only what the
+     * header declares is read: a device or pipe may never end. */
+    cli_declared declared = {&opts, raw, opts.max_bytes + ((uint64_t)16 << 20), NULL};
+    int bad = cli_file_read(path, declared.limit, need_declared, &declared, &file, ferr,
+                            sizeof ferr);
+    cli_declared_free(&declared);
+    if (bad) return cli_set_err(err, errsize, "%s: %s", shown, ferr);
     cli_volume_data v;
     int rc;
     const char *format = cli_sniff_format(file.bytes);
@@ -151,10 +164,20 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
         cli_file_close(&file);
         return cli_set_err(err, errsize, "%s: %s", shown, ferr);
     }
-    /* The reader's grid, in the CLI's RAS world (reader.h). */
+    /* The voxels are the reader's own buffer (converted, inflated) or a
+     * range of the file's: the other one can go now.  The reader's grid,
+     * in the CLI's RAS world (reader.h). */
+    if (v.owned) cli_file_close(&file);
     segcast_status st = segcast_volume_create_oriented(ctx, v.voxels, v.type, v.dims,
                                                        v.spacing, v.origin, v.direction,
-                                                       SEGCAST_VOLUME_COPY, out);
+                                                       keep ? SEGCAST_VOLUME_BORROW
+                                                            : SEGCAST_VOLUME_COPY,
+                                                       out);
+    if (st == SEGCAST_OK && keep) {
+        keep->memory = v.owned ? v.owned : file.buf;
+        v.owned = NULL;
+        file.buf = NULL;
+    }
     cli_volume_data_free(&v);
     cli_file_close(&file);
     if (st != SEGCAST_OK) {
@@ -163,6 +186,28 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
     }
     if (meta) *meta = v;
     return 0;
+}
+
+int cli_load_volume_ex(segcast_context *ctx, const char *path,
+                       const cli_read_opts *opts, int raw, segcast_volume **out,
+                       cli_volume_data *meta, char *err, size_t errsize)
+{
+    return load_volume(ctx, path, opts, raw, out, meta, NULL, err, errsize);
+}
+
+int cli_load_volume_borrowing(segcast_context *ctx, const char *path,
+                              const cli_read_opts *opts, int raw,
+                              segcast_volume **out, cli_volume_data *meta,
+                              cli_volume_keep *keep, char *err, size_t errsize)
+{
+    return load_volume(ctx, path, opts, raw, out, meta, keep, err, errsize);
+}
+
+void cli_volume_keep_free(cli_volume_keep *keep)
+{
+    if (!keep) return;
+    free(keep->memory);
+    keep->memory = NULL;
 }
 
 int cli_load_volume(segcast_context *ctx, const char *path, segcast_volume **out,
