@@ -435,9 +435,24 @@ static int64_t walk(const sc_render_job *job, const sc_ray_span *span, int64_t k
 {
     const struct sc_accel_cache *c = job->accel;
     if (k > span->k1) return k; /* never move backwards */
-    double inv_dir[3];
-    for (int a = 0; a < 3; a++) inv_dir[a] = span->dir[a] != 0.0 ? 1.0 / span->dir[a] : 0.0;
+    /* The lattice step in cells along the ray's fastest axis. */
+    double step_cells = 0.0;
+    for (int a = 0; a < 3; a++) {
+        double d = fabs(span->dir[a]) * job->dt;
+        if (d > step_cells) step_cells = d;
+    }
     size_t b[3], lo[3], hi[3];
+    if (step_cells >= (double)SC_BRICK) {
+        /* Coarse steps: each point lies in another brick than the last, so
+         * boxes of bricks save nothing; the points' own bricks, one lookup
+         * each, are the definition of the answer. */
+        for (;; k++) {
+            point_brick(c, job, span, k, b);
+            size_t brick = b[0] + c->bricks[0] * (b[1] + c->bricks[1] * b[2]);
+            if (c->empty[brick] == (uint8_t)want_empty) return k;
+            if (k == span->k1) return k + 1;
+        }
+    }
     point_brick(c, job, span, k, b);
     for (;;) {
         size_t brick = b[0] + c->bricks[0] * (b[1] + c->bricks[1] * b[2]);
@@ -447,7 +462,7 @@ static int64_t walk(const sc_render_job *job, const sc_ray_span *span, int64_t k
             lo[a] = b[a] > r ? b[a] - r : 0;
             hi[a] = b[a] + r < c->bricks[a] - 1 ? b[a] + r : c->bricks[a] - 1;
         }
-        k = box_last(c, job, span, inv_dir, k, lo, hi, b) + 1;
+        k = box_last(c, job, span, span->inv_dir, k, lo, hi, b) + 1;
         if (k > span->k1) return span->k1 + 1;
     }
 }
