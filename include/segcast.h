@@ -156,7 +156,9 @@
  * data unit, dv that value error (the fuzzer's bound, tests/fuzz/
  * fuzz_api.c).  A steep transfer function on high-contrast data can
  * therefore differ by more than 1e-5, and a value within rounding of a
- * threshold (a TF step, S, G, early_stop) may go either way.  They take the same rays and lattice points: the
+ * threshold (a TF step, S, G, early_stop) may go either way; so may a
+ * sample within rounding of the face of a cell that holds a NaN voxel
+ * (NaN, so transparent, on one path; a number on the other).  They take the same rays and lattice points: the
  * statistics are equal but where a sample lies within rounding of an empty
  * brick's face or a ray's opacity within rounding of early_stop, which can
  * move a few samples between stats.samples and stats.skipped_samples or

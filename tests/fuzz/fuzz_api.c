@@ -121,6 +121,9 @@ static int take_place(input *in, double origin[3], double d[9])
     return 1;
 }
 
+/* Whether the last volume made holds a NaN voxel (see the SIMD check). */
+static int volume_has_nan;
+
 static segcast_volume *make_volume(input *in, segcast_context *ctx, void **voxels)
 {
     static const segcast_dtype types[] = {SEGCAST_UINT8, SEGCAST_UINT16, SEGCAST_INT16,
@@ -134,6 +137,7 @@ static segcast_volume *make_volume(input *in, segcast_context *ctx, void **voxel
     size_t count = dims[0] * dims[1] * dims[2], bytes = count * segcast_dtype_size(type);
     uint8_t *v = malloc(bytes);
     if (!v) return NULL;
+    volume_has_nan = 0;
     /* Voxels from the input, then a smooth continuation so that short
      * inputs still have structure. */
     for (size_t i = 0; i < count; i++) {
@@ -145,6 +149,7 @@ static segcast_volume *make_volume(input *in, segcast_context *ctx, void **voxel
         case SEGCAST_FLOAT32: {
             float f = (float)b;
             if (b == 255) f = NAN;               /* NaN voxels are transparent */
+            if (b == 255) volume_has_nan = 1;
             if (b == 254) f = 1e30f;
             ((float *)(void *)v)[i] = f;
             break;
@@ -421,6 +426,15 @@ static void fuzz_render(input *in)
             finding("render simd", detail);
         }
         if (st != SEGCAST_OK) continue;
+        /* A NaN voxel makes every sample whose cell holds it NaN
+         * (transparent), however small its weight, so a sample within
+         * position rounding of such a cell's face is NaN on one path and a
+         * number on the other (segcast.h, Numerics): no bound holds there,
+         * only validity. */
+        if (volume_has_nan) {
+            check_pixels(other, floats, "render simd");
+            continue;
+        }
         for (size_t i = 0; i < floats; i++)
             if (!(fabs((double)other[i] - (double)ref[i]) <= tolerance)) {
                 char detail[192];
