@@ -509,6 +509,50 @@ SEGCAST_API segcast_status segcast_composite(segcast_context *ctx,
     size_t samples_per_ray, float *rgba, size_t rgba_floats,
     segcast_stats *stats);
 
+/* --- Compositing partial images (sort-last) ------------------------------ */
+
+/* A partial image: premultiplied RGBA float32, rgba[4 * (row * width + col)
+ * + c], row 0 at the top, placed with its pixel (0, 0) at pixel (x, y) of a
+ * common frame (the full image of the camera).  width or height 0: an empty
+ * part (rgba may then be NULL). */
+typedef struct segcast_image_part {
+    const float *rgba;
+    uint32_t x, y;
+    uint32_t width, height;
+} segcast_image_part;
+
+/* Composites `count` parts, given FRONT TO BACK, behind what the
+ * destination already holds: on every pixel the destination shares with a
+ * part, d = d over p, i.e. d_c += (1 - d_a) * p_c for c = r, g, b, a (float32,
+ * in that order; eq. 2 for whole images).  The destination rgba
+ * (rgba_floats >= 4 * width * height) covers pixels [x, x + width) x
+ * [y, y + height) of the frame; parts are clipped to it.  Start from zeros
+ * (a transparent image) to composite from scratch; `over` is associative,
+ * so a tree of these calls (each composites a run of consecutive parts into
+ * the box that bounds them) gives the same image up to float rounding, in
+ * whatever order the runs are done, as long as each keeps its place.
+ *
+ * Sort-last recipe (bricks on other threads, processes or machines): split
+ * the volume's index box into bricks that share faces; render each with
+ * settings.region = its box [lo, hi] (the upper face is half-open except at
+ * the volume's last index), a zero background and early_stop 1, from a
+ * volume that holds at least voxels lo .. hi + 1 (trilinear samples below
+ * a face need the voxel past it); crop each image to the brick's screen
+ * footprint; composite the parts front to back, then put the result over
+ * the background.  For TRC this is the image of the whole volume up to
+ * float rounding (adaptive and fixed SRC break segments at brick faces).
+ * Front to back for a grid of bricks: along each axis a, bricks on the
+ * eye's side come first -- orthographic: in the order of increasing
+ * index when the view direction's local component d_a > 0, decreasing when
+ * d_a < 0; perspective: from the brick holding the eye's coordinate
+ * outwards on both sides (the eye in local index coordinates) -- and any
+ * order that respects every axis at once, such as sorting by the tuple of
+ * per-axis ranks, is a visibility order (segcast(3), "Sort-last
+ * compositing"). */
+SEGCAST_API segcast_status segcast_composite_over(segcast_context *ctx,
+    float *rgba, size_t rgba_floats, uint32_t x, uint32_t y, uint32_t width,
+    uint32_t height, const segcast_image_part *parts, size_t count);
+
 /* --- Numerics of eq. 7 ---------------------------------------------------- */
 
 /* W(A, n) = sum_{k=0}^{n-1} (1 - A)^k, extended to real n >= 0 by
