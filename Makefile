@@ -54,6 +54,7 @@ help:
 	@echo "make gpu-bench  the GPU benchmark (docs/gpu.md)"
 	@echo "make bench      the standard scenes: speed next to error (tools/bench)"
 	@echo "make report     docs/report.md: speed against error, plots"
+	@echo "make dask-bench segcast.dask on a 1024^3 zarr volume (docs/dask.md)"
 	@echo "make fuzz       each fuzz target for a minute"
 	@echo "make check-sanitize  the C and CLI tests under ASan+UBSan"
 	@echo "make install    PREFIX=$(PREFIX) DESTDIR=$(DESTDIR)"
@@ -156,6 +157,14 @@ check: $(B)/.deps-ok
 	sh tests/run.sh
 	$(MAKE) check-sanitize
 	$(MAKE) check-fuzz
+
+# make dask-bench: segcast.dask on a 1024^3 zarr volume, 4/2/1 workers of
+# 512 MB, against the single-process render (docs/dask.md); DASK_BENCH_DIR
+# holds the 2 GB of zarr and memmap it writes once.
+DASK_BENCH_DIR ?= $(B)/dask-bench
+dask-bench: $(VENV)/.ok
+	$(VENV)/bin/python tools/dask/bench.py $(DASK_BENCH_DIR) 1024 256
+.PHONY: dask-bench
 
 demo: $(B)/.deps-ok
 	$(MAKE) all

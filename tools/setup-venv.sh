@@ -13,6 +13,9 @@ PIP="$VENV/bin/python -m pip -q --disable-pip-version-check"
 $PIP install "cffi>=1.15" "numpy>=1.24" "pytest>=7" "setuptools>=61" wheel
 # Test-only: the writers whose files the orientation tests read (tests/cli).
 $PIP install "nibabel>=5" "pynrrd>=1" "SimpleITK>=2.2"
+# The [dask] extra and its tests: segcast.dask runs on dask.array and
+# dask.distributed; the tests read zarr stores, as its users do.
+$PIP install "dask[array]>=2024.1" "distributed>=2024.1" "zarr>=2.16"
 [ -f "$ROOT/build/libsegcast.a" ] || ${MAKE:-make} -C "$ROOT" lib
 # No build isolation: the venv's setuptools and cffi build it, offline.
 SEGCAST_ROOT=$ROOT $PIP install --no-build-isolation --force-reinstall --no-deps \

@@ -1,0 +1,144 @@
+"""segcast.dask: chunks of a dask array rendered as bricks and composited
+in visibility order equal the render of the whole volume (TRC), for
+orthographic and perspective cameras, oblique and axis-aligned, the eye
+outside and inside the volume, an oriented volume, uneven chunks and a
+last chunk of one voxel; on the default scheduler and on a
+dask.distributed cluster."""
+import numpy as np
+import pytest
+
+import segcast
+
+da = pytest.importorskip("dask.array")
+sd = pytest.importorskip("segcast.dask")
+
+N = 97  # chunks of 32 along z leave a last chunk of one voxel
+CHUNKS = (32, 40, 28)
+W, H = 96, 84
+D = np.array([[0.8, -0.6, 0.0], [0.6, 0.8, 0.0], [0.0, 0.0, 1.0]])
+PLACE = dict(spacing=(1.0, 0.9, 1.2), origin=(3.3, -7.1, 12.0), direction=D)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    vox = segcast.phantom("shepp-logan", N)
+    tf = segcast.TransferFunction.preset("shepp-logan")
+    vol = segcast.Volume(vox, **PLACE)
+    c = np.array(vol.center)
+    cams = {
+        "orthographic oblique": segcast.Camera.orthographic(c + (-150, 110, 90), c, (0, 0, 1), 150),
+        "orthographic axis": segcast.Camera.looking(vol, "-y", "+z"),
+        "perspective outside": segcast.Camera.perspective(c + (-120, 90, 60), c, (0, 0, 1), 50),
+        "perspective inside": segcast.Camera.perspective(c + (5, -8, 3), c + (40, 20, -10),
+                                                         (0, 0, 1), 80),
+    }
+    return vox, tf, vol, cams
+
+
+@pytest.mark.parametrize("camera", ["orthographic oblique", "orthographic axis",
+                                    "perspective outside", "perspective inside"])
+def test_trc_equals_whole_volume(scene, camera):
+    vox, tf, vol, cams = scene
+    cam = cams[camera]
+    want, _ = segcast.render(vol, tf, cam, W, H, method="trc")
+    got, stats = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, method="trc", **PLACE)
+    assert want.max() > 0.3  # the volume is in view
+    assert np.abs(got - want).max() <= 1e-5
+    # 4 x 3 x 4 chunks, the last z chunk (one voxel) has no samples of its own.
+    assert stats["chunks"] == 48 and stats["bricks"] <= 36
+    assert stats["samples"] > 0
+
+
+def test_background_and_axes(scene):
+    vox, tf, vol, cams = scene
+    cam = cams["orthographic oblique"]
+    bg = (0.1, 0.2, 0.3, 1.0)
+    want, _ = segcast.render(vol, tf, cam, W, H, method="trc", background=bg)
+    # The same voxels indexed (x, y, z), as nibabel gives them.
+    xyz = da.from_array(np.ascontiguousarray(vox.transpose(2, 1, 0)), chunks=(30, 33, 50))
+    got, _ = sd.render(xyz, tf, cam, W, H, method="trc", background=bg, axes="xyz", **PLACE)
+    assert np.abs(got - want).max() <= 1e-5
+
+
+def test_footprints_bound_the_bytes(scene):
+    """Each brick sends only its screen footprint: far less than a full
+    image per brick, and never a pixel it touches left out."""
+    vox, tf, vol, cams = scene
+    cam = cams["orthographic oblique"]
+    _, stats = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, method="trc", **PLACE)
+    assert stats["partial_bytes"] < 0.5 * stats["bricks"] * W * H * 16
+
+
+def test_order_matters(scene):
+    """The reduction keeps the visibility order: compositing the same
+    bricks back to front is visibly wrong (so the test above can fail)."""
+    vox, tf, vol, cams = scene
+    cam = cams["perspective outside"]
+    want, _ = segcast.render(vol, tf, cam, W, H, method="trc")
+    spacing, origin, direction = sd._placement(PLACE["spacing"], PLACE["origin"],
+                                               PLACE["direction"], None)
+    bricks = sd._plan(vox.shape, da.from_array(vox, chunks=CHUNKS).chunks, spacing, origin,
+                      direction, cam, W, H, False)
+    parts = [sd._render_brick(vox[b["slices"]], sd._tf_spec(tf), sd._camera_spec(cam), W, H,
+                              spacing, b["origin"], direction, b["region"], b["footprint"],
+                              {"method": "trc", "threads": 1}) for b in bricks]
+    full = (0, 0, W, H)
+    assert np.abs(sd.composite_over(parts, full).rgba - want).max() <= 1e-5
+    assert np.abs(sd.composite_over(parts[::-1], full).rgba - want).max() > 1e-2
+
+
+def test_composite_over_matches_numpy():
+    """segcast_composite_over is d + (1 - d_a) * p in float32, clipped to
+    the destination box: the same bits as numpy."""
+    rng = np.random.default_rng(7)
+    parts = []
+    for x, y, w, h in ((0, 0, 5, 4), (3, 2, 6, 5), (-0, 6, 2, 2), (7, 1, 4, 3)):
+        a = rng.random((h, w, 1), np.float32)
+        rgb = rng.random((h, w, 3), np.float32) * a
+        parts.append(sd.Partial(x, y, np.concatenate([rgb, a], axis=2)))
+    got = sd.composite_over(parts, (1, 1, 9, 7)).rgba
+    want = np.zeros((7, 9, 4), np.float32)
+    for p in parts:
+        h, w = p.rgba.shape[:2]
+        for yy in range(h):
+            for xx in range(w):
+                fx, fy = p.x + xx - 1, p.y + yy - 1
+                if 0 <= fx < 9 and 0 <= fy < 7:
+                    d = want[fy, fx]
+                    want[fy, fx] = d + (np.float32(1) - d[3]) * p.rgba[yy, xx]
+    assert np.array_equal(got, want)
+
+
+def test_arguments(scene):
+    vox, tf, vol, cams = scene
+    cam = cams["orthographic axis"]
+    arr = da.from_array(vox, chunks=CHUNKS)
+    with pytest.raises(TypeError, match="dask array"):
+        sd.render(vox, tf, cam, W, H)
+    with pytest.raises(ValueError, match="early_stop"):
+        sd.render(arr, tf, cam, W, H, early_stop=0.9)
+    with pytest.raises(ValueError, match="axes"):
+        sd.render(arr, tf, cam, W, H, axes="xyy")
+    with pytest.raises(TypeError, match="unknown option"):
+        sd.render(arr, tf, cam, W, H, colour="red")
+    with pytest.raises(ValueError, match="method"):
+        sd.render(arr, tf, cam, W, H, method="fast")
+
+
+def test_distributed_cluster(scene, tmp_path):
+    """On a LocalCluster of single-threaded worker processes with a memory
+    limit, from a zarr store, as the README's route runs."""
+    distributed = pytest.importorskip("distributed")
+    zarr = pytest.importorskip("zarr")
+    vox, tf, vol, cams = scene
+    store = zarr.open(str(tmp_path / "v.zarr"), mode="w", shape=vox.shape, chunks=CHUNKS,
+                      dtype=vox.dtype)
+    store[...] = vox
+    arr = da.from_zarr(str(tmp_path / "v.zarr"))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, memory_limit="512MB",
+                                  processes=True, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        for name in ("orthographic oblique", "perspective inside"):
+            want, _ = segcast.render(vol, tf, cams[name], W, H, method="trc")
+            got, _ = sd.render(arr, tf, cams[name], W, H, method="trc", client=client, **PLACE)
+            assert np.abs(got - want).max() <= 1e-5

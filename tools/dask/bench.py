@@ -1,0 +1,116 @@
+"""make dask-bench: a 1024^3 uint8 zarr volume rendered at 512 x 512 by
+segcast.dask on a LocalCluster of single-threaded workers limited to 512 MB
+each, against the single-process render of the same voxels (a memmap).
+
+Writes the phantom chunk by chunk (never whole in memory), then prints one
+JSON line per measurement: the error against the single-process render
+(TRC, fixed and adaptive SRC; orthographic oblique, orthographic along an
+axis, perspective oblique), the time for 1, 2 and 4 workers, the bytes of
+partial images moved per frame and each worker's peak resident memory.
+Usage: bench.py DIR [SIZE [CHUNK]]  (default 1024 and 128)."""
+import json
+import os
+import resource
+import sys
+import time
+
+import numpy as np
+import zarr
+import dask.array as da
+import distributed
+
+import segcast
+import segcast.dask as sd
+
+
+def phantom_block(z0, y0, x0, shape, size):
+    """A procedural phantom: a shell, two ellipsoids and a ripple, computed
+    for one block from its coordinates (so no process holds the whole)."""
+    z, y, x = np.meshgrid(*[(np.arange(o, o + n) + 0.5) / size * 2 - 1
+                            for o, n in zip((z0, y0, x0), shape)], indexing="ij", sparse=True)
+    r = np.sqrt(x * x + (y / 0.9) ** 2 + (z / 0.8) ** 2)
+    v = np.where((r < 0.9) & (r > 0.84), 230.0, 0.0)
+    v = v + np.where(r <= 0.84, 70.0 + 25.0 * np.sin(9 * x) * np.cos(7 * y + 3 * z), 0.0)
+    v = v + np.where(((x - 0.3) / 0.2) ** 2 + (y / 0.35) ** 2 + ((z + 0.1) / 0.3) ** 2 < 1, 110, 0)
+    v = v + np.where(((x + 0.35) / 0.15) ** 2 + ((y - 0.2) / 0.15) ** 2 + (z / 0.5) ** 2 < 1, 150, 0)
+    return np.clip(v, 0, 255).astype(np.uint8)
+
+
+def write(folder, size, chunk):
+    path, raw = os.path.join(folder, "phantom.zarr"), os.path.join(folder, "phantom.u8")
+    if os.path.exists(raw) and os.path.getsize(raw) == size ** 3:
+        return path, raw
+    z = zarr.open(path, mode="w", shape=(size,) * 3, chunks=(chunk,) * 3, dtype=np.uint8)
+    mm = np.memmap(raw, np.uint8, "w+", shape=(size,) * 3)
+    for k in range(0, size, chunk):
+        for j in range(0, size, chunk):
+            for i in range(0, size, chunk):
+                b = phantom_block(k, j, i, (min(chunk, size - k), min(chunk, size - j),
+                                            min(chunk, size - i)), size)
+                z[k:k + b.shape[0], j:j + b.shape[1], i:i + b.shape[2]] = b
+                mm[k:k + b.shape[0], j:j + b.shape[1], i:i + b.shape[2]] = b
+    mm.flush()
+    del mm
+    return path, raw
+
+
+def peak_rss():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def main():
+    folder = sys.argv[1]
+    size = int(sys.argv[2]) if len(sys.argv) > 2 else 1024
+    chunk = int(sys.argv[3]) if len(sys.argv) > 3 else 128
+    os.makedirs(folder, exist_ok=True)
+    t = time.perf_counter()
+    path, raw = write(folder, size, chunk)
+    print(json.dumps({"phantom": size, "chunk": chunk, "write_s": time.perf_counter() - t}),
+          flush=True)
+    tf = segcast.TransferFunction.from_points([(40, 0), (80, 0.02), (150, 0.08), (230, 0.5)],
+                                              [(0, (0.3, 0.4, 0.9)), (255, (1, 0.9, 0.7))],
+                                              domain=(0, 255))
+    whole = segcast.Volume(np.memmap(raw, np.uint8, "r", shape=(size,) * 3))
+    c = np.array(whole.center)
+    diag = size * 1.8
+    cams = {
+        "orthographic oblique": segcast.Camera.orthographic(c + (-0.6 * diag, 0.7 * diag, 0.4 * diag),
+                                                            c, (0, 0, 1), diag),
+        "orthographic axis": segcast.Camera.looking(whole, "-y", "+z"),
+        "perspective oblique": segcast.Camera.perspective(c + (-0.9 * size, 1.1 * size, 0.6 * size),
+                                                          c, (0, 0, 1), 45),
+    }
+    array = da.from_zarr(path)
+    W = H = 512
+    for workers in (4, 2, 1):
+        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                      memory_limit="512MB", processes=True,
+                                      dashboard_address=None) as cluster, \
+                distributed.Client(cluster) as client:
+            runs = [(m, name) for name in cams for m in ("trc", "src-fixed", "src")] \
+                if workers == 4 else [("trc", "orthographic oblique")]
+            for method, name in runs:
+                t = time.perf_counter()
+                image, stats = sd.render(array, tf, cams[name], W, H, method=method,
+                                         client=client)
+                seconds = time.perf_counter() - t
+                row = {"workers": workers, "method": method, "camera": name,
+                       "seconds": round(seconds, 2), "bricks": stats["bricks"],
+                       "partial_bytes": stats["partial_bytes"],
+                       "render_ms_sum": round(stats["render_ms"], 1)}
+                if workers == 4:
+                    t = time.perf_counter()
+                    want, st = segcast.render(whole, tf, cams[name], W, H, method=method)
+                    row["single_process_s"] = round(time.perf_counter() - t, 2)
+                    err = np.abs(image - want)
+                    row["max_error"] = float(err.max())
+                    row["rmse"] = float(np.sqrt((err[..., :3] ** 2).mean()))
+                    row["peak"] = float(want.max())
+                print(json.dumps(row), flush=True)
+            rss = client.run(peak_rss)
+            print(json.dumps({"workers": workers, "worker_peak_rss_mb":
+                              sorted(round(v / 2 ** 20) for v in rss.values())}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
