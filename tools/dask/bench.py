@@ -10,14 +10,15 @@ partial images moved per frame and each worker's peak resident memory.
 Usage: bench.py DIR [SIZE [CHUNK]]  (default 1024 and 128)."""
 import json
 import os
-import resource
 import sys
+import threading
 import time
 
 import numpy as np
 import zarr
 import dask.array as da
 import distributed
+import psutil  # a dependency of distributed
 
 import segcast
 import segcast.dask as sd
@@ -54,8 +55,32 @@ def write(folder, size, chunk):
     return path, raw
 
 
-def peak_rss():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+class PeakRSS:
+    """Polls the resident memory of the worker processes every 20 ms (the
+    workers' own ru_maxrss would report the RSS of the process that spawned
+    them, which exec keeps)."""
+
+    def __init__(self, client):
+        self.processes = {addr: psutil.Process(pid)
+                          for addr, pid in client.run(os.getpid).items()}
+        self.peak = dict.fromkeys(self.processes, 0)
+        self.running = True
+        self.thread = threading.Thread(target=self.poll, daemon=True)
+        self.thread.start()
+
+    def poll(self):
+        while self.running:
+            for addr, proc in self.processes.items():
+                try:
+                    self.peak[addr] = max(self.peak[addr], proc.memory_info().rss)
+                except psutil.Error:
+                    pass
+            time.sleep(0.02)
+
+    def stop(self):
+        self.running = False
+        self.thread.join()
+        return sorted(round(v / 2 ** 20) for v in self.peak.values())
 
 
 def main():
@@ -87,6 +112,7 @@ def main():
                                       memory_limit="512MB", processes=True,
                                       dashboard_address=None) as cluster, \
                 distributed.Client(cluster) as client:
+            rss = PeakRSS(client)
             runs = [(m, name) for name in cams for m in ("trc", "src-fixed", "src")] \
                 if workers == 4 else [("trc", "orthographic oblique")]
             for method, name in runs:
@@ -107,9 +133,8 @@ def main():
                     row["rmse"] = float(np.sqrt((err[..., :3] ** 2).mean()))
                     row["peak"] = float(want.max())
                 print(json.dumps(row), flush=True)
-            rss = client.run(peak_rss)
-            print(json.dumps({"workers": workers, "worker_peak_rss_mb":
-                              sorted(round(v / 2 ** 20) for v in rss.values())}), flush=True)
+            print(json.dumps({"workers": workers, "worker_peak_rss_mb": rss.stop()}),
+                  flush=True)
 
 
 if __name__ == "__main__":
