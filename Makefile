@@ -26,6 +26,8 @@ CFLAGS   += $(OPT) -g -fPIC -fvisibility=hidden -ffp-contract=off $(WARN)
 LDLIBS_LIB := -lm -lpthread -ldl
 PNG_CFLAGS := $(shell pkg-config --cflags libpng 2>/dev/null)
 PNG_LIBS   := $(shell pkg-config --libs libpng 2>/dev/null || echo -lpng) -lz
+# The CLI's NRRD reader: the bzip2 encoding.
+BZ2_LIBS   := -lbz2
 
 ISA_FLAGS_sse2   := -msse2
 ISA_FLAGS_avx2   := -mavx2 -mfma
@@ -57,6 +59,7 @@ help:
 	@echo "make dask-bench segcast.dask on a 1024^3 zarr volume (docs/dask.md)"
 	@echo "make fuzz       each fuzz target for a minute"
 	@echo "make check-sanitize  the C and CLI tests under ASan+UBSan"
+	@echo "make check-abi  abidiff and struct layouts against tests/abi baselines"
 	@echo "make install    PREFIX=$(PREFIX) DESTDIR=$(DESTDIR)"
 
 lib: $(B)/libsegcast.so.$(SOMAJOR) $(B)/libsegcast.so $(B)/libsegcast.a $(B)/segcast.pc
@@ -112,7 +115,7 @@ $(B)/tools/segcast/%.o: tools/segcast/%.c include/segcast.h $(wildcard tools/seg
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -Itools/segcast $(PNG_CFLAGS) $(CFLAGS) -c $< -o $@
 $(B)/segcast: $(CLI_OBJ) $(B)/libsegcast.a
-	$(CC) $(LDFLAGS) $(CLI_OBJ) $(B)/libsegcast.a -o $@ $(PNG_LIBS) $(LDLIBS_LIB)
+	$(CC) $(LDFLAGS) $(CLI_OBJ) $(B)/libsegcast.a -o $@ $(PNG_LIBS) $(BZ2_LIBS) $(LDLIBS_LIB)
 
 # --- tests -----------------------------------------------------------------
 
@@ -155,6 +158,7 @@ check: $(B)/.deps-ok
 	$(MAKE) check-nvptx
 	$(MAKE) $(VENV)/.ok
 	sh tests/run.sh
+	$(MAKE) check-abi
 	$(MAKE) check-sanitize
 	$(MAKE) check-fuzz
 
@@ -172,7 +176,8 @@ demo: $(B)/.deps-ok
 
 # --- further targets (their recipes live beside their code) -------------------
 
--include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk
+-include tools/bench/bench.mk tools/report/report.mk tests/fuzz/fuzz.mk tests/sanitize.mk \
+  tests/abi/abi.mk
 -include tests/gpu/gpu.mk
 
 # --- install -------------------------------------------------------------------

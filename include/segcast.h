@@ -118,21 +118,52 @@
  *   (SEGCAST_ERROR_INVALID_ARGUMENT) rather than ignored.
  *
  * Early ray termination.  After each composition, a ray stops when
- * A >= early_stop.  early_stop = 1 disables it in effect: a ray that reaches
- * A = 1 exactly (an opaque sample) stops, which changes nothing since nothing
- * behind it can contribute.
+ * A >= early_stop.  The default, SEGCAST_DEFAULT_EARLY_STOP = 1 - 2^-9,
+ * follows from an error argument: with opacity A reached, what lies behind
+ * adds (1 - A) (C_rest - A_rest bg) to the output, between -(1 - A) bg and
+ * (1 - A) for colours and background in [0, 1]; so stopping at
+ * A >= 1 - 2^-9 changes no output channel by more than 2^-9 = 0.00195,
+ * less than half a step of an 8-bit image (1/510 = 0.00196) -- an 8-bit
+ * rendering moves by at most one level, and only where a value sits at a
+ * rounding boundary.  (VTK's fixed-point mapper stops at 0.9922, about
+ * 1 - 2^-7; its GPU mapper at 1 - 1/255.)  early_stop = 1 is the exact
+ * mode: a ray stops only when A reaches 1 exactly (an opaque sample), which
+ * changes nothing since nothing behind it can contribute.
  *
  * Output.  Premultiplied RGBA float32, composited over the (premultiplied)
  * background:  rgb_out = C + (1 - A) * bg_rgb,   a_out = A + (1 - A) * bg_a.
  *
- * Numerics.  Classification and sampling are float32; the composition
- * accumulators are double, so rays of 1e6 faint samples keep their digits.
+ * Numerics.  Classification and sampling are float32.  The scalar CPU
+ * renderer (SEGCAST_ISA_SCALAR, the reference of every test) computes
+ * positions origin + (k dt) dir and the composition accumulators in
+ * double, so rays of 1e6 faint samples keep their digits.  The SIMD CPU
+ * renderers (SSE2, AVX2, AVX-512: 4, 8, 16 rays per vector) work in
+ * float32 lanes: positions relative to per-ray anchors (an exact double
+ * position every <= 256 voxels of path, split into an integer cell and a
+ * float offset), so every sample position is within 2^-24 * 1027 =
+ * 6.2e-5 voxel of the scalar one whatever the volume size, camera distance
+ * or ray length; accumulators in float32 (so a ray whose 1 - A falls below
+ * 2^-25 stops also with early_stop = 1, where nothing behind it can change
+ * the image by more); FMA where the ISA has one.  They agree with the scalar renderer within 1e-5 per output
+ * channel on the test scenes (tests/c/test_simd.c: every ISA, voxel type,
+ * method and camera kind; about 1e-6 measured).  In general the float
+ * accumulators add up to 2^-23 per composited sample, so a ray of n
+ * samples is within 1e-5 + n 2^-23 (the fuzzer's bound; it matters only
+ * for rays of thousands of samples, e.g. steps of 1/1024 voxel), and a
+ * value within rounding of a threshold (a TF step, S, G, early_stop) may
+ * go either way.  They take the same rays and lattice points: the
+ * statistics are equal but where a sample lies within rounding of an empty
+ * brick's face or a ray's opacity within rounding of early_stop, which can
+ * move a few samples between stats.samples and stats.skipped_samples or
+ * stop a ray one sample earlier or later.
  * W(A, n) is evaluated in the stable form A*W = -expm1(n log1p(-A)), with
  * the exact limits W -> n as A -> 0 and W = 1 at A = 1.
  *
  * Threads.  A render is split into square tiles computed by `threads`
  * pthreads.  Every pixel is computed by the same operations whatever the
- * thread count or tile size, so images and statistics are bit-identical.
+ * thread count or tile size, so images and statistics are bit-identical
+ * for a given ISA (across ISAs: within the bounds of "Numerics"), and with
+ * and without empty-space skipping for TRC and fixed SRC.
  * There is no global mutable state: distinct contexts may render at the same
  * time from one shared, read-only volume and transfer function.  One context
  * must not be used by two threads at once.
@@ -167,16 +198,45 @@ extern "C" {
 
 /* ===========================================================================
  * Stable API
+ *
+ * The ABI promise.  Everything outside the SEGCAST_EXPERIMENTAL section at
+ * the end keeps working, unchanged, for every program linked against
+ * libsegcast.so.0: a minor version only adds.  `make check` holds the
+ * library to it (tests/abi: abidiff against the 0.1 baseline, a program
+ * built with the 0.1 header run against this library).
+ *
+ * How the two public structs grow.  segcast_settings and segcast_stats
+ * start with a `size` field, the sizeof of the struct in the header the
+ * caller was compiled with.  The library reads a shorter (older) settings
+ * struct with the defaults for the fields it lacks, and writes a stats
+ * struct only up to its size; fields are only ever appended.  settings.size
+ * is filled by segcast_settings_default, stats.size by the caller
+ * (SEGCAST_STATS_INIT).  Since segcast_settings_default cannot know the
+ * caller's header, it is versioned by symbol (lib/segcast.map): each
+ * release that grows a struct adds a version node, and the entry points of
+ * older nodes keep their frozen layouts.  The 0.1 structs had no size
+ * field, so a program built against 0.1 binds to segcast_settings_default,
+ * segcast_render and segcast_composite @SEGCAST_0, which read and write the
+ * 0.1 layouts (lib/compat_0_1.c).
+ *
+ * Why a size field and not opaque settings with setters by enum (zstd's
+ * ZSTD_CCtx_setParameter, Open VKL): the settings stay a plain value that
+ * the caller copies, compares, keeps per view and fills in one place; there
+ * is no handle to create, free or share between threads, and no setter call
+ * that can fail one field at a time.  Every binding (cffi, ctypes) maps the
+ * struct directly.  The cost, that the library must know the caller's
+ * struct size, is paid once per growth in lib/segcast.map and checked by
+ * the tests; the ABI of everything else is untouched.
  * ======================================================================== */
 
 /* --- Version -------------------------------------------------------------- */
 
 #define SEGCAST_VERSION_MAJOR 0
-#define SEGCAST_VERSION_MINOR 1
+#define SEGCAST_VERSION_MINOR 2
 #define SEGCAST_VERSION_PATCH 0
 #define SEGCAST_VERSION_NUMBER \
     (SEGCAST_VERSION_MAJOR * 10000 + SEGCAST_VERSION_MINOR * 100 + SEGCAST_VERSION_PATCH)
-#define SEGCAST_VERSION_STRING "0.1.0"
+#define SEGCAST_VERSION_STRING "0.2.0"
 /* The release date of this version (ISO 8601); the man pages carry it too
  * (tests/cli/test_install.py keeps them equal). */
 #define SEGCAST_VERSION_DATE "2026-12-14"
@@ -200,8 +260,10 @@ typedef enum segcast_status {
     SEGCAST_ERROR_BACKEND = 6,        /* the OpenCL backend failed; the message
                                          names the CL error (and build log) */
     SEGCAST_ERROR_THREAD = 7,         /* a worker thread could not be started */
-    SEGCAST_ERROR_NOT_FOUND = 8       /* an unknown name (preset, phantom,
+    SEGCAST_ERROR_NOT_FOUND = 8,      /* an unknown name (preset, phantom,
                                          device) */
+    SEGCAST_ERROR_CANCELLED = 9       /* settings.progress returned non-zero
+                                         (since 0.2) */
 } segcast_status;
 
 /* A constant name for a status, "SEGCAST_OK" ...; "SEGCAST_ERROR_UNKNOWN"
@@ -220,6 +282,10 @@ SEGCAST_API const char *segcast_status_name(segcast_status status);
                                                SEGCAST_ERROR_LIMIT */
 #define SEGCAST_MAX_THREADS    256u
 #define SEGCAST_MAX_PHANTOM_SIZE 1024u /* voxels per side of segcast_phantom */
+
+/* The default early_stop, 1 - 2^-9: at most half an 8-bit step of error
+ * (see "Early ray termination" above); 1 is the exact mode. */
+#define SEGCAST_DEFAULT_EARLY_STOP 0.998046875
 
 /* --- Context -------------------------------------------------------------- */
 
@@ -413,7 +479,17 @@ typedef enum segcast_isa {
     SEGCAST_ISA_AVX512 = 4
 } segcast_isa;
 
+/* Progress of a render: called with the fraction of the image done, in
+ * [0, 1]; a non-zero return cancels the render (SEGCAST_ERROR_CANCELLED).
+ * See segcast_settings.progress. */
+typedef int (*segcast_progress_fn)(void *user, double fraction);
+
 typedef struct segcast_settings {
+    size_t size;                  /* sizeof(segcast_settings) as the caller
+                                     was compiled; set by
+                                     segcast_settings_default, never by
+                                     hand (see "How the two public structs
+                                     grow" above).  Since 0.2 */
     segcast_method method;        /* default SEGCAST_SRC */
     double step;                  /* sample distance in voxels: dt = step *
                                      the smallest spacing (world units);
@@ -425,7 +501,9 @@ typedef struct segcast_settings {
                                      < 0 disables it (default -1) */
     uint32_t fixed_length;        /* n >= 1 for SEGCAST_SRC_FIXED; default 3 */
     segcast_representative representative; /* default SEGCAST_REP_LAST */
-    double early_stop;            /* in (0, 1]; default 1 (see above) */
+    double early_stop;            /* in (0, 1]; default
+                                     SEGCAST_DEFAULT_EARLY_STOP = 1 - 2^-9;
+                                     1 = exact (see above) */
     float background[4];          /* premultiplied RGBA; default 0, 0, 0, 0 */
     uint32_t threads;             /* 0 = all online cores; default 0 */
     uint32_t tile_size;           /* pixels per tile side; 0 = default (32) */
@@ -451,14 +529,41 @@ typedef struct segcast_settings {
     int use_region;
     size_t region_lo[3];
     size_t region_hi[3];
+    /* --- since 0.2 --- */
+    /* Progress and cancellation (NULL = none, the default).  segcast_render
+     * calls progress(progress_user, fraction) from the thread that called
+     * segcast_render, never from a worker and never two at a time: once
+     * with 0 before the first pixel, then after its own finished tiles
+     * and while it waits for the workers' last ones (CPU), or after bands
+     * of rows (OpenCL), once SEGCAST_PROGRESS_INTERVAL_MS have passed since
+     * the last call, and
+     * once with 1 when the image is complete.  fraction is the share of
+     * tiles (CPU) or rows (OpenCL) done.  A non-zero return cancels: no
+     * new tile or band starts, those under way finish (so a cancel takes
+     * effect within about one tile or band: the CPU tile is tile_size
+     * pixels square; with a callback, OpenCL bands are sized to take about
+     * 20 ms each), and segcast_render returns SEGCAST_ERROR_CANCELLED with
+     * rgba defined: the finished tiles (bands) as rendered, every other
+     * pixel the background.  The stats are then not written.  The callback
+     * may not call segcast_render on the same context.  segcast_composite
+     * does not call it. */
+    segcast_progress_fn progress;
+    void *progress_user;
 } segcast_settings;
 
-/* Fills *settings with the defaults above.  Always start from these. */
+#define SEGCAST_PROGRESS_INTERVAL_MS 2
+
+/* Fills *settings with the defaults above, size included.  Always start
+ * from these. */
 SEGCAST_API void segcast_settings_default(segcast_settings *settings);
 
 /* --- Statistics ----------------------------------------------------------- */
 
 typedef struct segcast_stats {
+    size_t size;              /* set by the caller: sizeof(segcast_stats),
+                                 e.g. segcast_stats stats =
+                                 SEGCAST_STATS_INIT;  the library writes
+                                 no byte past it.  Since 0.2 */
     uint64_t rays;            /* rays cast (pixels) */
     uint64_t samples;         /* volume samples taken (trilinear), or sample
                                  values read by segcast_composite.  Counted
@@ -481,12 +586,23 @@ typedef struct segcast_stats {
     char device[128];         /* "cpu" or the OpenCL platform: device */
 } segcast_stats;
 
+/* The initialiser of a stats struct: its size, every counter 0.  (Designated
+ * in C, so that -Wmissing-field-initializers stays quiet.) */
+#ifdef __cplusplus
+#define SEGCAST_STATS_INIT { sizeof(segcast_stats) }
+#else
+#define SEGCAST_STATS_INIT { .size = sizeof(segcast_stats) }
+#endif
+
 /* --- Rendering ------------------------------------------------------------ */
 
 /* Renders width x height pixels into rgba (premultiplied RGBA float32,
  * rgba[4 * (y * width + x) + c], row 0 at the top), which must hold
- * rgba_floats >= 4 * width * height floats.  stats may be NULL.  Only the
- * render writes rgba: on failure its content is unspecified. */
+ * rgba_floats >= 4 * width * height floats.  stats may be NULL; else
+ * stats->size must be at least the 0.2 size (SEGCAST_ERROR_INVALID_ARGUMENT
+ * otherwise).  Only the render writes rgba: when argument checks fail it
+ * is untouched, after SEGCAST_ERROR_CANCELLED it is defined (see
+ * settings.progress), after other failures its content is unspecified. */
 SEGCAST_API segcast_status segcast_render(segcast_context *ctx,
     const segcast_volume *volume, const segcast_tf *tf,
     const segcast_camera *camera, const segcast_settings *settings,
@@ -601,17 +717,11 @@ SEGCAST_API segcast_isa segcast_isa_best(void);
  * time: the library has no link-time dependency on libOpenCL.  count 0 and
  * SEGCAST_ERROR_UNSUPPORTED (with the reason in ctx) when none.
  *
- * Environment variables of the OpenCL backend:
- *   SEGCAST_OPENCL_DEVICE  the device when settings.opencl_device is NULL
- *                          (index or case-insensitive name substring);
- *   SEGCAST_CL_DIR         a folder of .cl files that replace the embedded
- *                          kernels (development);
- *   SEGCAST_OPENCL_PACKET  1: the packet kernel (8 rays per work-item, the
- *                          default on CPU devices with fp64), 0: one pixel
- *                          per work-item (the default on GPUs);
- *   SEGCAST_OPENCL_FP32    non-empty: float accumulators even where cl_khr_fp64
- *                          exists (then images are close, not bit-equal).
- * With cl_khr_fp64 the kernels reproduce the scalar CPU path bit for bit. */
+ * The environment variable SEGCAST_OPENCL_DEVICE names the device when
+ * settings.opencl_device is NULL (index or case-insensitive name
+ * substring).  The kernel-selection variables are experimental (see the
+ * end of this header).  With cl_khr_fp64 the kernels reproduce the scalar
+ * CPU path bit for bit. */
 SEGCAST_API segcast_status segcast_opencl_device_count(segcast_context *ctx,
     size_t *count);
 /* "platform: device" of device i, NUL-terminated, truncated to size. */
@@ -623,3 +733,33 @@ SEGCAST_API segcast_status segcast_opencl_device_name(segcast_context *ctx,
 #endif
 
 #endif /* SEGCAST_H */
+
+/* ===========================================================================
+ * Experimental API: define SEGCAST_EXPERIMENTAL before including segcast.h.
+ *
+ * Outside the ABI promise (the model of zstd's ZSTD_STATIC_LINKING_ONLY):
+ * what is here may change or go in any minor version, is not in
+ * tests/abi/symbols.txt and is not compared by the ABI gate.  Its
+ * functions are exported by libsegcast.a only, never by libsegcast.so, so
+ * no binary can come to depend on them through the soname; link the static
+ * library to use them.  What belongs here: knobs of one backend's current
+ * implementation and entry points for the project's own tools (bench),
+ * whose shape follows the implementation rather than the paper.
+ *
+ * Environment variables of the OpenCL backend's kernel choice (read at
+ * each render):
+ *   SEGCAST_CL_DIR         a folder of .cl files that replace the embedded
+ *                          kernels (development);
+ *   SEGCAST_OPENCL_PACKET  1: the packet kernel (8 rays per work-item, the
+ *                          default on CPU devices with fp64), 0: one pixel
+ *                          per work-item (the default on GPUs);
+ *   SEGCAST_OPENCL_FP32    non-empty: float accumulators even where
+ *                          cl_khr_fp64 exists (then images are close, not
+ *                          bit-equal).
+ * ======================================================================== */
+#if defined(SEGCAST_EXPERIMENTAL) && !defined(SEGCAST_H_EXPERIMENTAL)
+#define SEGCAST_H_EXPERIMENTAL
+/* No functions yet.  The first candidate is an entry point for `make
+ * bench`'s sampling microbenchmark (it uses lib/internal.h today), declared
+ * here without SEGCAST_API so that only libsegcast.a exports it. */
+#endif /* SEGCAST_EXPERIMENTAL */

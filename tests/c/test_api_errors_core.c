@@ -28,11 +28,11 @@ static void test_version_and_status_names(void)
     const char *names[] = {"SEGCAST_OK", "SEGCAST_ERROR_NULL_ARGUMENT",
         "SEGCAST_ERROR_INVALID_ARGUMENT", "SEGCAST_ERROR_LIMIT", "SEGCAST_ERROR_OUT_OF_MEMORY",
         "SEGCAST_ERROR_UNSUPPORTED", "SEGCAST_ERROR_BACKEND", "SEGCAST_ERROR_THREAD",
-        "SEGCAST_ERROR_NOT_FOUND"};
-    for (int s = 0; s <= 8; s++)
+        "SEGCAST_ERROR_NOT_FOUND", "SEGCAST_ERROR_CANCELLED"};
+    for (int s = 0; s <= 9; s++)
         CHECK(strcmp(segcast_status_name((segcast_status)s), names[s]) == 0, "status %d: %s", s,
               segcast_status_name((segcast_status)s));
-    CHECK(strcmp(segcast_status_name((segcast_status)9), "SEGCAST_ERROR_UNKNOWN") == 0, "9");
+    CHECK(strcmp(segcast_status_name((segcast_status)10), "SEGCAST_ERROR_UNKNOWN") == 0, "10");
     CHECK(strcmp(segcast_status_name((segcast_status)-1), "SEGCAST_ERROR_UNKNOWN") == 0, "-1");
     CHECK(strcmp(segcast_status_name((segcast_status)1000000), "SEGCAST_ERROR_UNKNOWN") == 0, "big");
 }
@@ -161,7 +161,7 @@ static void test_settings_defaults(void)
     segcast_settings_default(&s);
     CHECK(s.method == SEGCAST_SRC && s.step == 0.5 && s.similarity == 3.0 && s.max_length == 3 &&
           s.gradient_similarity < 0 && s.fixed_length == 3 && s.representative == SEGCAST_REP_LAST &&
-          s.early_stop == 1.0 && s.threads == 0 && s.tile_size == 0 &&
+          s.early_stop == SEGCAST_DEFAULT_EARLY_STOP && s.threads == 0 && s.tile_size == 0 &&
           s.backend == SEGCAST_BACKEND_CPU && s.isa == SEGCAST_ISA_AUTO &&
           s.empty_space_skipping == 1 && s.opencl_device == NULL && s.use_region == 0,
           "documented defaults");

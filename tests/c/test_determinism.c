@@ -83,15 +83,19 @@ typedef struct scene {
     int perspective;
 } scene;
 
+/* The scenes but src-gradient-mean render in the exact mode, early_stop
+ * = 1, as they did before the default became 1 - 2^-9. */
 static void setup_trc(segcast_settings *s)
 {
     s->method = SEGCAST_TRC;
     s->step = 0.5;
+    s->early_stop = 1.0;
 }
 
 static void setup_src(segcast_settings *s)
 {
     s->method = SEGCAST_SRC;   /* S = 3, M = 3, last sample: the paper's */
+    s->early_stop = 1.0;
     s->background[2] = 0.25f;
     s->background[3] = 0.5f;
 }
@@ -110,6 +114,7 @@ static void setup_src_gradient(segcast_settings *s)
 static void setup_fixed_region(segcast_settings *s)
 {
     s->method = SEGCAST_SRC_FIXED;
+    s->early_stop = 1.0;
     s->fixed_length = 4;
     s->step = 0.8;
     s->use_region = 1;
@@ -222,7 +227,7 @@ static void check_invariance(segcast_backend backend, segcast_isa isa)
     float base[4 * ODD_W * ODD_H], image[4 * ODD_W * ODD_H];
     const char *isa_name = backend == SEGCAST_BACKEND_OPENCL ? "opencl" : segcast_isa_name(isa);
     for (size_t n = 0; n < SCENE_COUNT; n++) {
-        segcast_stats base_stats, stats;
+        segcast_stats base_stats = SEGCAST_STATS_INIT, stats = SEGCAST_STATS_INIT;
         segcast_status st = render(&scenes[n], backend, isa, 1, 0, ODD_W, ODD_H, base,
                                    &base_stats);
         CHECK(st == SEGCAST_OK, "%s %s: %s: %s", scenes[n].name, isa_name,
@@ -257,7 +262,7 @@ static void test_cpu_bits_independent_of_threads_tiles_runs(void)
 static void test_auto_isa_is_the_best_isa(void)
 {
     float a[4 * ODD_W * ODD_H], b[4 * ODD_W * ODD_H];
-    segcast_stats stats;
+    segcast_stats stats = SEGCAST_STATS_INIT;
     const scene *sc = &scenes[1];
     CHECK_STATUS(render(sc, SEGCAST_BACKEND_CPU, SEGCAST_ISA_AUTO, 2, 0, ODD_W, ODD_H, a,
                         &stats), SEGCAST_OK);
@@ -334,6 +339,21 @@ static void test_golden_images(void)
             CHECK(!read_golden(path, want), "%s exists, but this library cannot render %s",
                   path, isa);
             printf("     (golden %s: not built into this library, not compared)\n", isa);
+            continue;
+        }
+        /* An ISA without any golden image was never generated (README:
+         * `make golden` writes only the ISAs its CPU runs): say so; one
+         * with some but not all of them is damaged and fails below. */
+        size_t present = 0;
+        for (size_t n = 0; n < SCENE_COUNT; n++) {
+            char path[1024];
+            float want[GOLDEN_FLOATS];
+            snprintf(path, sizeof path, "%s/%s.%s.f32", dir, scenes[n].name, isa);
+            present += (size_t)read_golden(path, want);
+        }
+        if (present == 0) {
+            printf("     (golden %s: no images in %s, not compared: run `make golden` on a "
+                   "CPU that runs %s)\n", isa, dir, isa);
             continue;
         }
         for (size_t n = 0; n < SCENE_COUNT; n++) {

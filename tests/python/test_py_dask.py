@@ -40,8 +40,9 @@ def scene():
 def test_trc_equals_whole_volume(scene, camera):
     vox, tf, vol, cams = scene
     cam = cams[camera]
-    want, _ = segcast.render(vol, tf, cam, W, H, method="trc")
-    got, stats = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, method="trc", **PLACE)
+    want, _ = segcast.render(vol, tf, cam, W, H, method="trc", early_stop=1.0, isa="scalar")
+    got, stats = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, method="trc",
+                           isa="scalar", **PLACE)
     assert want.max() > 0.3  # the volume is in view
     assert np.abs(got - want).max() <= 1e-5
     # 4 x 3 x 4 chunks, the last z chunk (one voxel) has no samples of its own.
@@ -49,14 +50,30 @@ def test_trc_equals_whole_volume(scene, camera):
     assert stats["samples"] > 0
 
 
+def test_simd_bricks_within_the_simd_bound(scene):
+    """With the default (SIMD, float32) renderer the bricks stay within the
+    SIMD paths' own bound against the scalar oracle (segcast.h,
+    "Numerics": 1e-5 + n 2^-23 for rays of n samples)."""
+    vox, tf, vol, cams = scene
+    samples = 2 * np.linalg.norm(np.array(vol.dims) * vol.spacing)  # step 0.5
+    for cam in cams.values():
+        oracle, _ = segcast.render(vol, tf, cam, W, H, method="trc", early_stop=1.0,
+                                   isa="scalar")
+        got, _ = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, method="trc",
+                           **PLACE)
+        assert np.abs(got - oracle).max() <= 1e-5 + samples * 2.0 ** -23
+
+
 def test_background_and_axes(scene):
     vox, tf, vol, cams = scene
     cam = cams["orthographic oblique"]
     bg = (0.1, 0.2, 0.3, 1.0)
-    want, _ = segcast.render(vol, tf, cam, W, H, method="trc", background=bg)
+    want, _ = segcast.render(vol, tf, cam, W, H, method="trc", background=bg, early_stop=1.0,
+                             isa="scalar")
     # The same voxels indexed (x, y, z), as nibabel gives them.
     xyz = da.from_array(np.ascontiguousarray(vox.transpose(2, 1, 0)), chunks=(30, 33, 50))
-    got, _ = sd.render(xyz, tf, cam, W, H, method="trc", background=bg, axes="xyz", **PLACE)
+    got, _ = sd.render(xyz, tf, cam, W, H, method="trc", background=bg, axes="xyz",
+                       isa="scalar", **PLACE)
     assert np.abs(got - want).max() <= 1e-5
 
 
@@ -74,14 +91,15 @@ def test_order_matters(scene):
     bricks back to front is visibly wrong (so the test above can fail)."""
     vox, tf, vol, cams = scene
     cam = cams["perspective outside"]
-    want, _ = segcast.render(vol, tf, cam, W, H, method="trc")
+    want, _ = segcast.render(vol, tf, cam, W, H, method="trc", early_stop=1.0, isa="scalar")
     spacing, origin, direction = sd._placement(PLACE["spacing"], PLACE["origin"],
                                                PLACE["direction"], None)
     bricks = sd._plan(vox.shape, da.from_array(vox, chunks=CHUNKS).chunks, spacing, origin,
                       direction, cam, W, H, False)
     parts = [sd._render_brick(vox[b["slices"]], sd._tf_spec(tf), sd._camera_spec(cam), W, H,
                               spacing, b["origin"], direction, b["region"], b["footprint"],
-                              {"method": "trc", "threads": 1}) for b in bricks]
+                              {"method": "trc", "threads": 1, "early_stop": 1.0,
+                               "isa": "scalar"}) for b in bricks]
     full = (0, 0, W, H)
     assert np.abs(sd.composite_over(parts, full).rgba - want).max() <= 1e-5
     assert np.abs(sd.composite_over(parts[::-1], full).rgba - want).max() > 1e-2
@@ -116,7 +134,7 @@ def test_arguments(scene):
     with pytest.raises(TypeError, match="dask array"):
         sd.render(vox, tf, cam, W, H)
     with pytest.raises(ValueError, match="early_stop"):
-        sd.render(arr, tf, cam, W, H, early_stop=0.9)
+        sd.render(arr, tf, cam, W, H, early_stop=0.998)
     with pytest.raises(ValueError, match="axes"):
         sd.render(arr, tf, cam, W, H, axes="xyy")
     with pytest.raises(TypeError, match="unknown option"):
@@ -139,6 +157,7 @@ def test_distributed_cluster(scene, tmp_path):
                                   processes=True, dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         for name in ("orthographic oblique", "perspective inside"):
-            want, _ = segcast.render(vol, tf, cams[name], W, H, method="trc")
-            got, _ = sd.render(arr, tf, cams[name], W, H, method="trc", client=client, **PLACE)
+            want, _ = segcast.render(vol, tf, cams[name], W, H, method="trc", early_stop=1.0, isa="scalar")
+            got, _ = sd.render(arr, tf, cams[name], W, H, method="trc", client=client,
+                               isa="scalar", **PLACE)
             assert np.abs(got - want).max() <= 1e-5

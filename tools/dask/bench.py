@@ -126,7 +126,8 @@ def main():
                        "render_ms_sum": round(stats["render_ms"], 1)}
                 if workers == 4:
                     t = time.perf_counter()
-                    want, st = segcast.render(whole, tf, cams[name], W, H, method=method)
+                    want, st = segcast.render(whole, tf, cams[name], W, H, method=method,
+                                              early_stop=1.0)
                     row["single_process_s"] = round(time.perf_counter() - t, 2)
                     err = np.abs(image - want)
                     row["max_error"] = float(err.max())

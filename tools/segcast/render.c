@@ -2,9 +2,11 @@
  * render.c -- `segcast render`: a volume, a transfer function and a camera
  * into an image (or a turntable of images).
  *
- * The camera is centred on the volume centre (half the box extent, voxel
- * centres at index * spacing) and looks along a named axis (--look, default
- * -y) with a named up (--up, default +z), the standard anterior view;
+ * The camera is centred on the volume centre (the world position of the
+ * box's centre: the volume's origin and direction applied to half its
+ * extent) and looks along a named world axis (--look, default -y: from
+ * the anterior side in the CLI's RAS world) with a named up (--up,
+ * default +z), the standard anterior view;
  * --azimuth turns the view about the up axis and then --elevation about the
  * right axis (positive: the eye rises towards up).  Orthographic: the eye
  * sits one box diagonal from the centre (as segcast_camera_create_looking),
@@ -14,6 +16,7 @@
  */
 #include "cli.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -25,7 +28,7 @@ static const char render_help[] =
 "usage: segcast render IN -o OUT [OPTIONS]\n"
 "       segcast render --phantom NAME [--phantom-size N] -o OUT [OPTIONS]\n"
 "\n"
-"IN is a NIfTI-1 (.nii, .nii.gz) or NRRD file, raw data (with --dims), or -\n"
+"IN is a NIfTI-1/2 (.nii, .nii.gz, .hdr) or NRRD file, raw data (--dims), or -\n"
 "for stdin (the format found by its magic bytes).\n"
 "\n"
 "input:\n"
@@ -39,7 +42,12 @@ CLI_VOLUME_OPTIONS_HELP
 "                      default: by the extension (.png, .nrrd), else png\n"
 "  --size WxH          pixels (default 512x512)\n"
 "  --turntable N       N frames at azimuth + 0, 360/N, ... into OUT-000.EXT...\n"
+"                      (each published as soon as it is written)\n"
+"  --force             replace write-protected output files\n"
 "  --stats             one JSON line of statistics per image on stderr\n"
+"  --progress          a progress bar on stderr (default: on a terminal, for\n"
+"                      renders that take over a second)\n"
+"  --no-progress       no progress bar\n"
 "method:\n"
 "  --method M          trc|src|src-fixed (default src)\n"
 "  -S, --similarity S  SRC similarity, data units (default 3)\n"
@@ -48,11 +56,14 @@ CLI_VOLUME_OPTIONS_HELP
 "  -G, --gradient-similarity G  SRC gradient criterion (default off)\n"
 "  --representative R  last|first|mean (default last; src-fixed takes first)\n"
 "  --step S            sample distance in voxels (default 0.5)\n"
-"  --early-stop A      stop rays at opacity A in (0, 1] (default 1)\n"
+"  --early-stop A      stop rays at opacity A in (0, 1] (default 1 - 2^-9 =\n"
+"                      0.998046875: under half an 8-bit step; 1 = exact)\n"
 "  --no-skip           no empty-space skipping\n"
 "camera:\n"
-"  --look AXIS         view direction +x|-x|+y|-y|+z|-z (default -y)\n"
-"  --up AXIS           view up (default +z)\n"
+"  --look AXIS         view direction +x|-x|+y|-y|+z|-z in the RAS world\n"
+"                      (default -y), or the side the view comes from:\n"
+"                      anterior|posterior|left|right|superior|inferior\n"
+"  --up AXIS           view up (default +z), or superior, anterior, ...\n"
 "  --azimuth DEG       turn about the up axis (default 0)\n"
 "  --elevation DEG     then about the right axis (default 0)\n"
 "  --zoom F            magnify by F (default 1)\n"
@@ -87,6 +98,8 @@ typedef struct render_opts {
     int have_domain;
     double background[4];
     int stats;
+    unsigned out_flags;
+    int progress;       /* -1 --no-progress, 0 automatic, 1 --progress */
     unsigned long long turntable;
     const char *device;
 } render_opts;
@@ -266,6 +279,15 @@ static int parse_options(int argc, char **argv, render_opts *o)
         } else if (IS("--stats")) {
             FLAG();
             o->stats = 1;
+        } else if (IS("--force")) {
+            FLAG();
+            o->out_flags |= CLI_OUT_FORCE;
+        } else if (IS("--progress")) {
+            FLAG();
+            o->progress = 1;
+        } else if (IS("--no-progress")) {
+            FLAG();
+            o->progress = -1;
         } else if (IS("--turntable")) {
             VALUE();
             if (cli_uint("render", opt, v, 1, 100000, &o->turntable)) return 2;
@@ -299,9 +321,22 @@ static int parse_options(int argc, char **argv, render_opts *o)
     return 0;
 }
 
-/* "+x" -> (1, 0, 0) ... */
-static int parse_axis(const char *name, double v[3])
+/* The patient-side names of the world (RAS) axes: --look names the side
+ * the view comes from (anterior: the eye in front, looking along -y),
+ * --up the direction that points up in the image (superior: +z). */
+static const struct {
+    const char *name, *look, *up;
+} patient_axes[] = {
+    {"anterior", "-y", "+y"}, {"posterior", "+y", "-y"}, {"left", "+x", "-x"},
+    {"right", "-x", "+x"}, {"superior", "-z", "+z"}, {"inferior", "+z", "-z"},
+};
+
+/* "+x" -> (1, 0, 0) ...; a patient name as --look (is_look) or --up. */
+static int parse_axis(const char *name, int is_look, double v[3])
 {
+    for (size_t i = 0; i < sizeof patient_axes / sizeof patient_axes[0]; i++)
+        if (strcmp(name, patient_axes[i].name) == 0)
+            name = is_look ? patient_axes[i].look : patient_axes[i].up;
     int sign = 1;
     const char *p = name;
     if (*p == '+') p++;
@@ -325,21 +360,31 @@ static int make_camera(segcast_context *ctx, const segcast_volume *vol,
                        char *err, size_t errsize)
 {
     size_t dims[3];
-    double spacing[3];
+    double spacing[3], origin[3], dir[9];
     segcast_volume_info(vol, dims, spacing, NULL, NULL, NULL);
-    double center[3], diag2 = 0.0;
+    segcast_volume_orientation(vol, origin, dir);
+    double local[3], center[3], diag2 = 0.0;
     for (int a = 0; a < 3; a++) {
         double extent = (double)(dims[a] - 1) * spacing[a];
-        center[a] = extent / 2;
+        local[a] = extent / 2;
         diag2 += extent * extent;
+    }
+    /* The box's centre in the world: origin + D * local (terms of zero
+     * skipped, so that an unoriented volume's centre is exactly local). */
+    for (int r = 0; r < 3; r++) {
+        center[r] = origin[r];
+        for (int c = 0; c < 3; c++)
+            if (dir[3 * r + c] != 0.0) center[r] += dir[3 * r + c] * local[c];
     }
     /* A single voxel has no extent; any positive size frames it. */
     double diag = diag2 > 0 ? sqrt(diag2) : 1.0;
     double d[3], u[3], r[3];
-    if (parse_axis(o->look, d))
-        return cli_set_err(err, errsize, "--look %s: +x, -x, +y, -y, +z or -z", o->look);
-    if (parse_axis(o->up, u))
-        return cli_set_err(err, errsize, "--up %s: +x, -x, +y, -y, +z or -z", o->up);
+    if (parse_axis(o->look, 1, d))
+        return cli_set_err(err, errsize, "--look %s: +x, -x, +y, -y, +z, -z or anterior, "
+                           "posterior, left, right, superior, inferior", o->look);
+    if (parse_axis(o->up, 0, u))
+        return cli_set_err(err, errsize, "--up %s: +x, -x, +y, -y, +z, -z or anterior, "
+                           "posterior, left, right, superior, inferior", o->up);
     if (fabs(d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) > 0.5)
         return cli_set_err(err, errsize, "--up %s: parallel to --look %s", o->up, o->look);
     cross(d, u, r);
@@ -434,14 +479,129 @@ static char *frame_name(const char *path, unsigned long long frame,
     return name;
 }
 
-static void progress(unsigned long long done, unsigned long long total)
+/* The camera frames the volume's box: its diagonal, squared on the way,
+ * must be a finite, normal number.  Say so in terms of what the user gave
+ * (the spacing, the dims) rather than as an "eye" the camera refuses. */
+#define FRAMEABLE_MIN 1e-100
+#define FRAMEABLE_MAX 1e100
+static int check_extent(const segcast_volume *vol, char *err, size_t errsize)
 {
-    int width = 40, filled = (int)(width * done / total);
-    fprintf(stderr, "\r[");
-    for (int i = 0; i < width; i++) fputc(i < filled ? '#' : ' ', stderr);
-    fprintf(stderr, "] %llu/%llu", done, total);
-    if (done == total) fputc('\n', stderr);
-    fflush(stderr);
+    size_t dims[3];
+    double spacing[3], extent[3], largest = 0.0;
+    segcast_volume_info(vol, dims, spacing, NULL, NULL, NULL);
+    for (int a = 0; a < 3; a++) {
+        extent[a] = (double)(dims[a] - 1) * spacing[a];
+        if (extent[a] > largest) largest = extent[a];
+    }
+    /* A single voxel (no extent) is framed with any size: see make_camera. */
+    if (largest > FRAMEABLE_MAX || (largest > 0.0 && largest < FRAMEABLE_MIN))
+        return cli_set_err(err, errsize,
+                           "spacing %g,%g,%g on %zux%zux%zu voxels spans %g x %g x %g: "
+                           "out of range (the volume's box must measure between %g "
+                           "and %g world units to be framed)",
+                           spacing[0], spacing[1], spacing[2], dims[0], dims[1], dims[2],
+                           extent[0], extent[1], extent[2], FRAMEABLE_MIN, FRAMEABLE_MAX);
+    return 0;
+}
+
+/* The volume to render: a phantom (its voxels borrowed) or a file (the
+ * reader's buffer borrowed).  *keep is freed after the context. */
+static int load_input(segcast_context *ctx, render_opts *o, segcast_volume **vol,
+                      cli_volume_keep *keep)
+{
+    char err[2048];
+    memset(keep, 0, sizeof *keep);
+    if (!o->phantom) {
+        if (cli_load_volume_borrowing(ctx, o->input, &o->read, o->raw, vol, NULL, keep,
+                                      err, sizeof err)) {
+            cli_error_msg(err);
+            return -1;
+        }
+        return 0;
+    }
+    size_t n = (size_t)o->phantom_size, bytes = n * n * n;
+    uint8_t *data = malloc(bytes);
+    if (!data) {
+        cli_error("render", "--phantom: out of memory for %zu bytes", bytes);
+        return -1;
+    }
+    size_t dims[3] = {n, n, n};
+    double spacing[3] = {1, 1, 1};
+    if (segcast_phantom(ctx, o->phantom, n, data, bytes) != SEGCAST_OK ||
+        segcast_volume_create(ctx, data, SEGCAST_UINT8, dims, spacing,
+                              SEGCAST_VOLUME_BORROW, vol) != SEGCAST_OK) {
+        cli_error("--phantom", "%s", segcast_last_error(ctx));
+        free(data);
+        *vol = NULL;
+        return -1;
+    }
+    keep->memory = data;
+    return 0;
+}
+
+/* The library's progress callback: draws the bar and cancels the render
+ * once SIGINT or SIGTERM came (interrupt.c defers them meanwhile). */
+static int on_render_progress(void *user, double fraction)
+{
+    cli_progress_update(user, fraction);
+    return cli_interrupted() != 0;
+}
+
+/* Every output name, checked before the first render: a turntable that
+ * would fail at frame 7 fails before frame 0. */
+static int check_outputs(const render_opts *o, unsigned long long frames, int numbered)
+{
+    char err[2048];
+    for (unsigned long long i = 0; i < (numbered ? frames : 1); i++) {
+        char *name = numbered ? frame_name(o->output, i, frames) : NULL;
+        if (numbered && !name) {
+            cli_error("render", "out of memory");
+            return -1;
+        }
+        int bad = cli_out_check(name ? name : o->output, o->out_flags, err, sizeof err);
+        free(name);
+        if (bad) {
+            cli_error_msg(err);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Writes one image: into `stream` (a turntable's device or FIFO, open for
+ * all its frames: closing it between frames would end the reader's input)
+ * and flushed, or to its own name: a temporary file published by rename,
+ * or a device, FIFO or stdout directly. */
+static int write_frame(const render_opts *o, cli_image_format format, const char *name,
+                       cli_out *stream, const float *rgba, cli_progress *bar)
+{
+    char err[2048], werr[512];
+    cli_out own, *out = stream ? stream : &own;
+    int rc = -1;
+    if (!stream && cli_out_open(&own, name, o->out_flags, err, sizeof err)) goto fail;
+    if (cli_write_image_stream(out->f, format, rgba, o->width, o->height, werr,
+                               sizeof werr)) {
+        cli_set_err(err, sizeof err, "%s: %s", cli_out_name(out), werr);
+        goto fail;
+    }
+    if (stream) {
+        if (fflush(stream->f) != 0) {
+            cli_set_err(err, sizeof err, "%s: write failed: %s", cli_out_name(stream),
+                        strerror(errno));
+            goto fail;
+        }
+    } else if (cli_out_close(&own, err, sizeof err) ||
+               cli_out_publish(&own, err, sizeof err)) {
+        goto fail;
+    }
+    rc = 0;
+fail:
+    if (rc) {
+        cli_progress_clear(bar);
+        cli_error_msg(err);
+    }
+    if (!stream) cli_out_discard(&own);
+    return rc;
 }
 
 int cmd_render(int argc, char **argv)
@@ -465,14 +625,24 @@ int cmd_render(int argc, char **argv)
         cli_error("render", "stdout is a terminal: give -o OUT or a pipe");
         return CLI_EXIT_FAILURE;
     }
+    unsigned long long frames = o.turntable ? o.turntable : 1;
+    /* A turntable into a device or FIFO (/dev/null for timing, a pipe to
+     * a video encoder) writes every frame there, one after the other. */
+    int numbered = o.turntable && !cli_out_is_direct(o.output);
+    if (check_outputs(&o, frames, numbered)) return CLI_EXIT_FAILURE;
+    cli_interrupt_install();
+    cli_out stream;
+    memset(&stream, 0, sizeof stream);
+    int streaming = o.turntable && !numbered;
 
     segcast_context *ctx = NULL;
     segcast_volume *vol = NULL;
+    cli_volume_keep keep = {NULL};
     segcast_tf *tf = NULL;
     segcast_camera *cam = NULL;
     float *rgba = NULL;
-    cli_out *outs = NULL;
-    unsigned long long frames = o.turntable ? o.turntable : 1, made = 0;
+    cli_progress bar;
+    cli_progress_init(&bar, o.progress, frames);
     char err[2048];
     rc = CLI_EXIT_FAILURE;
 
@@ -480,33 +650,17 @@ int cmd_render(int argc, char **argv)
         cli_error("render", "cannot create a segcast context");
         return CLI_EXIT_FAILURE;
     }
-    if (o.phantom) {
-        size_t n = (size_t)o.phantom_size, bytes = n * n * n;
-        uint8_t *data = malloc(bytes);
-        if (!data) {
-            cli_error("render", "--phantom: out of memory for %zu bytes", bytes);
-            goto done;
-        }
-        size_t dims[3] = {n, n, n};
-        double spacing[3] = {1, 1, 1};
-        if (segcast_phantom(ctx, o.phantom, n, data, bytes) != SEGCAST_OK ||
-            segcast_volume_create(ctx, data, SEGCAST_UINT8, dims, spacing,
-                                  SEGCAST_VOLUME_COPY, &vol) != SEGCAST_OK) {
-            cli_error("--phantom", "%s", segcast_last_error(ctx));
-            free(data);
-            vol = NULL;
-            goto done;
-        }
-        free(data);
-    } else if (cli_load_volume_ex(ctx, o.input, &o.read, o.raw, &vol, NULL, err,
-                                  sizeof err)) {
-        cli_error_msg(err);
+    if (load_input(ctx, &o, &vol, &keep)) goto done;
+    if (check_extent(vol, err, sizeof err)) {
+        cli_error("render", "%s", err);
         goto done;
     }
 
     const char *tf_name = o.tf ? o.tf : o.phantom ? o.phantom : "mri-soft";
-    if (cli_load_tf(ctx, tf_name, o.opacity, o.have_domain ? o.domain : NULL, &tf,
-                    err, sizeof err)) {
+    double data_range[2];
+    segcast_volume_info(vol, NULL, NULL, NULL, &data_range[0], &data_range[1]);
+    if (cli_load_tf(ctx, tf_name, o.opacity, o.have_domain ? o.domain : NULL,
+                    data_range, &tf, err, sizeof err)) {
         cli_error_msg(err);
         goto done;
     }
@@ -517,80 +671,72 @@ int cmd_render(int argc, char **argv)
 
     size_t floats = 4 * (size_t)o.width * (size_t)o.height;
     rgba = malloc(floats * sizeof *rgba);
-    outs = calloc((size_t)frames, sizeof *outs);
-    if (!rgba || !outs) {
+    if (!rgba) {
         cli_error("render", "out of memory for a %ux%u image", (unsigned)o.width,
                   (unsigned)o.height);
         goto done;
     }
-    int tty = o.turntable && isatty(2);
+    /* Frame by frame: each frame is published as soon as it is written and
+     * never removed again, so a failure or a signal at frame k leaves
+     * frames 0..k-1 new and every other file as it was. */
+    if (streaming && cli_out_open(&stream, o.output, o.out_flags, err, sizeof err)) {
+        cli_error_msg(err);
+        goto done;
+    }
+    cli_progress_update(&bar, 0.0); /* --progress: the bar from the start */
     for (unsigned long long i = 0; i < frames; i++) {
         double azimuth = o.azimuth + (double)i * 360.0 / (double)frames;
         if (make_camera(ctx, vol, &o, azimuth, &cam, err, sizeof err)) {
+            cli_progress_clear(&bar);
             cli_error_msg(err);
             goto done;
         }
-        segcast_stats stats;
+        segcast_stats stats = SEGCAST_STATS_INIT;
+        o.settings.progress = on_render_progress;
+        o.settings.progress_user = &bar;
+        cli_interrupt_defer(1);
         segcast_status st = segcast_render(ctx, vol, tf, cam, &o.settings, o.width,
                                            o.height, rgba, floats, &stats);
+        cli_interrupt_defer(0);
         segcast_camera_destroy(cam);
         cam = NULL;
+        if (cli_interrupted()) goto done; /* cancelled: cleaned up, then die */
         if (st != SEGCAST_OK) {
-            if (tty) fputc('\n', stderr);
+            cli_progress_clear(&bar);
             cli_error("render", "%s", segcast_last_error(ctx));
             goto done;
         }
-        char *name = o.turntable ? frame_name(o.output, i, frames) : NULL;
-        if (o.turntable && !name) {
+        char *name = numbered ? frame_name(o.output, i, frames) : NULL;
+        if (numbered && !name) {
+            cli_progress_clear(&bar);
             cli_error("render", "out of memory");
             goto done;
         }
-        int bad = cli_out_open(&outs[i], name ? name : o.output, err, sizeof err);
+        int bad = write_frame(&o, format, name ? name : o.output,
+                              streaming ? &stream : NULL, rgba, &bar);
         free(name);
-        if (bad) {
-            if (tty) fputc('\n', stderr);
-            cli_error_msg(err);
-            goto done;
-        }
-        made = i + 1;
-        char werr[512];
-        if (cli_write_image_stream(outs[i].f, format, rgba, o.width, o.height, werr,
-                                   sizeof werr)) {
-            if (tty) fputc('\n', stderr);
-            cli_error(outs[i].is_stdout ? "stdout" : outs[i].path, "%s", werr);
-            goto done;
-        }
-        if (cli_out_close(&outs[i], err, sizeof err)) {
-            if (tty) fputc('\n', stderr);
-            cli_error_msg(err);
-            goto done;
-        }
+        if (bad) goto done;
         if (o.stats) {
-            if (tty) fprintf(stderr, "\r\033[K");
+            cli_progress_clear(&bar);
             print_stats(&o, &stats, o.turntable ? (long)i : -1);
         }
-        if (tty) progress(i + 1, frames);
+        cli_progress_next_frame(&bar);
     }
-    /* Every frame is written: only now do they appear, all together. */
-    for (unsigned long long i = 0; i < frames; i++)
-        if (cli_out_publish(&outs[i], err, sizeof err)) {
-            cli_error_msg(err);
-            goto done;
-        }
+    if (streaming && cli_out_close(&stream, err, sizeof err)) {
+        cli_progress_clear(&bar);
+        cli_error_msg(err);
+        goto done;
+    }
     rc = 0;
 done:
-    if (outs) {
-        for (unsigned long long i = 0; i < made; i++) {
-            if (rc != 0 && !outs[i].tmp && !outs[i].is_stdout && outs[i].path)
-                unlink(outs[i].path); /* published before a later failure */
-            cli_out_discard(&outs[i]);
-        }
-        free(outs);
-    }
+    if (streaming) cli_out_discard(&stream);
+    cli_progress_clear(&bar);
     free(rgba);
     segcast_camera_destroy(cam);
     segcast_tf_release(tf);
     segcast_volume_release(vol);
     segcast_context_destroy(ctx);
+    cli_volume_keep_free(&keep);
+    cli_interrupt_die();
     return rc;
 }

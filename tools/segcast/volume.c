@@ -73,12 +73,42 @@ static void release_file(void *user, void *handle)
     }
 }
 
-int cli_load_volume_ex(segcast_context *ctx, const char *path,
-                       const cli_read_opts *opts_in, int raw,
-                       segcast_volume **out, cli_volume_data *meta, char *err,
+/* X.img or X.img.gz: the voxels of a NIfTI-1/Analyze pair, whose header
+ * is X.hdr. */
+static int is_image_of_pair(const char *path)
+{
+    size_t n = strlen(path);
+    if (n > 3 && strcmp(path + n - 3, ".gz") == 0) n -= 3;
+    return n > 4 && (strncmp(path + n - 4, ".img", 4) == 0 ||
+                     strncmp(path + n - 4, ".IMG", 4) == 0);
+}
+
+static int image_of_pair_error(const char *path, char *err, size_t errsize)
+{
+    size_t n = strlen(path);
+    if (n > 3 && strcmp(path + n - 3, ".gz") == 0) n -= 3;
+    n -= 4;
+    return cli_set_err(err, errsize,
+                       "the image file of a NIfTI/Analyze pair: give its header, "
+                       "%.*s%s", (int)n, path, path[n + 1] == 'I' ? ".HDR" : ".hdr");
+}
+
+/* The volume stream's header says how much to read (declared.c). */
+static uint64_t need_declared(cli_bytes prefix, int at_end, int regular, void *user)
+{
+    return cli_declared_size(user, prefix, at_end, regular);
+}
+
+/* Reads PATH and creates the volume.  keep NULL: the volume copies the
+ * voxels and every buffer is freed here; else it borrows them and *keep
+ * receives what to free after the volume is gone. */
+static int load_volume(segcast_context *ctx, const char *path,
+                       const cli_read_opts *opts_in, int raw, segcast_volume **out,
+                       cli_volume_data *meta, cli_volume_keep *keep, char *err,
                        size_t errsize)
 {
     *out = NULL;
+    if (keep) memset(keep, 0, sizeof *keep);
     cli_read_opts opts;
     if (opts_in) opts = *opts_in;
     else cli_read_opts_default(&opts);
@@ -87,6 +117,7 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
     opts.fetch = fetch_file;
     opts.release = release_file;
     opts.fetch_user = &fc;
+    opts.name = strcmp(path, "-") == 0 ? "" : path;
     const char *shown = strcmp(path, "-") == 0 ? "stdin" : path;
 
     cli_file file;
@@ -94,10 +125,13 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
     if (strcmp(path, "-") == 0 && isatty(0))
         return cli_set_err(err, errsize, "stdin: is a terminal; give a file or a pipe");
     /* A header, NIfTI extensions or a compressed stream besides the
-     * voxels: 16 MiB above the voxel limit is room enough for stdin. */
-    if (cli_file_open(path, opts.max_bytes + ((uint64_t)16 << 20), &file, ferr,
-                      sizeof ferr))
-        return cli_set_err(err, errsize, "%s: %s", shown, ferr);
+     * voxels: 16 MiB above the voxel limit is room enough.  Only what the
+     * header declares is read: a device or pipe may never end. */
+    cli_declared declared = {&opts, raw, opts.max_bytes + ((uint64_t)16 << 20), NULL};
+    int bad = cli_file_read(path, declared.limit, need_declared, &declared, &file, ferr,
+                            sizeof ferr);
+    cli_declared_free(&declared);
+    if (bad) return cli_set_err(err, errsize, "%s: %s", shown, ferr);
     cli_volume_data v;
     int rc;
     const char *format = cli_sniff_format(file.bytes);
@@ -112,22 +146,38 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
         size_t got;
         rc = cli_gunzip_prefix(file.bytes, head, sizeof head, &got, ferr, sizeof ferr);
         if (rc == 0)
-            rc = cli_set_err(ferr, sizeof ferr,
-                             "gzip-compressed, but neither NRRD nor NIfTI-1 inside "
-                             "(raw data needs --dims and --type)");
+            rc = is_image_of_pair(path)
+                ? image_of_pair_error(path, ferr, sizeof ferr)
+                : cli_set_err(ferr, sizeof ferr,
+                              "gzip-compressed, but neither NRRD nor NIfTI inside "
+                              "(raw data needs --dims and --type)");
+    } else if (is_image_of_pair(path) && file.bytes.size > 0) {
+        rc = image_of_pair_error(path, ferr, sizeof ferr);
     } else {
         rc = cli_set_err(ferr, sizeof ferr,
                          file.bytes.size == 0
                              ? "empty input"
-                             : "unknown format: neither NRRD nor NIfTI-1 (raw data "
+                             : "unknown format: neither NRRD nor NIfTI (raw data "
                                "needs --dims and --type)");
     }
     if (rc) {
         cli_file_close(&file);
         return cli_set_err(err, errsize, "%s: %s", shown, ferr);
     }
-    segcast_status st = segcast_volume_create(ctx, v.voxels, v.type, v.dims,
-                                              v.spacing, SEGCAST_VOLUME_COPY, out);
+    /* The voxels are the reader's own buffer (converted, inflated) or a
+     * range of the file's: the other one can go now.  The reader's grid,
+     * in the CLI's RAS world (reader.h). */
+    if (v.owned) cli_file_close(&file);
+    segcast_status st = segcast_volume_create_oriented(ctx, v.voxels, v.type, v.dims,
+                                                       v.spacing, v.origin, v.direction,
+                                                       keep ? SEGCAST_VOLUME_BORROW
+                                                            : SEGCAST_VOLUME_COPY,
+                                                       out);
+    if (st == SEGCAST_OK && keep) {
+        keep->memory = v.owned ? v.owned : file.buf;
+        v.owned = NULL;
+        file.buf = NULL;
+    }
     cli_volume_data_free(&v);
     cli_file_close(&file);
     if (st != SEGCAST_OK) {
@@ -136,6 +186,28 @@ int cli_load_volume_ex(segcast_context *ctx, const char *path,
     }
     if (meta) *meta = v;
     return 0;
+}
+
+int cli_load_volume_ex(segcast_context *ctx, const char *path,
+                       const cli_read_opts *opts, int raw, segcast_volume **out,
+                       cli_volume_data *meta, char *err, size_t errsize)
+{
+    return load_volume(ctx, path, opts, raw, out, meta, NULL, err, errsize);
+}
+
+int cli_load_volume_borrowing(segcast_context *ctx, const char *path,
+                              const cli_read_opts *opts, int raw,
+                              segcast_volume **out, cli_volume_data *meta,
+                              cli_volume_keep *keep, char *err, size_t errsize)
+{
+    return load_volume(ctx, path, opts, raw, out, meta, keep, err, errsize);
+}
+
+void cli_volume_keep_free(cli_volume_keep *keep)
+{
+    if (!keep) return;
+    free(keep->memory);
+    keep->memory = NULL;
 }
 
 int cli_load_volume(segcast_context *ctx, const char *path, segcast_volume **out,

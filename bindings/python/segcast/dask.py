@@ -32,7 +32,10 @@ Why this is the whole image, and where it is not:
   different origin rounds differently, so sample positions differ by a few
   ulps of the coordinates (about 1e-13 voxel at 1024 voxels) and a float32
   sample value by at most an ulp or two.  Measured on 1024^3 and 256^3
-  volumes (docs/dask.md): at most 1e-6 per channel, TRC; a lattice point
+  volumes (docs/dask.md): at most 1e-6 per channel, TRC, with the scalar
+  renderer (the float32 SIMD renderers place samples within 6.2e-5 voxel
+  of it relative to per-ray anchors, so bricks and whole then differ by
+  up to about 2e-5, each within SIMD's bound of the oracle); a lattice point
   exactly on a shared face could in principle land in both bricks or neither
   after such a rounding, which needs the lattice to hit the face to within
   1e-13: never observed.
@@ -41,8 +44,9 @@ Why this is the whole image, and where it is not:
   ("src-fixed") starts its segments of n samples at each brick's first
   sample instead of the ray's: both are close to, not equal to, the render
   of the whole volume (docs/dask.md gives the measured differences).
-  early_stop < 1 stops rays per brick (a brick cannot see the opacity in
-  front of it), so early_stop must stay 1 here.
+  early_stop < 1 would stop rays per brick (a brick cannot see the opacity
+  in front of it), so the bricks render with early_stop 1: compare with
+  segcast.render(..., early_stop=1), not its default 1 - 2^-9.
 
 Visibility order for a grid of bricks (segcast.h, segcast_composite_over):
 on each axis, rank the bricks by their distance from the eye's side --
@@ -300,7 +304,7 @@ def _zyx(array, axes):
 
 
 def render(array, tf, camera, width, height, spacing=None, origin=None, direction=None,
-           affine=None, axes=None, client=None, background=None, early_stop=1.0,
+           affine=None, axes=None, client=None, background=None, early_stop=None,
            split_every=4, threads=1, **options):
     """Renders the dask array `array` through `camera` with `tf`, one task
     per chunk, the partial images composited front to back on the workers.
@@ -312,8 +316,11 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     render options (method, S, M, n, step, representative, G, isa, skip,
     tile_size, backend, device) as for segcast.render; threads: per task,
     1 by default (the workers are the parallelism).  background: applied to
-    the composited image (the bricks render over zero).  early_stop must be
-    1 (a brick cannot see the opacity in front of it).
+    the composited image (the bricks render over zero).  early_stop: None
+    or 1, and the bricks always render with 1 (no early termination: a
+    brick cannot see the opacity in front of it), so compare with
+    segcast.render(..., early_stop=1), not with its default 1 - 2^-9,
+    which stops rays at that opacity (a difference of up to 2^-9).
 
     client: a dask.distributed Client to run on; None uses the default
     scheduler (a client made current, else dask's local one).
@@ -341,9 +348,9 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     if not isinstance(camera, Camera):
         raise TypeError("segcast.dask.render: camera must be a segcast.Camera, got %s"
                         % type(camera).__name__)
-    if early_stop != 1.0:
-        raise ValueError("segcast.dask.render: early_stop %r: must be 1 (each chunk is "
-                         "rendered without the opacity in front of it)" % (early_stop,))
+    if early_stop is not None and early_stop != 1.0:
+        raise ValueError("segcast.dask.render: early_stop %r: must be 1 or None (each chunk "
+                         "is rendered without the opacity in front of it)" % (early_stop,))
     if "region" in options:
         raise ValueError("segcast.dask.render: region: slice the dask array instead")
     unknown = sorted(set(options) - set(_OPTIONS))
@@ -360,7 +367,7 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     probe = Volume(np.zeros((2, 2, 2), np.uint8))
     _render_volume(probe, tf, camera, 1, 1, threads=threads, background=background,
                    **options)
-    options = dict(options, threads=threads)
+    options = dict(options, threads=threads, early_stop=1.0)
     gradient = options.get("method", "src") == "src" and options.get("G") is not None
     bricks = _plan(array.shape, array.chunks, spacing, origin, direction, camera, width,
                    height, gradient)
