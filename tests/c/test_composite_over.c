@@ -75,6 +75,7 @@ static void recipe_case(const segcast_camera *cam, const double eye_index[3],
     segcast_settings_default(&s);
     s.method = SEGCAST_TRC;
     s.isa = SEGCAST_ISA_SCALAR;
+    s.early_stop = 1.0; /* the recipe: a brick cannot see the opacity in front */
     float *whole = calloc(4 * W * H, sizeof *whole), *sum = calloc(4 * W * H, sizeof *sum);
     CHECK_STATUS(segcast_render(ctx, vol, tf, cam, &s, W, H, whole, 4 * W * H, NULL), SEGCAST_OK);
     /* Brick boundaries per axis (cut[b] .. cut[b + 1], the last closed). */
