@@ -491,6 +491,18 @@ typedef enum segcast_isa {
  * See segcast_settings.progress. */
 typedef int (*segcast_progress_fn)(void *user, double fraction);
 
+/* How the samples of a ray make its pixel (vtkVolumeMapper's blend modes;
+ * see "Blend modes" below).  Since 0.3 */
+typedef enum segcast_blend {
+    SEGCAST_BLEND_COMPOSITE = 0, /* emission-absorption, eq. 2 / eq. 7-9 */
+    SEGCAST_BLEND_MIP = 1,       /* maximum intensity projection */
+    SEGCAST_BLEND_MINIP = 2,     /* minimum intensity projection */
+    SEGCAST_BLEND_AVERAGE = 3    /* average intensity */
+} segcast_blend;
+
+/* The most clipping planes a render takes (as vtkVolumeMapper). */
+#define SEGCAST_MAX_CLIP_PLANES 6u
+
 typedef struct segcast_settings {
     size_t size;                  /* sizeof(segcast_settings) as the caller
                                      was compiled; set by
@@ -556,7 +568,135 @@ typedef struct segcast_settings {
      * does not call it. */
     segcast_progress_fn progress;
     void *progress_user;
+    /* --- since 0.3: shading, blend modes, clipping (see "Shading" and
+     * the sections after it, below the struct) --- */
+    int shade;                /* nonzero: Blinn-Phong gradient shading of
+                                 each classified sample; default 0 (off,
+                                 as vtkVolumeProperty::ShadeOff) */
+    double ambient;           /* k_a >= 0; default 0.1 (vtkVolumeProperty) */
+    double diffuse;           /* k_d >= 0; default 0.7 */
+    double specular;          /* k_s >= 0; default 0.2 */
+    double specular_power;    /* p >= 0; default 10 */
+    int light_directional;    /* 0: the headlight (default), a light that
+                                 travels along the camera's view direction;
+                                 nonzero: a directional light that travels
+                                 along `light` */
+    double light[3];          /* world direction the light TRAVELS (from the
+                                 light into the scene, as VTK's
+                                 focal point - position); finite, not zero,
+                                 any length; read only when
+                                 light_directional; default 0, 0, -1 */
+    int gradient_opacity;     /* nonzero: opacity times the gradient factor
+                                 min(1, |g| / g_ref) (below); default 0.
+                                 Works with and without shade */
+    segcast_blend blend;      /* default SEGCAST_BLEND_COMPOSITE */
+    int back_to_front;        /* nonzero: composite back to front (eq. 3,
+                                 eq. 10) without early ray termination;
+                                 default 0 (front to back, eq. 2 / eq. 9) */
+    uint32_t clip_plane_count;/* 0 .. SEGCAST_MAX_CLIP_PLANES; default 0 */
+    double clip_planes[SEGCAST_MAX_CLIP_PLANES][6]; /* px, py, pz, nx, ny,
+                                 nz in WORLD coordinates: a point on the
+                                 plane and its normal (finite, not zero).
+                                 The half-space the normal points into,
+                                 n . (x - p) >= 0, is kept (vtkPlane and
+                                 vtkVolumeMapper::AddClippingPlane) */
 } segcast_settings;
+
+/* ---------------------------------------------------------------------------
+ * Shading (since 0.3; off by default).  With settings.shade, every sample
+ * that the transfer function gives a non-zero opacity is lit by the
+ * Blinn-Phong model with vtkVolumeProperty's parameters (ambient k_a,
+ * diffuse k_d, specular k_s, specular power p; defaults 0.1, 0.7, 0.2, 10)
+ * and a white light of intensity 1:
+ *   rgb' = min(1, (k_a + k_d max(N.L, 0)) rgb + k_s max(N.H, 0)^p)
+ * per channel, the specular term only where N.L > 0, the colour then
+ * premultiplied by the sample's opacity as without shading (rgb' alpha).
+ * The clamp to 1 keeps the premultiplied colour within its opacity, as
+ * VTK's shading tables do; with k_a = 1, k_d = k_s = 0 a shaded image is
+ * the unshaded one.  Vectors are unit vectors in the volume's frame:
+ *   N  the normalised gradient of the trilinear field at the sample, by
+ *      central differences one voxel apart along each index axis (the
+ *      gradient of the G criterion, "SRC composition"), divided per axis by
+ *      the spacing so that it is the gradient in world units, and FLIPPED
+ *      towards the viewer (N.V >= 0): two-sided lighting, as VTK's default
+ *      (vtkVolumeProperty::TwoSidedLighting, the renderer's).  A zero
+ *      gradient has no direction: such a sample gets the ambient term only.
+ *   V  towards the eye along the ray (-ray direction; per ray in
+ *      perspective).
+ *   L  towards the light: the headlight (light_directional 0) travels along
+ *      the camera's view direction d, so L = -d, the same for every ray, as
+ *      VTK's headlight; a directional light travels along settings.light,
+ *      L = -light / |light| (world, moved into the volume's frame by D^T).
+ *   H  = normalize(L + V), the Blinn half vector (zero when L = -V: no
+ *      highlight).
+ * Only what is seen is computed: the gradient (6 trilinear samples, counted
+ * in stats.gradient_samples) and the lighting are taken only for samples
+ * whose classified opacity is non-zero, after empty-space skipping and
+ * early ray termination.  Adaptive SRC shades a segment ONCE, with the
+ * normal at its representative's position (the last sample for
+ * SEGCAST_REP_LAST, the first for SEGCAST_REP_FIRST; SEGCAST_REP_MEAN,
+ * whose value belongs to no position, uses the last sample's); fixed SRC
+ * with the normal at its one sample; so SRC saves gradients as it saves
+ * classifications.  Shading applies to SEGCAST_BLEND_COMPOSITE (a
+ * projection has no surface: shade with another blend mode is refused,
+ * SEGCAST_ERROR_INVALID_ARGUMENT).
+ *
+ * Gradient opacity (settings.gradient_opacity).  The classified opacity is
+ * multiplied by min(1, |g| / g_ref), g the gradient in data units per
+ * voxel (as G), g_ref = (hi - lo) / 2 of the transfer function's domain:
+ * the central difference of a jump across the whole domain between
+ * neighbouring voxels.  Homogeneous regions fade and boundaries stay (the
+ * role of VTK's gradient opacity function, here a fixed ramp).
+ *
+ * Back to front (settings.back_to_front).  The same samples and segments
+ * as front to back (the same segmentation, skipping and lattice), composited
+ * from the back: C' = C_i + (1 - A_i) C'_{i+1} (eq. 3), for a segment
+ * SC' = SC_i + (1 - SA_i) SC'_{i+1} (eq. 10).  So as not to keep every
+ * sample of a ray, the recurrence runs over groups of 16 consecutive
+ * contributions, and again over the groups' results (16 at a time, up to
+ * seven levels); `over` is associative, so this is eq. 3 exactly in exact
+ * arithmetic and equal to front to back within float rounding (about 1e-15
+ * on the scalar renderer).  There is NO early ray termination (the back is
+ * composited first): every visible sample is taken, so it costs what front
+ * to back costs with early_stop = 1, and stats.terminated_rays is 0.
+ *
+ * Blend modes (settings.blend; VTK's MAXIMUM_INTENSITY, MINIMUM_INTENSITY
+ * and AVERAGE_INTENSITY).  The ray's sample VALUES are reduced -- maximum,
+ * minimum, or mean -- over the method's samples (TRC: every lattice
+ * point; SRC: each segment counts as n copies of its representative;
+ * NaN samples are ignored), and the result is classified by the
+ * transfer function with its opacity as given (not corrected for the step:
+ * a projection is no path integral), giving the premultiplied colour
+ * rgb(v) a(v) and opacity a(v), put over the background.  A ray with no
+ * sample shows the background.  No early termination, and no empty-space
+ * skipping: the transfer function's empty bricks say nothing about a
+ * maximum (a transparent maximum hides every smaller visible value), so
+ * every lattice point is taken.  (The rule that fits a projection -- skip a
+ * brick whose maximum is at most the ray's running maximum, for MinIP
+ * whose minimum is at least the running minimum -- is not implemented
+ * yet.)  shade, gradient_opacity and back_to_front apply to
+ * SEGCAST_BLEND_COMPOSITE only and are refused with the others.
+ *
+ * Clipping planes (settings.clip_planes).  Up to six planes in world
+ * coordinates; a sample is kept when it lies in every kept half-space
+ * n . (x - p) >= 0 (points on a plane are kept).  The planes are moved into
+ * the volume's index frame and each ray's lattice span [k0, k1] is cut to
+ * them, deciding each lattice point with the very position the sampler
+ * uses (origin + (k dt) dir), so a plane removes exactly the lattice points
+ * behind it (up to a point within rounding of the plane, where the plane
+ * test and the position may disagree by one ulp).  Convex clipping is an
+ * interval per ray, so clipped renders keep every property of unclipped
+ * ones (skipping, SRC segments start at the cut, statistics count the
+ * kept points only).
+ *
+ * Backends.  The scalar CPU renderer implements all of the above.  The SIMD
+ * renderers do not yet: with shade, gradient_opacity, back_to_front, a
+ * blend other than COMPOSITE or clipping planes, the CPU backend renders
+ * with the scalar renderer and stats.isa says SEGCAST_ISA_SCALAR.  The
+ * OpenCL backend answers SEGCAST_ERROR_UNSUPPORTED for these settings.
+ * segcast_composite (values without positions) takes blend and
+ * back_to_front, and refuses shade, gradient_opacity and clipping planes.
+ * ------------------------------------------------------------------------- */
 
 #define SEGCAST_PROGRESS_INTERVAL_MS 2
 

@@ -11,8 +11,17 @@
 #define SEGCAST_COMPOSE_H
 
 #include "internal.h"
+#include "kernel/blend.h"
 
 #include <math.h>
+
+/* The geometry a shaded ray needs to take a gradient (render_scalar.c);
+ * NULL in sc_ray.lit when nothing is shaded. */
+struct sc_lit_ray;
+/* Shades a sample of opacity alpha > 0 at lattice point `at` of the ray
+ * (shade.h) and counts its gradient; returns the opacity. */
+float sc_lit_sample(const struct sc_lit_ray *lit, int64_t at, float rgb[3], float alpha,
+                    sc_counters *k);
 
 /* One ray being composited front to back. */
 typedef struct sc_ray {
@@ -25,6 +34,13 @@ typedef struct sc_ray {
     float first_gradient;
     float last;
     double sum;         /* of its values, for the mean representative */
+    /* Shading (segcast.h, "Shading"): the lattice point of the sample being
+     * pushed (set by the renderer), and of the open segment's first and
+     * last samples, whose normal the segment takes. */
+    const struct sc_lit_ray *lit;
+    int64_t at, at_first, at_last;
+    sc_reduce reduce;   /* blend modes other than COMPOSITE */
+    sc_btf btf;         /* back to front */
 } sc_ray;
 
 static inline void sc_ray_start(sc_ray *ray)
@@ -35,6 +51,10 @@ static inline void sc_ray_start(sc_ray *ray)
     ray->len = 0;
     ray->first = ray->first_gradient = ray->last = 0.0f;
     ray->sum = 0.0;
+    ray->lit = NULL;
+    ray->at = ray->at_first = ray->at_last = 0;
+    sc_reduce_start(&ray->reduce);
+    sc_btf_start(&ray->btf);
 }
 
 /* Linear interpolation in the corrected table; returns the per-sample
@@ -75,10 +95,19 @@ static inline double sc_segment_alpha(float alpha, uint32_t n)
 }
 
 /* Eq. 2 and eq. 9: C' += (1 - A') SA rgb, A' += (1 - A') SA.  Returns 1 once
- * the ray has stopped (A' >= early_stop). */
-static inline int sc_over(sc_ray *ray, const float rgb[3], double sa,
-                          double early_stop, sc_counters *k)
+ * the ray has stopped (A' >= early_stop).  Back to front, the contribution
+ * (SA rgb, SA) goes to the eq. 3 / eq. 10 accumulator instead, and the ray
+ * never stops early. */
+static inline int sc_over(sc_ray *ray, const sc_compose_params *p, const float rgb[3],
+                          double sa, sc_counters *k)
 {
+    const double early_stop = p->early_stop;
+    if (p->back_to_front) {
+        sc_btf_push(&ray->btf, sa * (double)rgb[0], sa * (double)rgb[1],
+                    sa * (double)rgb[2], sa);
+        k->composites++;
+        return 0;
+    }
     double w = (1.0 - ray->a) * sa;
     ray->c[0] += w * (double)rgb[0];
     ray->c[1] += w * (double)rgb[1];
@@ -92,24 +121,37 @@ static inline int sc_over(sc_ray *ray, const float rgb[3], double sa,
     return ray->done;
 }
 
-/* TRC: classify and composite one sample. */
+/* Value v standing for n samples (a TRC sample: n = 1), taken at lattice
+ * point `at`: classified, shaded where it is visible and the ray is lit,
+ * and composited with SA = alpha W(alpha, n) (exactly alpha at n = 1); with
+ * another blend mode, counted n times by the reduction instead. */
+static inline int sc_segment_push(sc_ray *ray, const sc_compose_params *p, float v,
+                                  uint32_t n, int64_t at, sc_counters *k)
+{
+    if (p->blend != SEGCAST_BLEND_COMPOSITE) {
+        sc_reduce_push(&ray->reduce, (int)p->blend, v, n);
+        k->composites++;
+        return 0;
+    }
+    float rgb[3];
+    float alpha = sc_classify(p->table, v, rgb);
+    k->tf_lookups++;
+    if (ray->lit && alpha > 0.0f) alpha = sc_lit_sample(ray->lit, at, rgb, alpha, k);
+    return sc_over(ray, p, rgb, sc_segment_alpha(alpha, n), k);
+}
+
+/* TRC: classify and composite one sample (at ray->at). */
 static inline int sc_trc_push(sc_ray *ray, const sc_compose_params *p, float v,
                               sc_counters *k)
 {
-    float rgb[3];
-    float alpha = sc_classify(p->table, v, rgb);
-    k->tf_lookups++;
-    return sc_over(ray, rgb, (double)alpha, p->early_stop, k);
+    return sc_segment_push(ray, p, v, 1, ray->at, k);
 }
 
-/* Fixed SRC: one sample v stands for a segment of len samples. */
+/* Fixed SRC: one sample v (at ray->at) stands for a segment of len samples. */
 static inline int sc_fixed_push(sc_ray *ray, const sc_compose_params *p, float v,
                                 uint32_t len, sc_counters *k)
 {
-    float rgb[3];
-    float alpha = sc_classify(p->table, v, rgb);
-    k->tf_lookups++;
-    return sc_over(ray, rgb, sc_segment_alpha(alpha, len), p->early_stop, k);
+    return sc_segment_push(ray, p, v, len, ray->at, k);
 }
 
 /* Adaptive SRC: composite the open segment with its representative. */
@@ -124,10 +166,10 @@ static inline int sc_src_close(sc_ray *ray, const sc_compose_params *p,
     }
     uint32_t n = ray->len;
     ray->len = 0;
-    float rgb[3];
-    float alpha = sc_classify(p->table, rep, rgb);
-    k->tf_lookups++;
-    return sc_over(ray, rgb, sc_segment_alpha(alpha, n), p->early_stop, k);
+    /* The segment is shaded with its representative's normal; a mean has
+     * no position of its own and takes the last sample's (segcast.h). */
+    int64_t at = p->representative == SEGCAST_REP_FIRST ? ray->at_first : ray->at_last;
+    return sc_segment_push(ray, p, rep, n, at, k);
 }
 
 /* Adaptive SRC: feed the next sample v (with gradient magnitude g, used only
@@ -145,6 +187,7 @@ static inline int sc_src_push(sc_ray *ray, const sc_compose_params *p, float v,
         if (similar) {
             ray->len++;
             ray->last = v;
+            ray->at_last = ray->at;
             ray->sum += (double)v;
             if (ray->len >= p->max_length) return sc_src_close(ray, p, k);
             return 0;
@@ -153,17 +196,34 @@ static inline int sc_src_push(sc_ray *ray, const sc_compose_params *p, float v,
     }
     ray->len = 1;
     ray->first = ray->last = v;
+    ray->at_first = ray->at_last = ray->at;
     ray->first_gradient = g;
     ray->sum = (double)v;
     if (p->max_length <= 1) return sc_src_close(ray, p, k);
     return 0;
 }
 
-/* End of the ray: composite a still open segment. */
+/* End of the ray: composite a still open segment; then back to front the
+ * accumulated composite, and for a reduction the classification of the
+ * reduced value (with the TF's own opacity: the table of sc_table_exponent),
+ * become the ray's C' and A'. */
 static inline void sc_ray_finish(sc_ray *ray, const sc_compose_params *p,
                                  sc_counters *k)
 {
     if (!ray->done && ray->len > 0) sc_src_close(ray, p, k);
+    if (p->blend != SEGCAST_BLEND_COMPOSITE) {
+        float v, rgb[3];
+        if (!sc_reduce_result(&ray->reduce, (int)p->blend, &v)) return;
+        float alpha = sc_classify(p->table, v, rgb);
+        k->tf_lookups++;
+        for (int c = 0; c < 3; c++) ray->c[c] = (double)rgb[c] * (double)alpha;
+        ray->a = (double)alpha;
+    } else if (p->back_to_front) {
+        double out[4];
+        sc_btf_result(&ray->btf, out);
+        for (int c = 0; c < 3; c++) ray->c[c] = out[c];
+        ray->a = out[3];
+    }
 }
 
 /* Premultiplied RGBA over the background. */

@@ -64,6 +64,12 @@ segcast_status segcast_composite(segcast_context *ctx,
     st = sc_stats_check(ctx, fn, stats);
     if (st != SEGCAST_OK) return st;
     if (!samples) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: samples: is NULL", fn);
+    /* Values without positions have no normal and no place to clip. */
+    if (settings->shade || settings->gradient_opacity || settings->clip_plane_count)
+        return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: settings->%s: needs the "
+                       "volume (gradients, positions): segcast_render only", fn,
+                       settings->shade ? "shade" : settings->gradient_opacity ?
+                       "gradient_opacity" : "clip_plane_count");
     if (settings->gradient_similarity >= 0.0 && !gradients)
         return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: gradients: is NULL, but "
                        "settings->gradient_similarity %g >= 0 needs them", fn,
@@ -81,7 +87,7 @@ segcast_status segcast_composite(segcast_context *ctx,
 
     /* The sample distance is step * tf unit, so dt / unit = step. */
     sc_table table;
-    st = sc_table_build(ctx, tf, settings->step, &table);
+    st = sc_table_build(ctx, tf, sc_table_exponent(settings, settings->step), &table);
     if (st != SEGCAST_OK) return st;
     sc_compose_params params;
     sc_compose_params_init(&params, settings, &table);

@@ -13,6 +13,9 @@
 #endif
 #include "segcast.h"
 
+#include "kernel/clip.h"
+#include "kernel/shade.h"
+
 #include <pthread.h>
 #include <stdarg.h>
 
@@ -167,6 +170,8 @@ typedef struct sc_compose_params {
     double early_stop;
     float background[4];
     const sc_table *table;
+    segcast_blend blend;     /* COMPOSITE, or a reduction of the values */
+    int back_to_front;       /* eq. 3 / eq. 10, no early termination */
 } sc_compose_params;
 
 /* Work counters of one tile (or one call), summed in a fixed order so that
@@ -182,6 +187,14 @@ void sc_counters_to_stats(const sc_counters *k, segcast_stats *stats);
 /* Translates validated public settings into composer parameters. */
 void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
                             const sc_table *table);
+/* dt / unit for the classification table: the step's, or 1 for the
+ * blend modes that classify a reduced value with the TF's own opacity
+ * (segcast.h, "Blend modes"). */
+double sc_table_exponent(const segcast_settings *s, double dt_over_unit);
+/* Whether the settings ask for what only the scalar renderer implements
+ * (segcast.h, "Backends"): shading, gradient opacity, back to front, a
+ * blend mode or clipping planes. */
+int sc_settings_need_scalar(const segcast_settings *s);
 /* Validates public settings (shared by render and composite); the caller
  * name goes into the message. */
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
@@ -256,7 +269,18 @@ typedef struct sc_render_job {
     uint32_t threads;            /* resolved (>= 1) */
     const void *accel;           /* sc_accel_prepare; NULL: no skipping */
     sc_progress *progress;       /* the callback's state (never NULL) */
+    int lit;                     /* shade or gradient opacity: gradients
+                                    of visible samples are taken */
+    sc_shade shade;              /* sc_lighting_setup */
+    sc_clip clip;                /* sc_clipping_setup */
 } sc_render_job;
+
+/* The lighting of a job (lighting.c): job->lit and job->shade from the
+ * settings, the job's camera (in the volume's local frame) and the TF. */
+void sc_lighting_setup(sc_render_job *job);
+/* The clipping planes of the settings in the volume's index frame
+ * (clipping.c). */
+void sc_clipping_setup(const segcast_volume *v, const segcast_settings *s, sc_clip *clip);
 
 /* Sets pixels [x0, x1) x [y0, y1) of job->rgba to the background: what a
  * cancelled render leaves where it did not render. */
@@ -274,6 +298,8 @@ float sc_sample_trilinear(const segcast_volume *v, double x, double y, double z)
 /* Gradient magnitude from central differences of the trilinear field one
  * voxel apart along each axis (clamped to the box), in data units/voxel. */
 float sc_gradient_magnitude(const segcast_volume *v, double x, double y, double z);
+/* The gradient vector itself, g[a] along index axis a (shading). */
+void sc_gradient(const segcast_volume *v, double x, double y, double z, float g[3]);
 
 /* A CPU tile renderer: renders pixels [x0, x1) x [y0, y1) of the job into
  * job->rgba and adds its work to *k.  One per ISA; the scalar one

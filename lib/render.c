@@ -391,6 +391,17 @@ segcast_status segcast_render(segcast_context *ctx,
     if (settings->backend == SEGCAST_BACKEND_CPU) {
         st = sc_dispatch_tile_fn(ctx, settings->isa, volume, &tile_fn, &isa);
         if (st != SEGCAST_OK) return st;
+        /* What the SIMD renderers do not implement yet is rendered by the
+         * scalar one, and stats.isa says so (segcast.h, "Backends"). */
+        if (sc_settings_need_scalar(settings)) {
+            tile_fn = sc_render_tile_scalar;
+            isa = SEGCAST_ISA_SCALAR;
+        }
+    } else if (sc_settings_need_scalar(settings)) {
+        return sc_fail(ctx, SEGCAST_ERROR_UNSUPPORTED, "%s: settings: shade, "
+                       "gradient_opacity, back_to_front, blend and clip_planes are not "
+                       "implemented by the OpenCL backend yet (the CPU backend renders "
+                       "them)", fn);
     }
 
     /* Every backend works in the volume's local frame: the camera moves
@@ -440,12 +451,16 @@ segcast_status segcast_render(segcast_context *ctx,
     if (job.threads > tiles) job.threads = (uint32_t)tiles;
 
     double setup_start = sc_now_ms();
-    st = sc_table_build(ctx, tf, job.dt / tf->unit, &job.table);
+    st = sc_table_build(ctx, tf, sc_table_exponent(settings, job.dt / tf->unit), &job.table);
     if (st != SEGCAST_OK) return st;
     double setup_ms = sc_now_ms() - setup_start;
     sc_compose_params_init(&job.params, settings, &job.table);
+    sc_lighting_setup(&job);
+    sc_clipping_setup(volume, settings, &job.clip);
     job.accel = NULL;
-    if (settings->empty_space_skipping) {
+    /* The empty bricks of the TF say nothing about a maximum, minimum or
+     * mean: the blend modes take every point (segcast.h, "Blend modes"). */
+    if (settings->empty_space_skipping && settings->blend == SEGCAST_BLEND_COMPOSITE) {
         st = sc_accel_prepare(ctx, &job, &setup_ms);
         if (st != SEGCAST_OK) {
             sc_table_free(&job.table);

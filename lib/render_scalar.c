@@ -55,6 +55,7 @@ static void ray_trc(const sc_render_job *job, const sc_ray_span *span, sc_ray *r
         }
         float v = sample_at(job, span, i);
         k->samples++;
+        ray->at = i;
         if (sc_trc_push(ray, &job->params, v, k)) break;
     }
 }
@@ -86,6 +87,7 @@ static void ray_fixed(const sc_render_job *job, const sc_ray_span *span, sc_ray 
         uint32_t len = left < n ? (uint32_t)left : (uint32_t)n;
         float v = sample_at(job, span, start);
         k->samples++;
+        ray->at = start;
         if (sc_fixed_push(ray, &job->params, v, len, k)) break;
         start += n;
     }
@@ -117,8 +119,43 @@ static void ray_src(const sc_render_job *job, const sc_ray_span *span, sc_ray *r
             g = sc_gradient_magnitude(job->volume, p[0], p[1], p[2]);
             k->gradient_samples += 6;
         }
+        ray->at = i;
         if (sc_src_push(ray, &job->params, v, g, k)) return;
     }
+}
+
+/* What a lit ray needs to take a sample's gradient (compose.h). */
+struct sc_lit_ray {
+    const sc_render_job *job;
+    const sc_ray_span *span;
+    sc_shade_ray vectors;
+};
+
+float sc_lit_sample(const struct sc_lit_ray *lit, int64_t at, float rgb[3], float alpha,
+                    sc_counters *k)
+{
+    double p[3];
+    float g[3];
+    lattice_position(lit->job, lit->span, at, p);
+    sc_gradient(lit->job->volume, p[0], p[1], p[2], g);
+    k->gradient_samples += 6;
+    return sc_shade_sample(&lit->job->shade, &lit->vectors, g, rgb, alpha);
+}
+
+/* The view vectors of a lit ray: its unit direction in the volume's frame
+ * is the span's (index) direction times the spacing. */
+static void lit_ray_start(const sc_render_job *job, const sc_ray_span *span,
+                          struct sc_lit_ray *lit)
+{
+    double d[3], len2 = 0.0;
+    for (int a = 0; a < 3; a++) {
+        d[a] = span->dir[a] * job->volume->spacing[a];
+        len2 += d[a] * d[a];
+    }
+    for (int a = 0; a < 3; a++) d[a] /= sqrt(len2);
+    lit->job = job;
+    lit->span = span;
+    sc_shade_ray_setup(&job->shade, d, &lit->vectors);
 }
 
 void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
@@ -129,8 +166,16 @@ void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
             sc_ray ray;
             sc_ray_start(&ray);
             sc_ray_span span;
+            struct sc_lit_ray lit;
             k->rays++;
-            if (sc_job_ray(job, x, y, &span)) {
+            /* Clipping planes cut the span (clip.h); shading needs the ray's
+             * view vectors (shade.h). */
+            if (sc_job_ray(job, x, y, &span) &&
+                sc_clip_span(&job->clip, span.origin, span.dir, job->dt, &span.k0, &span.k1)) {
+                if (job->lit) {
+                    lit_ray_start(job, &span, &lit);
+                    ray.lit = &lit;
+                }
                 switch (job->params.method) {
                 case SEGCAST_TRC: ray_trc(job, &span, &ray, k); break;
                 case SEGCAST_SRC_FIXED: ray_fixed(job, &span, &ray, k); break;

@@ -69,15 +69,21 @@ float sc_sample_trilinear(const segcast_volume *v, double x, double y, double z)
     return 0.0f; /* unreachable: segcast_volume_create admits only these types */
 }
 
-float sc_gradient_magnitude(const segcast_volume *v, double x, double y, double z)
+void sc_gradient(const segcast_volume *v, double x, double y, double z, float g[3])
 {
     /* Central differences one voxel apart; the sampler clamps the points
      * into the box, and the difference is still divided by 2 there. */
-    float gx = 0.5f * (sc_sample_trilinear(v, x + 1.0, y, z) -
-                       sc_sample_trilinear(v, x - 1.0, y, z));
-    float gy = 0.5f * (sc_sample_trilinear(v, x, y + 1.0, z) -
-                       sc_sample_trilinear(v, x, y - 1.0, z));
-    float gz = 0.5f * (sc_sample_trilinear(v, x, y, z + 1.0) -
-                       sc_sample_trilinear(v, x, y, z - 1.0));
-    return sqrtf(gx * gx + gy * gy + gz * gz);
+    g[0] = 0.5f * (sc_sample_trilinear(v, x + 1.0, y, z) -
+                   sc_sample_trilinear(v, x - 1.0, y, z));
+    g[1] = 0.5f * (sc_sample_trilinear(v, x, y + 1.0, z) -
+                   sc_sample_trilinear(v, x, y - 1.0, z));
+    g[2] = 0.5f * (sc_sample_trilinear(v, x, y, z + 1.0) -
+                   sc_sample_trilinear(v, x, y, z - 1.0));
+}
+
+float sc_gradient_magnitude(const segcast_volume *v, double x, double y, double z)
+{
+    float g[3];
+    sc_gradient(v, x, y, z, g);
+    return sqrtf(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
 }

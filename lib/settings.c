@@ -40,6 +40,21 @@ void segcast_settings_default(segcast_settings *settings)
     settings->use_region = 0;
     settings->progress = NULL;
     settings->progress_user = NULL;
+    /* vtkVolumeProperty's defaults: shading off, ambient 0.1, diffuse 0.7,
+     * specular 0.2, specular power 10; the headlight. */
+    settings->shade = 0;
+    settings->ambient = 0.1;
+    settings->diffuse = 0.7;
+    settings->specular = 0.2;
+    settings->specular_power = 10.0;
+    settings->light_directional = 0;
+    settings->light[0] = 0.0;
+    settings->light[1] = 0.0;
+    settings->light[2] = -1.0;
+    settings->gradient_opacity = 0;
+    settings->blend = SEGCAST_BLEND_COMPOSITE;
+    settings->back_to_front = 0;
+    settings->clip_plane_count = 0;
 }
 
 /* Whether bytes [from, size) of p are all zero. */
@@ -90,6 +105,66 @@ void sc_stats_write(segcast_stats *dst, const segcast_stats *full)
     size_t size = dst->size;
     memcpy(dst, full, size < sizeof *full ? size : sizeof *full);
     dst->size = size;
+}
+
+/* Whether the three values are finite and not all zero (a direction). */
+static int is_direction(const double v[3])
+{
+    return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]) &&
+           (v[0] != 0.0 || v[1] != 0.0 || v[2] != 0.0);
+}
+
+/* The settings of 0.3 (segcast.h, "Shading" and after). */
+static segcast_status shade_clip_check(segcast_context *ctx, const char *caller,
+                                       const segcast_settings *s)
+{
+    const segcast_status bad = SEGCAST_ERROR_INVALID_ARGUMENT;
+    const struct { const char *name; double value; } k[] = {
+        {"ambient", s->ambient}, {"diffuse", s->diffuse}, {"specular", s->specular},
+        {"specular_power", s->specular_power}};
+    for (size_t i = 0; i < sizeof k / sizeof k[0]; i++)
+        if (!isfinite(k[i].value) || k[i].value < 0.0)
+            return sc_fail(ctx, bad, "%s: settings->%s %g: must be finite and >= 0",
+                           caller, k[i].name, k[i].value);
+    if (s->light_directional && !is_direction(s->light))
+        return sc_fail(ctx, bad, "%s: settings->light (%g, %g, %g): a directional light "
+                       "needs a finite, non-zero direction", caller, s->light[0],
+                       s->light[1], s->light[2]);
+    if ((unsigned)s->blend > (unsigned)SEGCAST_BLEND_AVERAGE)
+        return sc_fail(ctx, bad, "%s: settings->blend %d: must be SEGCAST_BLEND_COMPOSITE, "
+                       "_MIP, _MINIP or _AVERAGE", caller, (int)s->blend);
+    if (s->blend != SEGCAST_BLEND_COMPOSITE) {
+        const char *what = s->shade ? "shade" : s->gradient_opacity ? "gradient_opacity"
+                           : s->back_to_front ? "back_to_front" : NULL;
+        if (what)
+            return sc_fail(ctx, bad, "%s: settings->%s: applies to "
+                           "SEGCAST_BLEND_COMPOSITE only, not to a projection (blend %d)",
+                           caller, what, (int)s->blend);
+    }
+    if (s->clip_plane_count > SEGCAST_MAX_CLIP_PLANES)
+        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: settings->clip_plane_count %u: must "
+                       "be at most %u", caller, (unsigned)s->clip_plane_count,
+                       SEGCAST_MAX_CLIP_PLANES);
+    for (uint32_t i = 0; i < s->clip_plane_count; i++) {
+        const double *p = s->clip_planes[i];
+        if (!isfinite(p[0]) || !isfinite(p[1]) || !isfinite(p[2]) || !is_direction(p + 3))
+            return sc_fail(ctx, bad, "%s: settings->clip_planes[%u] (%g, %g, %g, %g, %g, "
+                           "%g): the point must be finite and the normal finite and "
+                           "non-zero", caller, (unsigned)i, p[0], p[1], p[2], p[3], p[4],
+                           p[5]);
+    }
+    return SEGCAST_OK;
+}
+
+double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
+{
+    return s->blend == SEGCAST_BLEND_COMPOSITE ? dt_over_unit : 1.0;
+}
+
+int sc_settings_need_scalar(const segcast_settings *s)
+{
+    return s->shade || s->gradient_opacity || s->back_to_front ||
+           s->blend != SEGCAST_BLEND_COMPOSITE || s->clip_plane_count > 0;
 }
 
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
@@ -154,7 +229,7 @@ segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
         return sc_fail(ctx, bad, "%s: settings->isa %d: must be one of "
                        "SEGCAST_ISA_AUTO .. SEGCAST_ISA_AVX512", caller, (int)s->isa);
     /* The region is checked by the renderer, which knows the volume. */
-    return SEGCAST_OK;
+    return shade_clip_check(ctx, caller, s);
 }
 
 void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
@@ -170,6 +245,8 @@ void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
     p->early_stop = s->early_stop;
     for (int c = 0; c < 4; c++) p->background[c] = s->background[c];
     p->table = table;
+    p->blend = s->blend;
+    p->back_to_front = s->back_to_front != 0;
 }
 
 void sc_counters_add(sc_counters *into, const sc_counters *add)

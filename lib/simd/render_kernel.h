@@ -342,6 +342,7 @@ typedef struct pixel_queue {
 
 static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 {
+    sc_ray_start(ray); /* what the lanes do not hold: no shading, no blend */
     for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
     ray->a = L->a[l];
     ray->done = L->done[l];
