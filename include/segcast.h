@@ -594,7 +594,7 @@ typedef struct segcast_settings {
                                  eq. 10) without early ray termination;
                                  default 0 (front to back, eq. 2 / eq. 9) */
     uint32_t clip_plane_count;/* 0 .. SEGCAST_MAX_CLIP_PLANES; default 0 */
-    double clip_planes[SEGCAST_MAX_CLIP_PLANES][6]; /* px, py, pz, nx, ny,
+    double clip_planes[6][6]; /* SEGCAST_MAX_CLIP_PLANES of px, py, pz, nx, ny,
                                  nz in WORLD coordinates: a point on the
                                  plane and its normal (finite, not zero).
                                  The half-space the normal points into,

@@ -199,6 +199,10 @@ int sc_settings_need_scalar(const segcast_settings *s);
  * name goes into the message. */
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
                                  const segcast_settings *s);
+/* The size of the 0.2 settings (the first sized layout): the end of its
+ * last field, progress_user, which stays where it is as fields are
+ * appended (segcast.h, "How the two public structs grow"). */
+#define SC_SETTINGS_SIZE_0_2 (offsetof(segcast_settings, progress_user) + sizeof(void *))
 /* Reads the caller's settings, of any size a header had (settings->size),
  * into a full struct *out, the defaults standing in for the fields the
  * caller's header lacked, and validates them (sc_settings_check). */

@@ -12,7 +12,6 @@
  * (0.2): the end of their last 0.2 field, which stays where it is when
  * later versions append fields.  (segcast.h, "How the two public structs
  * grow".) */
-#define SC_SETTINGS_SIZE_0_2 (offsetof(segcast_settings, progress_user) + sizeof(void *))
 #define SC_STATS_SIZE_0_2 (offsetof(segcast_stats, device) + 128)
 
 void segcast_settings_default(segcast_settings *settings)

@@ -202,18 +202,18 @@ def trilinear(volume_zyx, q):
     return (c0 + wz * (c1 - c0)).astype(f32)
 
 
-def render_trc(volume_zyx, affine, tf, origins, dirs, step=0.5):
-    """TRC image (H, W, 4) of a volume placed by `affine` (index (i, j, k)
-    to world, 4 x 4) along world rays: samples at t_k = k dt, k >= 0, dt =
-    step * the smallest spacing, wherever p(t_k) lies in the closed box."""
-    v = np.asarray(volume_zyx)
+def ray_points(shape_zyx, affine, origins, dirs, step=0.5):
+    """The lattice of every pixel: yields (y, x, q), q the (N, 3) index
+    points (x, y, z) of the samples of that pixel's world ray, front first:
+    t_k = k dt, k >= 0, dt = step * the smallest spacing, wherever p(t_k)
+    lies in the closed box of a volume of shape (nz, ny, nx) placed by
+    `affine` (index (i, j, k) to world, 4 x 4)."""
     affine = np.asarray(affine, np.float64)
     spacing = np.linalg.norm(affine[:3, :3], axis=0)
     dt = step * spacing.min()
     inverse = np.linalg.inv(affine)
-    last = np.array(v.shape[::-1], np.float64) - 1
+    last = np.array(shape_zyx[::-1], np.float64) - 1
     h, w = origins.shape[:2]
-    image = np.zeros((h, w, 4))
     q0 = origins @ inverse[:3, :3].T + inverse[:3, 3]
     qd = dirs @ inverse[:3, :3].T
     for y in range(h):
@@ -224,13 +224,24 @@ def render_trc(volume_zyx, affine, tf, origins, dirs, step=0.5):
                 t1, t2 = (0 - o) / d, (last - o) / d
             inside = (d != 0) | ((o >= 0) & (o <= last))
             if not inside.all():
+                yield y, x, np.zeros((0, 3))
                 continue
             lo = np.nanmax(np.where(d != 0, np.minimum(t1, t2), -np.inf))
             hi = np.nanmin(np.where(d != 0, np.maximum(t1, t2), np.inf))
             k = np.arange(max(0, int(np.floor(lo / dt)) - 1), int(np.ceil(hi / dt)) + 2)
             k = k[k >= 0]
             q = o + (k * dt)[:, None] * d
-            q = q[((q >= 0) & (q <= last)).all(axis=1)]
-            if len(q):
-                image[y, x] = composite_ray(trilinear(v, q), tf, "trc", step=dt / tf.unit)[0]
+            yield y, x, q[((q >= 0) & (q <= last)).all(axis=1)]
+
+
+def render_trc(volume_zyx, affine, tf, origins, dirs, step=0.5):
+    """TRC image (H, W, 4) of a volume placed by `affine` (index (i, j, k)
+    to world, 4 x 4) along world rays (the lattice of ray_points)."""
+    v = np.asarray(volume_zyx)
+    spacing = np.linalg.norm(np.asarray(affine, np.float64)[:3, :3], axis=0)
+    dt = step * spacing.min()
+    image = np.zeros(origins.shape[:2] + (4,))
+    for y, x, q in ray_points(v.shape, affine, origins, dirs, step):
+        if len(q):
+            image[y, x] = composite_ray(trilinear(v, q), tf, "trc", step=dt / tf.unit)[0]
     return image

@@ -59,6 +59,22 @@ CLI_VOLUME_OPTIONS_HELP
 "  --early-stop A      stop rays at opacity A in (0, 1] (default 1 - 2^-9 =\n"
 "                      0.998046875: under half an 8-bit step; 1 = exact)\n"
 "  --no-skip           no empty-space skipping\n"
+"  --back-to-front     composite back to front (eq. 3, eq. 10; no early stop)\n"
+"  --blend B           composite|mip|minip|average (default composite)\n"
+"  --clip PX,PY,PZ,NX,NY,NZ  keep the side of the plane through P (world)\n"
+"                      that the normal N points to; repeatable, up to 6\n"
+"shading (Blinn-Phong, vtkVolumeProperty's parameters):\n"
+"  --shade             gradient shading (default off)\n"
+"  --ambient K         ambient coefficient (default 0.1)\n"
+"  --diffuse K         diffuse coefficient (default 0.7)\n"
+"  --specular K        specular coefficient (default 0.2)\n"
+"  --specular-power P  specular exponent (default 10)\n"
+"  --light DX,DY,DZ    a directional light travelling along D (world)\n"
+"                      instead of the headlight\n"
+"  --gradient-opacity  opacity times min(1, |gradient| / (TF range / 2))\n";
+
+/* The rest of the help (one string would pass C99's 4095 characters). */
+static const char render_help_view[] =
 "camera:\n"
 "  --look AXIS         view direction +x|-x|+y|-y|+z|-z in the RAS world\n"
 "                      (default -y), or the side the view comes from:\n"
@@ -156,6 +172,7 @@ static int parse_options(int argc, char **argv, render_opts *o)
         if (IS("--help") || IS("-h")) {
             FLAG();
             fputs(render_help, stdout);
+            fputs(render_help_view, stdout);
             return -1;
         } else if (IS("-o") || IS("--output")) {
             VALUE();
@@ -208,6 +225,51 @@ static int parse_options(int argc, char **argv, render_opts *o)
         } else if (IS("--no-skip")) {
             FLAG();
             s->empty_space_skipping = 0;
+        } else if (IS("--back-to-front")) {
+            FLAG();
+            s->back_to_front = 1;
+        } else if (IS("--blend")) {
+            VALUE();
+            static const char *const blends[] = {"composite", "mip", "minip", "average"};
+            int found = 0;
+            for (int i = 0; i < 4; i++)
+                if (strcmp(v, blends[i]) == 0) {
+                    s->blend = (segcast_blend)i;
+                    found = 1;
+                }
+            if (!found)
+                return cli_usage("render", "--blend: \"%s\": composite, mip, minip or average",
+                                 v);
+        } else if (IS("--clip")) {
+            VALUE();
+            if (s->clip_plane_count >= SEGCAST_MAX_CLIP_PLANES)
+                return cli_usage("render", "--clip: at most %u planes",
+                                 SEGCAST_MAX_CLIP_PLANES);
+            double *plane = s->clip_planes[s->clip_plane_count];
+            if (cli_num_list("render", opt, v, 6, -1e30, 1e30, plane)) return 2;
+            if (plane[3] == 0 && plane[4] == 0 && plane[5] == 0)
+                return cli_usage("render", "--clip: \"%s\": the normal NX,NY,NZ must not be "
+                                 "zero", v);
+            s->clip_plane_count++;
+        } else if (IS("--shade")) {
+            FLAG();
+            s->shade = 1;
+        } else if (IS("--ambient") || IS("--diffuse") || IS("--specular") ||
+                   IS("--specular-power")) {
+            VALUE();
+            double *k = IS("--ambient") ? &s->ambient : IS("--diffuse") ? &s->diffuse
+                      : IS("--specular") ? &s->specular : &s->specular_power;
+            if (cli_num("render", opt, v, 0, 1e6, k)) return 2;
+        } else if (IS("--light")) {
+            VALUE();
+            if (cli_num_list("render", opt, v, 3, -1e30, 1e30, s->light)) return 2;
+            if (s->light[0] == 0 && s->light[1] == 0 && s->light[2] == 0)
+                return cli_usage("render", "--light: \"%s\": the direction must not be zero",
+                                 v);
+            s->light_directional = 1;
+        } else if (IS("--gradient-opacity")) {
+            FLAG();
+            s->gradient_opacity = 1;
         } else if (IS("--size")) {
             VALUE();
             if (parse_size(v, &o->width, &o->height)) return 2;
@@ -309,6 +371,11 @@ static int parse_options(int argc, char **argv, render_opts *o)
                              representative);
         o->settings.representative = SEGCAST_REP_FIRST;
     }
+    if (o->settings.blend != SEGCAST_BLEND_COMPOSITE &&
+        (o->settings.shade || o->settings.gradient_opacity || o->settings.back_to_front))
+        return cli_usage("render", "--%s: applies to --blend composite only",
+                         o->settings.shade ? "shade" : o->settings.gradient_opacity ?
+                         "gradient-opacity" : "back-to-front");
     if (!o->input && !o->phantom)
         return cli_usage("render", "no input: give IN or --phantom NAME");
     if (o->input && o->phantom)
@@ -450,6 +517,11 @@ static void print_stats(const render_opts *o, const segcast_stats *st, long fram
             s->similarity, (unsigned)s->max_length, (unsigned)s->fixed_length,
             s->gradient_similarity, rep_name(s->representative), s->early_stop,
             s->empty_space_skipping ? "true" : "false");
+    static const char *const blends[] = {"composite", "mip", "minip", "average"};
+    fprintf(f, ", \"shade\": %s, \"blend\": \"%s\", \"back_to_front\": %s, "
+               "\"clip_planes\": %u",
+            s->shade ? "true" : "false", blends[s->blend], s->back_to_front ? "true" : "false",
+            (unsigned)s->clip_plane_count);
     if (frame >= 0) fprintf(f, ", \"frame\": %ld", frame);
     fprintf(f, "}\n");
     fflush(f);

@@ -838,6 +838,46 @@ def _settings(method, S, M, n, step, representative, early_stop, G, background):
     return s
 
 
+_BLENDS = {"composite": lib.SEGCAST_BLEND_COMPOSITE, "mip": lib.SEGCAST_BLEND_MIP,
+           "minip": lib.SEGCAST_BLEND_MINIP, "average": lib.SEGCAST_BLEND_AVERAGE}
+
+
+def _blend_settings(s, blend, back_to_front):
+    """blend (segcast.h, "Blend modes") and back_to_front ("Back to front")."""
+    s.blend = _enum(blend, _BLENDS, "blend")
+    s.back_to_front = 1 if back_to_front else 0
+
+
+def _shade_settings(s, shade, ambient, diffuse, specular, specular_power, light,
+                    gradient_opacity, clip):
+    """The shading and clipping settings of render (segcast.h, "Shading",
+    "Clipping planes"); None keeps the library's default (vtkVolumeProperty's:
+    ambient 0.1, diffuse 0.7, specular 0.2, specular_power 10, the headlight)."""
+    s.shade = 1 if shade else 0
+    s.gradient_opacity = 1 if gradient_opacity else 0
+    for field, value in (("ambient", ambient), ("diffuse", diffuse), ("specular", specular),
+                         ("specular_power", specular_power)):
+        if value is not None:
+            setattr(s, field, _real(value, field))
+    if light is not None:
+        s.light = _reals(light, "light (the direction the light travels: dx, dy, dz)", 3)
+        s.light_directional = 1
+    if clip is not None:
+        if isinstance(clip, (str, bytes)) or not hasattr(clip, "__len__"):
+            raise TypeError("clip: expected a sequence of planes (px, py, pz, nx, ny, nz), "
+                            "got %r" % (clip,))
+        planes = list(clip)
+        # One plane given flat, clip=(px, py, pz, nx, ny, nz), is one plane.
+        if len(planes) == 6 and all(isinstance(v, numbers.Real) for v in planes):
+            planes = [planes]
+        if len(planes) > lib.SEGCAST_MAX_CLIP_PLANES:
+            raise ValueError("clip: %d planes, at most %d" % (len(planes),
+                                                              lib.SEGCAST_MAX_CLIP_PLANES))
+        for i, plane in enumerate(planes):
+            s.clip_planes[i] = _reals(plane, "clip[%d] (px, py, pz, nx, ny, nz)" % i, 6)
+        s.clip_plane_count = len(planes)
+
+
 def _new_stats():
     st = ffi.new("segcast_stats *")
     st.size = ffi.sizeof("segcast_stats")
@@ -864,7 +904,8 @@ def _isa_name(isa):
 # --- Composition and rendering ---------------------------------------------------
 
 def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representative=None,
-              early_stop=1.0, gradients=None, G=None, background=None, copy=False):
+              early_stop=1.0, gradients=None, G=None, background=None, copy=False,
+              blend="composite", back_to_front=False):
     """Composites sample values along rays, without geometry
     (segcast_composite): the very code the renderer runs on its samples.
 
@@ -878,7 +919,10 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
     (ValueError).  Integer arguments (M, n) must be integers, real ones
     numbers: a float M or a str is refused, never truncated or parsed.
     step: the sample distance in units of tf.unit.  early_stop in (0, 1]; background premultiplied
-    (r, g, b, a).
+    (r, g, b, a).  blend: "composite", "mip", "minip" or "average"
+    (segcast.h, "Blend modes"); back_to_front: eq. 3 / eq. 10 instead of
+    front to back, without early termination.  (Shading and clipping need
+    positions: render only.)
 
     Returns (rgba, stats): rgba an (R, 4) float32 array of premultiplied
     colour and opacity, stats a dict of the C statistics."""
@@ -901,6 +945,7 @@ def composite(samples, tf, method="trc", S=3.0, M=3, n=3, step=1.0, representati
                              % (gradients.shape, samples.shape))
         grad_ptr = _pointer("float *", gradients)
     settings = _settings(method, S, M, n, step, representative, early_stop, G, background)
+    _blend_settings(settings, blend, back_to_front)
     rays, per_ray = samples.shape
     rgba = np.empty((rays, 4), np.float32)
     stats = _new_stats()
@@ -956,7 +1001,9 @@ class _Progress:
 def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, step=0.5,
            representative=None, early_stop=None, backend="cpu", threads=None, G=None,
            background=None, isa=None, device=None, skip=True, tile_size=None, region=None,
-           progress=None):
+           progress=None, shade=False, ambient=None, diffuse=None, specular=None,
+           specular_power=None, light=None, gradient_opacity=False, blend="composite",
+           back_to_front=False, clip=None):
     """Renders `volume` through `camera` with transfer function `tf`
     (segcast_render) into width x height pixels.
 
@@ -968,6 +1015,16 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
     "avx512"); skip: empty-space skipping; tile_size None = the default;
     region ((x0, y0, z0), (x1, y1, z1)) renders only a sub-box of voxel
     indices (see segcast_settings.region).
+
+    Shading (segcast.h, "Shading"): shade=True lights every visible sample
+    by Blinn-Phong with ambient, diffuse, specular and specular_power (None:
+    vtkVolumeProperty's defaults 0.1, 0.7, 0.2, 10) and the headlight, or a
+    directional light travelling along light=(dx, dy, dz) (world);
+    gradient_opacity=True scales opacity by the gradient magnitude.
+    blend: "composite" (default), "mip", "minip" or "average";
+    back_to_front: eq. 3 / eq. 10, no early termination.  clip: up to six
+    planes (px, py, pz, nx, ny, nz) in world coordinates, each keeping the
+    side its normal points to (one plane may be given flat).
 
     progress: None, or callable(fraction) called from the rendering thread
     at most every few milliseconds with the fraction of the image done
@@ -1009,6 +1066,9 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
         setattr(s, field, 0 if value is None else
                 _integer(value, "render: " + field, 0, _UINT32_MAX))
     s.empty_space_skipping = 1 if skip else 0
+    _blend_settings(s, blend, back_to_front)
+    _shade_settings(s, shade, ambient, diffuse, specular, specular_power, light,
+                    gradient_opacity, clip)
     device_c = ffi.NULL if device is None else ffi.new("char[]", _cstr(str(device), "device"))
     s.opencl_device = device_c
     if region is not None:
