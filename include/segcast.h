@@ -4,9 +4,11 @@
  * This header is the reference documentation of the library.
  *
  * segcast renders a 3D scalar volume by direct volume rendering (emission and
- * absorption, no shading) with two algorithms of Zhang, Sun and Zhang, "Ray
- * casting algorithm using segment composition", Journal of Image and Graphics
- * 12(8), 2007 ("the paper"; equation numbers below are the paper's):
+ * absorption; gradient shading, projections and clipping planes since 0.3,
+ * see "Shading" after segcast_settings) with two algorithms of Zhang, Sun
+ * and Zhang, "Ray casting algorithm using segment composition", Journal of
+ * Image and Graphics 12(8), 2007 ("the paper"; equation numbers below are
+ * the paper's):
  *
  *   TRC  traditional resample-based ray casting: every sample along a ray is
  *        classified by the transfer function and composited front to back
