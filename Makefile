@@ -72,7 +72,7 @@ $(B)/lib/%.o: lib/%.c include/segcast.h $(wildcard lib/*.h lib/simd/*.h)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 
 # lib/simd/NAME_ISA.c: compiled with that ISA's flags only.
-$(B)/lib/simd/%.o: lib/simd/%.c include/segcast.h lib/internal.h lib/compose.h $(wildcard lib/simd/*.h)
+$(B)/lib/simd/%.o: lib/simd/%.c include/segcast.h lib/internal.h lib/compose.h lib/fixed_lattice.h $(wildcard lib/simd/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) $(ISA_FLAGS_$(lastword $(subst _, ,$*))) -c $< -o $@
 

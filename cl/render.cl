@@ -416,19 +416,66 @@ static void ray_trc(const sc_job *j, const sc_span *s, sc_ray *r, sc_count *k)
     }
 }
 
+/* fixed_lattice.c's in_volume and sc_volume_entry: kv, the ray's first
+ * lattice point inside the volume's closed box, at most k0. */
+static int volume_inside(const sc_job *j, const sc_span *s, long k)
+{
+    real t = (real)k * j->dt;
+    for (int a = 0; a < 3; a++) {
+        real p = s->o[a] + t * s->d[a];
+        uint n = a == 0 ? j->nx : (a == 1 ? j->ny : j->nz);
+        if (!(p >= 0.0 && p <= (real)(n - 1))) return 0;
+    }
+    return 1;
+}
+
+static long volume_entry(const sc_job *j, const sc_span *s)
+{
+    long in = s->k0, out = -1;
+    for (long step = 1; in > 0; step *= 2) {
+        long probe = in > step ? in - step : 0;
+        if (!volume_inside(j, s, probe)) {
+            out = probe;
+            break;
+        }
+        in = probe;
+    }
+    while (in - out > 1) {
+        long mid = out + (in - out) / 2;
+        if (volume_inside(j, s, mid)) in = mid;
+        else out = mid;
+    }
+    return in;
+}
+
+/* The representative of the span's first lattice segment, max(j n, kv),
+ * and the start of the next one (fixed_lattice.h). */
+static long fixed_first_rep(const sc_job *j, const sc_span *s, long *next)
+{
+    const long n = j->fixed_length, start = s->k0 / n * n;
+    *next = start + n;
+    if (start == s->k0) return start;
+    long kv = volume_entry(j, s);
+    return start > kv ? start : kv;
+}
+
+/* Fixed SRC on the lattice of segments: segment j holds the points with
+ * k / n == j, its sample is its start j n, but the first segment's is
+ * fixed_first_rep.  An empty sample: the whole segment is passed (its
+ * points count as skipped, as the CPU's jump to the next start). */
 static void ray_fixed(const sc_job *j, const sc_span *s, sc_ray *r, sc_count *k)
 {
     const long n = j->fixed_length;
-    for (long start = s->k0; start <= s->k1; start += n) {
-        long left = s->k1 - start + 1;
-        uint len = left < n ? (uint)left : (uint)n;
-        /* An empty first sample: the whole segment is passed (its points
-         * count as skipped, as the CPU's jump to the next start). */
-        if (j->skipping && lattice_empty(j, s, start)) {
+    long next;
+    long rep = fixed_first_rep(j, s, &next);
+    for (long start = s->k0; start <= s->k1; start = next, next += n, rep = start) {
+        long end = next <= s->k1 ? next : s->k1 + 1;
+        uint len = (uint)(end - start);
+        if (j->skipping && lattice_empty(j, s, rep)) {
             k->skipped += len;
             continue;
         }
-        float v = sample_at(j, s, start);
+        float v = sample_at(j, s, rep);
         k->samples++;
         if (fixed_push(r, j, v, len, k)) break;
     }

@@ -312,6 +312,35 @@ SC_INLINE void fixed_step8(const sc_job *j, sc_packet *P, const sc_cells8 *c)
     P->active &= ~stop & (P->k <= P->k1);
 }
 
+/* The first lattice segment of each active lane (render.cl's ray_fixed):
+ * its sample at rep, its points from k (k0) to next or k1; then the lanes
+ * go on at next, a lattice start j n, where fixed_step8 takes over. */
+SC_INLINE void fixed_first8(const sc_job *j, sc_packet *P, lv rep, lv next)
+{
+    lv end = select(next, P->k1 + 1, next > P->k1);
+    uv len = convert_uint8(end - P->k);
+    dv x, y, z;
+    positions8(j, P, rep, &x, &y, &z);
+    sc_cells8 c;
+    cells8(j, x, y, z, &c);
+    lv take = P->active;
+    if (j->skipping) {
+        lv skip = empty8(j, &c, take);
+        P->skipped += select((lv)(0), end - P->k, skip);
+        take &= ~skip;
+    }
+    lv stop = (lv)(0);
+    if (any(take)) {
+        fv v = sample_cells8(j, &c);
+        P->samples -= take;
+        fv r, g, b;
+        fv alpha = classify8(j, v, &r, &g, &b);
+        stop = over8(P, take, r, g, b, segment_alpha8(alpha, len, m32(take)), j->early_stop);
+    }
+    P->k = select(P->k, next, P->active);
+    P->active &= ~stop & (P->k <= P->k1);
+}
+
 /* src_push, per lane. */
 SC_INLINE void src_step8(const sc_job *j, sc_packet *P, const sc_cells8 *c, dv x, dv y,
                          dv z)
@@ -422,10 +451,12 @@ static void render_packet(const sc_job *j, int method, uint y_offset,
     uint y = y_offset + band_y;
     if (x0 >= j->width || y >= j->height) return; /* padding of the global size */
     double o[3][SC_LANES], d[3][SC_LANES];
-    long k0[SC_LANES], k1[SC_LANES], has[SC_LANES];
+    long k0[SC_LANES], k1[SC_LANES], has[SC_LANES], rep[SC_LANES], next[SC_LANES];
     for (int l = 0; l < SC_LANES; l++) {
         sc_span s;
         has[l] = x0 + l < j->width && job_ray(j, x0 + l, y, &s) ? -1 : 0;
+        rep[l] = next[l] = 0;
+        if (has[l] && method == SC_SRC_FIXED) rep[l] = fixed_first_rep(j, &s, &next[l]);
         for (int a = 0; a < 3; a++) {
             o[a][l] = has[l] ? s.o[a] : 0.0;
             d[a][l] = has[l] ? s.d[a] : 0.0;
@@ -449,6 +480,7 @@ static void render_packet(const sc_job *j, int method, uint y_offset,
     P.first = P.first_gradient = P.last = (fv)(0.0f);
     P.sum = (dv)(0.0);
     P.samples = P.tf_lookups = P.skipped = (lv)(0);
+    if (method == SC_SRC_FIXED) fixed_first8(j, &P, vload8(0, rep), vload8(0, next));
 
     while (any(P.active)) {
         dv x, y, z;

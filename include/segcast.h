@@ -108,10 +108,20 @@
  *   the trilinear field one voxel apart along each axis).  The representative
  *   is the classification of the segment's last sample (the paper's choice,
  *   eq. 4), of its first sample, or of the mean of its sample values.
- *   Fixed SRC: segments of n consecutive lattice samples, the last one
- *   shorter; only the segment's FIRST sample is taken and classified, so
- *   fixed SRC of length n at step dt equals TRC at step n*dt on the samples
- *   t_0, t_n, t_2n, ..., with the exact opacity correction for n samples.
+ *   Fixed SRC: segments on the lattice itself -- segment j holds the
+ *   lattice points k with floor(k / n) == j that the ray takes (those in the
+ *   box it renders) -- each represented by ONE sample, taken and classified
+ *   at lattice point max(j n, kv), kv the ray's first lattice point inside
+ *   the VOLUME's box (even when a region is rendered), and composited as a
+ *   segment of as many samples as it has points in the box.  So fixed SRC
+ *   of length n at step dt is TRC at step n*dt on the samples t_n, t_2n,
+ *   ... (plus the ray's entry point), with the exact opacity correction
+ *   for n samples; and a region renders exactly its part of each segment,
+ *   with the whole render's representative, which may lie before the
+ *   region's face: regions that share faces composite to the whole render
+ *   as for TRC, given that each region's volume holds the voxels of those
+ *   representatives (up to (n - 1) dt |dir_a| / spacing_a voxels, plus one,
+ *   beyond each face on axis a; segcast_composite_over's recipe).
  *   Its representative is therefore always the first sample:
  *   SEGCAST_REP_FIRST and the default SEGCAST_REP_LAST (read as "the
  *   method's own") are accepted, SEGCAST_REP_MEAN is refused
@@ -531,7 +541,8 @@ typedef struct segcast_settings {
      * index (n - 1).  Boxes that share faces then partition the samples, and
      * their images (rendered with a zero background) composited in view
      * order with the `over` operator give exactly the TRC image of the
-     * union.  Requires region_lo[a] < region_hi[a] <= n_a - 1 on each axis
+     * union (and of fixed SRC, whose segments lie on the lattice: see
+ * "Composition").  Requires region_lo[a] < region_hi[a] <= n_a - 1 on each axis
      * with n_a > 1 (and 0, 0 where n_a = 1). */
     int use_region;
     size_t region_lo[3];
@@ -625,6 +636,10 @@ SEGCAST_API segcast_status segcast_render(segcast_context *ctx,
  * premultiplied RGBA per ray to rgba[4 * r + c] (rgba_floats >= 4 * rays),
  * over settings->background.  The renderer runs this very code on the
  * samples it takes, so both give the same bits on the same values.
+ * Fixed SRC: the given samples are a ray's lattice from its entry into the
+ * volume (k = 0 .. samples_per_ray - 1, kv = 0), so segment j is samples
+ * [j n, j n + n), represented by sample j n, the last one shorter: what
+ * segcast_render does on a ray whose entry point is a lattice start.
  * backend, isa, threads and the region fields are ignored (scalar). */
 SEGCAST_API segcast_status segcast_composite(segcast_context *ctx,
     const segcast_tf *tf, const segcast_settings *settings,
@@ -660,10 +675,14 @@ typedef struct segcast_image_part {
  * settings.region = its box [lo, hi] (the upper face is half-open except at
  * the volume's last index), a zero background and early_stop 1, from a
  * volume that holds at least voxels lo .. hi + 1 (trilinear samples below
- * a face need the voxel past it); crop each image to the brick's screen
- * footprint; composite the parts front to back, then put the result over
- * the background.  For TRC this is the image of the whole volume up to
- * float rounding (adaptive and fixed SRC break segments at brick faces).
+ * a face need the voxel past it; for fixed SRC of length n, also the
+ * voxels of the representatives before its faces: e_a = (n - 1) dt
+ * |dir_a| / spacing_a more on each side of axis a, rounded up, dir the
+ * unit ray direction in the volume's frame, at most 1 for perspective);
+ * crop each image to the brick's screen footprint; composite the parts
+ * front to back, then put the result over the background.  For TRC and
+ * fixed SRC this is the image of the whole volume up to float rounding
+ * (adaptive SRC breaks segments at brick faces).
  * Front to back for a grid of bricks: along each axis a, bricks on the
  * eye's side come first -- orthographic: in the order of increasing
  * index when the view direction's local component d_a > 0, decreasing when

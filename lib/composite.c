@@ -32,7 +32,9 @@ static void composite_ray(const sc_compose_params *p, const float *v, const floa
         break;
     case SEGCAST_SRC_FIXED: {
         /* Segment s covers samples [s n_f, s n_f + len) and reads only
-         * its first sample (the paper's GPU variant). */
+         * its first sample (the paper's GPU variant): fixed_lattice.h's
+         * lattice with the ray's entry at sample 0 (k0 = kv = 0), since
+         * given samples have no lattice index of their own. */
         size_t len_max = p->fixed_length;
         size_t segments = n / len_max + (n % len_max != 0);
         for (size_t s = 0; s < segments; s++) {

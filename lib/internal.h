@@ -312,8 +312,11 @@ segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
  * k1 + 1 when none is: every lattice point in [k, result) lies in a brick
  * whose values all classify to alpha = 0.  Backends use it as follows:
  *   TRC: jump to the result (exact: those samples composite nothing);
- *   fixed SRC: jump to the first segment start >= the result (exact: the
- *     skipped segments' single samples are transparent);
+ *   fixed SRC: a segment whose representative (fixed_lattice.h: max(j n,
+ *     kv), which for a region's first segment may lie before k0) is at a
+ *     point < the result composites nothing; from a lattice start j n,
+ *     jump to the first start >= the result (exact: the skipped segments'
+ *     single samples are transparent);
  *   adaptive SRC: when the result is > k, close the open segment first,
  *     then jump (a skipped run ends a segment, as a change of value would).
  * The skipped lattice points are counted in skipped_samples. */

@@ -5,6 +5,7 @@
  * compose.h, exactly as segcast_composite feeds given samples.
  */
 #include "compose.h"
+#include "fixed_lattice.h"
 
 /* The sample at lattice index k, computed from k directly (no incremental
  * position, so no drift along long rays) and exactly as the face tests
@@ -59,22 +60,22 @@ static void ray_trc(const sc_render_job *job, const sc_ray_span *span, sc_ray *r
     }
 }
 
-/* Fixed SRC: segments of n lattice points from the ray's first sample, the
- * last one shorter; one sample (the segment's first) stands for each
- * (eq. 7-9 with W(alpha, len)). */
+/* Fixed SRC on the lattice of segments (fixed_lattice.h): the first
+ * segment, then one sample (the start j n) for each segment of n, the last
+ * one cut at k1 (eq. 7-9 with W(alpha, len)). */
 static void ray_fixed(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
                       sc_counters *k)
 {
     const int64_t n = job->params.fixed_length;
-    int64_t run_end = job->accel ? span->k0 : span->k1 + 1;
-    int64_t start = span->k0;
+    int64_t start = sc_fixed_first_segment(job, span, ray, k);
+    int64_t run_end = job->accel ? start : span->k1 + 1;
     while (start <= span->k1) {
         if (start >= run_end) {
             int64_t next = sc_accel_next(job, span, start);
             if (next > start) {
-                /* Jump to the first segment start at or after `next`: the
-                 * segments before it have transparent first samples. */
-                int64_t jump = span->k0 + (next - span->k0 + n - 1) / n * n;
+                /* The segments starting before `next` have transparent
+                 * representatives. */
+                int64_t jump = sc_fixed_start_at_or_after(next, n);
                 int64_t end = jump <= span->k1 ? jump : span->k1 + 1;
                 k->skipped_samples += (uint64_t)(end - start);
                 start = jump;

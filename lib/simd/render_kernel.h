@@ -61,6 +61,7 @@
  * classifications on ch2-anterior.
  */
 #include "compose.h"
+#include "fixed_lattice.h"
 
 #include <math.h>
 #include <string.h>
@@ -427,10 +428,10 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
     if (next == at && empty) next = sc_accel_next(job, span, at + 1);
     if (job->params.method == SEGCAST_SRC_FIXED) {
         /* Jump to the first segment start at or after next, which may be
-         * empty too. */
+         * empty too (fixed_lattice.h). */
         const int64_t n = job->params.fixed_length;
         while (next > at) {
-            int64_t jump = span->k0 + (next - span->k0 + n - 1) / n * n;
+            int64_t jump = sc_fixed_start_at_or_after(next, n);
             int64_t end = jump <= span->k1 ? jump : span->k1 + 1;
             cnt->skipped_samples += (uint64_t)(end - at);
             at = jump;
@@ -509,6 +510,11 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
         int on = sc_job_ray(job, x, y, span);
         if (on) {
             k = span->k0;
+            /* Fixed SRC's first segment may start before k0 or take kv
+             * (fixed_lattice.h): composited here, in double; the lane then
+             * steps the lattice starts j n. */
+            if (!L->sums_only && job->params.method == SEGCAST_SRC_FIXED)
+                k = sc_fixed_first_segment(job, span, &ray, cnt);
             on = L->sums_only || settle(job, span, &ray, &k, 0, cnt);
         }
         ray_to_lane(&ray, L, l);
@@ -614,7 +620,8 @@ SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
 /* --- TRC and fixed SRC ------------------------------------------------------ */
 
 /* TRC (eq. 2) and fixed SRC (eq. 7-9 with W(alpha, len), one sample per
- * segment of n, at lattice stride n): the same loop with a stride. */
+ * segment of n, at the lattice starts j n after the first segment, which
+ * lane_refill composites): the same loop with a stride. */
 static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
                              uint32_t x1, uint32_t y1, sc_counters *cnt)
 {

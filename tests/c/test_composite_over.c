@@ -1,8 +1,9 @@
 /* test_composite_over.c -- segcast_composite_over: the `over` operator on
  * placed parts, its argument checks, and the sort-last recipe of segcast.h
  * (bricks rendered with a region, cropped, composited front to back in the
- * documented visibility order) against the whole TRC render, orthographic
- * and perspective, the eye outside and inside the brick grid. */
+ * documented visibility order) against the whole render, orthographic and
+ * perspective, the eye outside and inside the brick grid: TRC, and fixed
+ * SRC on its lattice of segments (fixed_lattice.h) on every backend. */
 #include "check.h"
 #include "internal.h"
 
@@ -56,10 +57,15 @@ static int brick_rank(int brick, int bricks, const size_t *cut, double eye, doub
     return abs(brick - at);
 }
 
-/* Renders 48^3 Shepp-Logan with TRC whole and as 3 x 2 x 2 bricks of
- * uneven sizes, composites the bricks' cropped images and compares. */
-static void recipe_case(const segcast_camera *cam, const double eye_index[3],
-                        const double dir_index[3], int perspective, const char *what)
+/* Renders 48^3 Shepp-Logan whole with settings *whole_settings and as 3 x 2
+ * x 2 bricks of uneven sizes with *base (both early_stop 1, as the recipe
+ * says), composites the bricks' cropped images and checks that they differ
+ * from the whole render by at most `bound` per channel.  Returns that
+ * difference. */
+static double recipe_case(const segcast_camera *cam, const double eye_index[3],
+                          const double dir_index[3], int perspective,
+                          const segcast_settings *whole_settings,
+                          const segcast_settings *base, double bound, const char *what)
 {
     enum { N = 48, W = 64, H = 56 };
     static uint8_t vox[N * N * N];
@@ -71,13 +77,10 @@ static void recipe_case(const segcast_camera *cam, const double eye_index[3],
     CHECK_STATUS(segcast_volume_create(ctx, vox, SEGCAST_UINT8, dims, spacing,
                                        SEGCAST_VOLUME_BORROW, &vol), SEGCAST_OK);
     CHECK_STATUS(segcast_tf_create_preset(ctx, "shepp-logan", &tf), SEGCAST_OK);
-    segcast_settings s;
-    segcast_settings_default(&s);
-    s.method = SEGCAST_TRC;
-    s.isa = SEGCAST_ISA_SCALAR;
-    s.early_stop = 1.0; /* the recipe: a brick cannot see the opacity in front */
+    segcast_settings s = *base;
     float *whole = calloc(4 * W * H, sizeof *whole), *sum = calloc(4 * W * H, sizeof *sum);
-    CHECK_STATUS(segcast_render(ctx, vol, tf, cam, &s, W, H, whole, 4 * W * H, NULL), SEGCAST_OK);
+    CHECK_STATUS(segcast_render(ctx, vol, tf, cam, whole_settings, W, H, whole, 4 * W * H, NULL),
+                 SEGCAST_OK);
     /* Brick boundaries per axis (cut[b] .. cut[b + 1], the last closed). */
     const size_t cuts[3][4] = {{0, 13, 30, N - 1}, {0, 25, N - 1, 0}, {0, 20, N - 1, 0}};
     const int counts[3] = {3, 2, 2};
@@ -142,7 +145,8 @@ static void recipe_case(const segcast_camera *cam, const double eye_index[3],
         if (whole[i] > peak) peak = whole[i];
     }
     CHECK(peak > 0.1, "%s: the scene is empty (peak %g)", what, peak);
-    CHECK(max_error <= 1e-6, "%s: bricks differ from the whole by %.3g", what, max_error);
+    CHECK(max_error <= bound, "%s: bricks differ from the whole by %.3g (bound %.3g)", what,
+          max_error, bound);
     /* The reversed order is wrong where bricks overlap on screen. */
     segcast_image_part reversed[BRICKS];
     for (int i = 0; i < BRICKS; i++) reversed[i] = sorted[BRICKS - 1 - i];
@@ -159,33 +163,114 @@ static void recipe_case(const segcast_camera *cam, const double eye_index[3],
     free(back);
     segcast_tf_release(tf);
     segcast_volume_release(vol);
+    return max_error;
 }
 
-static void test_recipe_orthographic(void)
+/* The settings of a recipe run: early_stop 1 (a brick cannot see the
+ * opacity in front of it), the method, the backend or ISA. */
+static segcast_settings recipe_settings(segcast_method method, segcast_backend backend,
+                                        segcast_isa isa)
 {
+    segcast_settings s;
+    segcast_settings_default(&s);
+    s.method = method;
+    s.fixed_length = 4;
+    s.backend = backend;
+    s.isa = isa;
+    s.early_stop = 1.0;
+    return s;
+}
+
+/* Every camera of the recipe tests: the whole render with *w, the bricks
+ * with *s. */
+static void recipe_cameras(const segcast_settings *w, const segcast_settings *s, double bound,
+                           const char *what)
+{
+    char name[160];
     double eye[3] = {-40, 90, 70}, center[3] = {23.5, 23.5, 23.5}, up[3] = {0, 0, 1};
     segcast_camera *cam = NULL;
     CHECK_STATUS(segcast_camera_create_orthographic(ctx, eye, center, up, 80, &cam), SEGCAST_OK);
     double dir[3] = {center[0] - eye[0], center[1] - eye[1], center[2] - eye[2]};
-    recipe_case(cam, eye, dir, 0, "orthographic");
+    snprintf(name, sizeof name, "%s, orthographic", what);
+    double e = recipe_case(cam, eye, dir, 0, w, s, bound, name);
     segcast_camera_destroy(cam);
-}
-
-static void test_recipe_perspective(void)
-{
     /* The eye outside, then inside the grid (between the bricks' faces on
      * every axis), where bricks on both sides of it count. */
     double eyes[2][3] = {{-30, 80, 60}, {20, 30, 21}};
     double centers[2][3] = {{23.5, 23.5, 23.5}, {40, 5, 30}};
-    for (int e = 0; e < 2; e++) {
-        double up[3] = {0, 0, 1};
-        segcast_camera *cam = NULL;
-        CHECK_STATUS(segcast_camera_create_perspective(ctx, eyes[e], centers[e], up, 70, &cam),
+    for (int i = 0; i < 2; i++) {
+        CHECK_STATUS(segcast_camera_create_perspective(ctx, eyes[i], centers[i], up, 70, &cam),
                      SEGCAST_OK);
-        double dir[3] = {0, 0, 0};
-        recipe_case(cam, eyes[e], dir, 1, e ? "perspective, eye inside" : "perspective");
+        double none[3] = {0, 0, 0};
+        snprintf(name, sizeof name, "%s, perspective%s", what, i ? ", eye inside" : "");
+        e = fmax(e, recipe_case(cam, eyes[i], none, 1, w, s, bound, name));
         segcast_camera_destroy(cam);
     }
+    printf("     %s: bricks vs whole at most %.3g\n", what, e);
+}
+
+static void test_recipe_trc(void)
+{
+    segcast_settings s = recipe_settings(SEGCAST_TRC, SEGCAST_BACKEND_CPU, SEGCAST_ISA_SCALAR);
+    recipe_cameras(&s, &s, 1e-6, "TRC scalar");
+}
+
+/* Fixed SRC's segments lie on the lattice (segment j: k / n == j) and take
+ * the representative of the whole render, also where a brick starts inside
+ * a segment: the bricks composite to the whole image up to float rounding,
+ * as TRC does (segments that started at each brick's entry face differed by
+ * up to 0.1 here).  With and without empty-space skipping (a transparent
+ * representative composites nothing, in a brick as in the whole). */
+static void test_recipe_fixed_scalar(void)
+{
+    segcast_settings s = recipe_settings(SEGCAST_SRC_FIXED, SEGCAST_BACKEND_CPU,
+                                         SEGCAST_ISA_SCALAR);
+    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 scalar");
+    s.empty_space_skipping = 0;
+    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 scalar, no skipping");
+}
+
+/* The SIMD renderers: float positions relative to anchors placed from each
+ * span's k0, and float accumulators, so a brick's samples are the scalar
+ * ones within the position bound of segcast.h ("Numerics"), not the SIMD
+ * whole render's bits.  The SIMD bricks are held to the scalar whole render
+ * within 2e-5: the whole AVX2 render itself is 1.2e-5 from the scalar one
+ * on this scene (fixed SRC's W(alpha, 4) amplifies the sample errors of
+ * segcast.h's bound), the bricks measured 1.1e-5. */
+static void test_recipe_fixed_simd(void)
+{
+    const segcast_isa isas[] = {SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2, SEGCAST_ISA_AVX512};
+    const char *names[] = {"sse2", "avx2", "avx512"};
+    for (int i = 0; i < 3; i++) {
+        if (!segcast_isa_supported(isas[i])) {
+            printf("     %s: not supported here, left out\n", names[i]);
+            continue;
+        }
+        segcast_settings w = recipe_settings(SEGCAST_SRC_FIXED, SEGCAST_BACKEND_CPU,
+                                             SEGCAST_ISA_SCALAR);
+        segcast_settings s = recipe_settings(SEGCAST_SRC_FIXED, SEGCAST_BACKEND_CPU, isas[i]);
+        char what[64];
+        snprintf(what, sizeof what, "fixed SRC n 4 %s bricks vs scalar", names[i]);
+        recipe_cameras(&w, &s, 2e-5, what);
+    }
+}
+
+/* OpenCL (PoCL here): the lattice in cl/render.cl (the pixel kernel) and
+ * cl/render_packet.cl (the packet kernel), both forced in turn. */
+static void test_recipe_fixed_opencl(void)
+{
+    segcast_settings s = recipe_settings(SEGCAST_SRC_FIXED, SEGCAST_BACKEND_OPENCL,
+                                         SEGCAST_ISA_AUTO);
+    setenv("SEGCAST_OPENCL_PACKET", "0", 1);
+    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL pixel kernel");
+    s.empty_space_skipping = 0;
+    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL pixel kernel, no skipping");
+    s.empty_space_skipping = 1;
+    setenv("SEGCAST_OPENCL_PACKET", "1", 1);
+    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL packet kernel");
+    s.empty_space_skipping = 0;
+    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL packet kernel, no skipping");
+    unsetenv("SEGCAST_OPENCL_PACKET");
 }
 
 int main(void)
@@ -193,8 +278,14 @@ int main(void)
     CHECK_STATUS(segcast_context_create(&ctx), SEGCAST_OK);
     RUN(test_over_of_two_pixels);
     RUN(test_arguments);
-    RUN(test_recipe_orthographic);
-    RUN(test_recipe_perspective);
+    RUN(test_recipe_trc);
+    RUN(test_recipe_fixed_scalar);
+    RUN(test_recipe_fixed_simd);
+    size_t devices = 0;
+    if (segcast_opencl_device_count(ctx, &devices) == SEGCAST_OK && devices > 0)
+        RUN(test_recipe_fixed_opencl);
+    else
+        SKIP(test_recipe_fixed_opencl, segcast_last_error(ctx));
     segcast_context_destroy(ctx);
     return TEST_SUMMARY();
 }

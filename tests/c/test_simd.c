@@ -166,6 +166,8 @@ static const config configs[] = {
     {"fixed n=5 early-stop", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1, 0.5, 0.5, 1, 0, 1, 1},
     {"fixed n=20", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 20, -1, 1.0, 0.1, 1, 0, 0, 0},
     {"fixed region", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 1, 1, 0, 0},
+    {"fixed region perspective no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5,
+     0, 1, 1, 0},
 };
 
 static void settings_for(const config *c, const scene *sc, segcast_isa isa,
