@@ -136,3 +136,26 @@ def test_planes_are_in_world_coordinates():
     none, _ = segcast.render(placed, tf, cam, 24, 24, method="trc")
     assert np.abs(a - b).max() <= 1e-5
     assert np.abs(a - none).max() > 0.05
+
+
+def test_fixed_src_represents_a_segment_by_a_kept_point():
+    # Red behind the plane, faint green in front of it: a fixed-SRC segment
+    # cut by the plane must not take its colour from the clipped part (its
+    # lattice start, when that lies behind the plane).
+    data = np.full((32, 16, 16), 100, np.uint8)
+    data[:12] = 250
+    table = np.zeros((256, 4), np.float32)
+    table[90:110] = (0.0, 1.0, 0.0, 0.05)
+    table[200:] = (1.0, 0.0, 0.0, 1.0)
+    tf = segcast.TransferFunction(table, (0.0, 255.0))
+    vol = segcast.Volume(data)
+    c = np.array(vol.center)
+    cam = segcast.Camera.perspective(c - (1, 2, 60), c, (0, 1, 0), 12.0)
+    plane = (0, 0, 12.3, 0, 0, 1)
+    for n in (2, 3, 5):
+        image, _ = segcast.render(vol, tf, cam, 24, 24, method="src-fixed", n=n, step=0.7,
+                                  clip=plane)
+        assert image[..., 1].max() > 0.1
+        assert image[..., 0].max() == 0.0, n
+    unclipped, _ = segcast.render(vol, tf, cam, 24, 24, method="src-fixed", n=3)
+    assert unclipped[..., 0].max() > 0.5
