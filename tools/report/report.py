@@ -365,6 +365,23 @@ def fmt_speedup(x):
     return "n/a" if x is None else "%.2fx" % x
 
 
+SHADING_SECTION = """## Shading and projections
+
+ch2-anterior (256x256, step 0.5, adaptive SRC S = 3, M = 3) without shading, with Blinn-Phong
+shading at vtkVolumeProperty's defaults (ambient 0.1, diffuse 0.7, specular 0.2, power 10,
+headlight; `--shade`), and as a maximum intensity projection through an opaque grey ramp
+(`--blend mip --tf docs/shade/grey.tf`), each rendered by `segcast render
+/usr/share/mricron/templates/ch2.nii.gz --view-height 192 --size 256x256` with those options
+(segcast.h, "Shading" and "Blend modes"). Shading, projections, clipping planes and back-to-front
+composition are rendered by the scalar CPU renderer for now; `make bench` compares shaded with
+unshaded.
+
+| unshaded | shaded | MIP |
+|---|---|---|
+| ![unshaded](shade/ch2-unshaded.png) | ![shaded](shade/ch2-shaded.png) | ![MIP](shade/ch2-mip.png) |
+"""
+
+
 def write_report(path, ctx):
     """docs/report.md from the measurements (ctx); the words around the
     numbers are fixed, every number and conclusion is computed."""
@@ -619,6 +636,10 @@ def write_report(path, ctx):
         w("**%s** (%dx%d, step 0.5, S = 3, M = 3; the difference x%d):\n" % (
             r["scene"].name, r["size"], r["size"], r["factor"]))
         w("![%s](report/images-%s.png)\n" % (r["scene"].name, r["scene"].name))
+
+    # Shading and projections: images the CLI renders (docs/shade, not
+    # measured here; make bench times shaded against unshaded).
+    w(SHADING_SECTION)
 
     # Numerical stability.
     w("## Numerical stability of the segment weight W(A, n)\n")
