@@ -732,7 +732,10 @@ typedef struct segcast_stats {
                                  15 more samples past a ray's early
                                  termination point (its last block), which
                                  are not counted */
-    uint64_t gradient_samples;/* extra trilinear samples for G (6 each) */
+    uint64_t gradient_samples;/* extra trilinear samples for G and for
+                                 shading or gradient opacity (6 per
+                                 gradient; shading takes one per visible
+                                 sample or segment) */
     uint64_t skipped_samples; /* lattice points skipped in empty space */
     uint64_t tf_lookups;      /* classifications */
     uint64_t composites;      /* composition operations (eq. 2 or 9) */
