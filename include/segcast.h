@@ -681,13 +681,15 @@ typedef struct segcast_settings {
  * transfer function with its opacity as given (not corrected for the step:
  * a projection is no path integral), giving the premultiplied colour
  * rgb(v) a(v) and opacity a(v), put over the background.  A ray with no
- * sample shows the background.  No early termination, and no empty-space
- * skipping: the transfer function's empty bricks say nothing about a
- * maximum (a transparent maximum hides every smaller visible value), so
- * every lattice point is taken.  (The rule that fits a projection -- skip a
- * brick whose maximum is at most the ray's running maximum, for MinIP
- * whose minimum is at least the running minimum -- is not implemented
- * yet.)  shade, gradient_opacity and back_to_front apply to
+ * sample shows the background.  No early termination.  Empty-space
+ * skipping adapts: the transfer function's empty bricks say nothing about
+ * a maximum (a transparent maximum hides every smaller visible value), so
+ * with TRC a MIP skips instead the bricks whose maximum is at most the
+ * ray's running maximum (MinIP: whose minimum is at least the running
+ * minimum), exactly: no sample there can change the result (the skipped
+ * points count in stats.skipped_samples).  The average, and the SRC
+ * methods, take every lattice point.  shade, gradient_opacity and
+ * back_to_front apply to
  * SEGCAST_BLEND_COMPOSITE only and are refused with the others.
  *
  * Clipping planes (settings.clip_planes).  Up to six planes in world

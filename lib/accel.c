@@ -259,6 +259,24 @@ static void reach_build(struct sc_accel_cache *c, size_t count)
     reach_pass(n, c->reach, -1);
 }
 
+/* The volume's grid, built by the first render that needs it.  The grid
+ * belongs to the volume, which contexts share: the lock makes the first
+ * builder the only one.  The volume is const to renderers but this lazily
+ * built member is the documented exception. */
+static segcast_status grid_get(segcast_context *ctx, const segcast_volume *v,
+                               const struct sc_accel **out)
+{
+    segcast_volume *shared = (segcast_volume *)v;
+    segcast_status st = SEGCAST_OK;
+    if (pthread_mutex_lock(&shared->accel_lock) != 0)
+        return sc_fail(ctx, SEGCAST_ERROR_THREAD,
+                       "segcast_render: the volume's empty-space lock: cannot be taken");
+    if (!shared->accel) st = grid_build(ctx, v, &shared->accel);
+    *out = shared->accel;
+    pthread_mutex_unlock(&shared->accel_lock);
+    return st;
+}
+
 segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
                                 double *setup_ms)
 {
@@ -286,17 +304,8 @@ segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
         return SEGCAST_OK;
     }
 
-    /* The grid belongs to the volume, which contexts share: the lock makes
-     * the first builder the only one.  The volume is const to renderers
-     * but this lazily built member is the documented exception. */
-    segcast_volume *shared = (segcast_volume *)v;
-    segcast_status st = SEGCAST_OK;
-    if (pthread_mutex_lock(&shared->accel_lock) != 0)
-        return sc_fail(ctx, SEGCAST_ERROR_THREAD,
-                       "segcast_render: the volume's empty-space lock: cannot be taken");
-    if (!shared->accel) st = grid_build(ctx, v, &shared->accel);
-    const struct sc_accel *g = shared->accel;
-    pthread_mutex_unlock(&shared->accel_lock);
+    const struct sc_accel *g;
+    segcast_status st = grid_get(ctx, v, &g);
     if (st != SEGCAST_OK) return st;
 
     /* A new table: reuse the cache's allocation when the brick count
@@ -485,4 +494,44 @@ int64_t sc_accel_run_end(const sc_render_job *job, const sc_ray_span *span, int6
 {
     if (!job->accel) return span->k1 + 1 > k ? span->k1 + 1 : k;
     return walk(job, span, k, 1);
+}
+
+/* --- Projections: bricks that cannot change a maximum or minimum ---------- */
+
+segcast_status sc_accel_range_prepare(segcast_context *ctx, sc_render_job *job,
+                                      double *setup_ms)
+{
+    double t0 = sc_now_ms();
+    job->range_grid = NULL;
+    for (int a = 0; a < 3; a++)
+        if (job->volume->dims[a] < 2) return SEGCAST_OK;
+    const struct sc_accel *g;
+    segcast_status st = grid_get(ctx, job->volume, &g);
+    if (st != SEGCAST_OK) return st;
+    job->range_grid = g;
+    if (setup_ms) *setup_ms += sc_now_ms() - t0;
+    return SEGCAST_OK;
+}
+
+int64_t sc_accel_brick_last(const sc_render_job *job, const sc_ray_span *span, int64_t k,
+                            float range[2])
+{
+    const struct sc_accel *g = job->range_grid;
+    /* The walk's view of the grid: only the clamps and the brick counts. */
+    struct sc_accel_cache view;
+    memset(&view, 0, sizeof view);
+    for (int a = 0; a < 3; a++) {
+        view.bricks[a] = g->bricks[a];
+        view.last[a] = (double)(job->volume->dims[a] - 1);
+    }
+    size_t b[3], after[3];
+    point_brick(&view, job, span, k, b);
+    const float *r = g->range + 2 * (b[0] + g->bricks[0] * (b[1] + g->bricks[1] * b[2]));
+    /* Widened as in empty_build: a trilinear sample may pass the voxels'
+     * bounds by an ulp or two. */
+    float mag = fmaxf(fabsf(r[0]), fabsf(r[1]));
+    float pad = r[0] < r[1] ? mag * 0x1p-20f + 0x1p-126f : 0.0f;
+    range[0] = r[0] - pad;
+    range[1] = r[1] + pad;
+    return box_last(&view, job, span, span->inv_dir, k, b, b, after);
 }

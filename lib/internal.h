@@ -275,6 +275,8 @@ typedef struct sc_render_job {
     sc_progress *progress;       /* the callback's state (never NULL) */
     int lit;                     /* shade or gradient opacity: gradients
                                     of visible samples are taken */
+    const struct sc_accel *range_grid; /* sc_accel_range_prepare; NULL:
+                                    projections take every point */
     sc_shade shade;              /* sc_lighting_setup */
     sc_clip clip;                /* sc_clipping_setup */
 } sc_render_job;
@@ -358,6 +360,17 @@ int64_t sc_accel_next(const sc_render_job *job, const sc_ray_span *span,
  * Every lattice point in [k, result) may be visible; job->accel != NULL. */
 int64_t sc_accel_run_end(const sc_render_job *job, const sc_ray_span *span,
                          int64_t k);
+/* Projections (MIP, MinIP): job->range_grid from the volume's min/max
+ * brick grid (built once per volume), NULL for a flat volume.  Then
+ * sc_accel_brick_last gives, for lattice point k of the span, the last
+ * lattice point (<= k1) in k's brick and the brick's value range, widened
+ * to bound every trilinear sample in it (NaN voxels ignored; +inf, -inf
+ * for a brick of NaN alone).  A brick whose maximum is at most a ray's
+ * running maximum cannot change a MIP (segcast.h, "Blend modes"). */
+segcast_status sc_accel_range_prepare(segcast_context *ctx, sc_render_job *job,
+                                      double *setup_ms);
+int64_t sc_accel_brick_last(const sc_render_job *job, const sc_ray_span *span, int64_t k,
+                            float range[2]);
 /* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */
 struct sc_accel_cache;
 void sc_accel_cache_free(struct sc_accel_cache *cache);

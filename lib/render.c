@@ -459,7 +459,16 @@ segcast_status segcast_render(segcast_context *ctx,
     sc_clipping_setup(volume, settings, &job.clip);
     job.accel = NULL;
     /* The empty bricks of the TF say nothing about a maximum, minimum or
-     * mean: the blend modes take every point (segcast.h, "Blend modes"). */
+     * mean (segcast.h, "Blend modes"): TRC's MIP and MinIP skip by the
+     * bricks' value ranges instead, the others take every point. */
+    if (settings->empty_space_skipping && settings->method == SEGCAST_TRC &&
+        (settings->blend == SEGCAST_BLEND_MIP || settings->blend == SEGCAST_BLEND_MINIP)) {
+        st = sc_accel_range_prepare(ctx, &job, &setup_ms);
+        if (st != SEGCAST_OK) {
+            sc_table_free(&job.table);
+            return st;
+        }
+    }
     if (settings->empty_space_skipping && settings->blend == SEGCAST_BLEND_COMPOSITE) {
         st = sc_accel_prepare(ctx, &job, &setup_ms);
         if (st != SEGCAST_OK) {

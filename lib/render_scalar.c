@@ -43,11 +43,39 @@ static inline int64_t skip_empty(const sc_render_job *job, const sc_ray_span *sp
     return next;
 }
 
+/* A TRC projection (MIP, MinIP) with skipping: a brick whose value range
+ * cannot pass the ray's running maximum (minimum) is skipped whole, which
+ * changes nothing (blend.h); every other point is taken. */
+static void ray_projection(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
+                           sc_counters *k)
+{
+    const int blend = (int)job->params.blend;
+    for (int64_t i = span->k0; i <= span->k1;) {
+        float range[2];
+        int64_t last = sc_accel_brick_last(job, span, i, range);
+        if (!sc_reduce_can_change(&ray->reduce, blend, range[0], range[1])) {
+            k->skipped_samples += (uint64_t)(last - i + 1);
+            i = last + 1;
+            continue;
+        }
+        for (; i <= last; i++) {
+            float v = sample_at(job, span, i);
+            k->samples++;
+            ray->at = i;
+            sc_trc_push(ray, &job->params, v, k);
+        }
+    }
+}
+
 /* TRC (eq. 2): every lattice sample is classified and composited; skipped
  * samples are transparent and would composite nothing. */
 static void ray_trc(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
                     sc_counters *k)
 {
+    if (job->range_grid) {
+        ray_projection(job, span, ray, k);
+        return;
+    }
     int64_t run_end = job->accel ? span->k0 : span->k1 + 1;
     for (int64_t i = span->k0; i <= span->k1; i++) {
         if (i >= run_end) {

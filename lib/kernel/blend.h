@@ -112,6 +112,16 @@ static inline void sc_reduce_push(sc_reduce *r, int blend, float v, uint32_t n)
     r->weight += (sc_real)n;
 }
 
+/* Whether values in [lo, hi] (a brick's bounds; lo > hi: no value but
+ * NaN) can change a maximum (MIP) or minimum (MinIP) so far: the rule that
+ * lets a projection skip bricks (segcast.h, "Blend modes"). */
+static inline int sc_reduce_can_change(const sc_reduce *r, int blend, float lo, float hi)
+{
+    if (!(lo <= hi)) return 0;
+    if (r->weight == 0) return 1;
+    return blend == SC_BLEND_MIP ? (sc_real)hi > r->value : (sc_real)lo < r->value;
+}
+
 /* The reduced value; 0 when the ray had no (non-NaN) sample. */
 static inline int sc_reduce_result(const sc_reduce *r, int blend, float *v)
 {

@@ -41,8 +41,10 @@ def test_axis_aligned_projections_equal_numpy_along_the_view_axis():
             n = 1 if method == "trc" else 1  # src-fixed with n = 1 is TRC
             image, st = segcast.render(vol, tf, cam, nx, ny, method=method, n=n, step=1.0,
                                        blend=blend)
-            assert st["samples"] == nx * ny * nz
-            assert st["skipped_samples"] == 0 and st["terminated_rays"] == 0
+            # Every lattice point is taken or (MIP, MinIP: TRC) skipped as
+            # unable to change the result.
+            assert st["samples"] + st["skipped_samples"] == nx * ny * nz
+            assert st["terminated_rays"] == 0
             assert np.abs(image[..., 0] * 255.0 - want).max() <= 1e-3, (blend, method)
             assert np.all(image[..., 3] == 1.0)
 
@@ -141,3 +143,28 @@ def test_back_to_front_of_long_rays_in_composite():
                                         back_to_front=True)
             assert np.abs(btf - ftb).max() <= 1e-6, (length, method)
             assert st["terminated_rays"] == 0
+
+
+def test_mip_skips_bricks_below_the_running_maximum_exactly():
+    data = segcast.phantom("shepp-logan", 64)
+    vol = segcast.Volume(data)
+    tf = grey_ramp()
+    for look, up in (("-y", "+z"), ("+x", "+z")):
+        cam = segcast.Camera.looking(vol, look, up)
+        for blend in ("mip", "minip"):
+            full, a = segcast.render(vol, tf, cam, 48, 40, method="trc", blend=blend,
+                                     skip=False)
+            fast, b = segcast.render(vol, tf, cam, 48, 40, method="trc", blend=blend)
+            assert np.array_equal(full, fast), (look, blend)
+            assert b["skipped_samples"] > 0 and a["skipped_samples"] == 0
+            assert b["samples"] + b["skipped_samples"] == a["samples"]
+    # A perspective camera inside the volume, and NaN voxels (never a
+    # maximum, and a brick of NaN alone is skipped).
+    f = data.astype(np.float32)
+    f[20:30, 20:40, :] = np.nan
+    vol = segcast.Volume(f)
+    c = np.array(vol.center)
+    cam = segcast.Camera.perspective(c + (3, -5, 2), c, (0, 0, 1), 100.0)
+    full, _ = segcast.render(vol, tf, cam, 40, 40, method="trc", blend="mip", skip=False)
+    fast, st = segcast.render(vol, tf, cam, 40, 40, method="trc", blend="mip")
+    assert np.array_equal(full, fast) and st["skipped_samples"] > 0

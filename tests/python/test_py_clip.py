@@ -17,8 +17,8 @@ def volume(nz=24, ny=16, nx=32, seed=5):
 
 
 def every_point_tf():
-    """Opaque nowhere, visible everywhere: a projection takes every lattice
-    point (no skipping, no early termination)."""
+    """Visible everywhere: a projection without skipping takes every lattice
+    point (no early termination)."""
     return segcast.TransferFunction(np.ones((2, 4), np.float32), (0.0, 255.0))
 
 
@@ -45,7 +45,7 @@ def test_a_plane_through_the_centre_removes_exactly_the_points_behind_it():
 
     def samples(clip):
         _, st = segcast.render(vol, tf, cam, w, h, method="trc", step=0.5, blend="mip",
-                               clip=clip)
+                               skip=False, clip=clip)
         return st["samples"]
 
     everything = samples(None)
@@ -68,7 +68,8 @@ def test_a_plane_through_the_centre_removes_exactly_the_points_behind_it():
     for normal in ((1, 2, 3), (-0.5, 1, 0.1), (0, 1, 0)):
         plus, minus = (*c, *normal), (*c, *(-np.array(normal, float)))
         n_all, n_plus, n_minus = (
-            segcast.render(vol, tf, cam, 24, 20, method="trc", blend="mip", clip=clip)[1]
+            segcast.render(vol, tf, cam, 24, 20, method="trc", blend="mip", skip=False,
+                           clip=clip)[1]
             ["samples"] for clip in (None, plus, minus))
         assert n_plus == count(data, eye, c, up, 24, 20, 30.0, 0.5, [plus])
         assert n_plus + n_minus == n_all
@@ -77,7 +78,8 @@ def test_a_plane_through_the_centre_removes_exactly_the_points_behind_it():
     # intersection.
     box = [(*(c - 4), 1, 0, 0), (*(c + 4), -1, 0, 0), (*(c - 3), 0, 1, 0),
            (*(c + 3), 0, -1, 0), (*(c - 5), 0, 0, 1), (*(c + 5), 0, 0, -1)]
-    _, st = segcast.render(vol, tf, cam, 24, 20, method="trc", blend="mip", clip=box)
+    _, st = segcast.render(vol, tf, cam, 24, 20, method="trc", blend="mip", skip=False,
+                           clip=box)
     assert st["samples"] == count(data, eye, c, up, 24, 20, 30.0, 0.5, box)
 
 
