@@ -67,12 +67,12 @@ cli: $(B)/segcast
 
 # --- library -------------------------------------------------------------
 
-$(B)/lib/%.o: lib/%.c include/segcast.h $(wildcard lib/*.h lib/simd/*.h)
+$(B)/lib/%.o: lib/%.c include/segcast.h $(wildcard lib/*.h lib/simd/*.h lib/kernel/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 
 # lib/simd/NAME_ISA.c: compiled with that ISA's flags only.
-$(B)/lib/simd/%.o: lib/simd/%.c include/segcast.h lib/internal.h lib/compose.h $(wildcard lib/simd/*.h)
+$(B)/lib/simd/%.o: lib/simd/%.c include/segcast.h lib/internal.h lib/compose.h $(wildcard lib/simd/*.h lib/kernel/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) $(ISA_FLAGS_$(lastword $(subst _, ,$*))) -c $< -o $@
 
@@ -81,9 +81,10 @@ $(B)/lib/simd/%.o: lib/simd/%.c include/segcast.h lib/internal.h lib/compose.h $
 $(B)/embed_cl: tools/embed_cl.c
 	@mkdir -p $(@D)
 	$(CC) -std=c99 -O1 -Wall -Wextra -Werror $< -o $@
-$(B)/lib/cl_embedded.c: $(B)/embed_cl $(CL_SRC)
+# The kernels include the shared headers of lib/kernel/, inlined here.
+$(B)/lib/cl_embedded.c: $(B)/embed_cl $(CL_SRC) $(wildcard lib/kernel/*.h)
 	@mkdir -p $(@D)
-	$(B)/embed_cl $@ $(CL_SRC)
+	$(B)/embed_cl $@ -I lib $(CL_SRC)
 $(B)/lib/cl_embedded.o: $(B)/lib/cl_embedded.c
 	$(CC) $(CPPFLAGS) $(CFLAGS) -Wno-overlength-strings -c $< -o $@
 

@@ -756,10 +756,8 @@ SEGCAST_API segcast_status segcast_opencl_device_name(segcast_context *ctx,
  * Environment variables of the OpenCL backend's kernel choice (read at
  * each render):
  *   SEGCAST_CL_DIR         a folder of .cl files that replace the embedded
- *                          kernels (development);
- *   SEGCAST_OPENCL_PACKET  1: the packet kernel (8 rays per work-item, the
- *                          default on CPU devices with fp64), 0: one pixel
- *                          per work-item (the default on GPUs);
+ *                          kernels (development; they include the shared
+ *                          headers from ../lib/kernel beside it);
  *   SEGCAST_OPENCL_FP32    non-empty: float accumulators even where
  *                          cl_khr_fp64 exists (then images are close, not
  *                          bit-equal).

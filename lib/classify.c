@@ -63,7 +63,7 @@ segcast_status sc_table_build(segcast_context *ctx, const segcast_tf *tf,
 void sc_table_free(sc_table *table)
 {
     if (!table) return;
-    sc_free(table->rgba);
+    sc_free((void *)table->rgba);
     table->rgba = NULL;
     table->entries = 0;
 }

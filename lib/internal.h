@@ -16,6 +16,11 @@
 #include <pthread.h>
 #include <stdarg.h>
 
+/* The code shared with the OpenCL kernels (lib/kernel/types.h lists it). */
+#include "kernel/compose.h"
+#include "kernel/job.h"
+#include "kernel/ray.h"
+
 #if defined(__GNUC__)
 #define SC_PRINTF(a, b) __attribute__((format(printf, a, b)))
 #else
@@ -139,42 +144,14 @@ void sc_camera_to_local(const segcast_volume *v, const segcast_camera *world,
 
 /* --- Classification (classify.c, inline lookup in compose.h) -------------- */
 
-/* The TF table of one render: entries opacity-corrected for the step,
- * alpha_k = 1 - (1 - a_k)^(dt / unit); colour left non-premultiplied. */
-typedef struct sc_table {
-    uint32_t entries;   /* K >= 2 */
-    float lo;           /* domain start */
-    float scale;        /* (K - 1) / (hi - lo): position = (v - lo) * scale */
-    float last;         /* K - 1, as float */
-    float *rgba;        /* K * 4: r, g, b, alpha (corrected) */
-    double dt_over_unit;
-} sc_table;
-
+/* The TF table of one render (sc_table): kernel/classify.h. */
 segcast_status sc_table_build(segcast_context *ctx, const segcast_tf *tf,
                               double dt_over_unit, sc_table *out);
 void sc_table_free(sc_table *table);
 
 /* --- Composition (compose.h) ---------------------------------------------- */
 
-typedef struct sc_compose_params {
-    segcast_method method;
-    float similarity;        /* S */
-    uint32_t max_length;     /* M */
-    int use_gradient;        /* G >= 0 given */
-    float gradient_similarity; /* G */
-    uint32_t fixed_length;   /* n */
-    segcast_representative representative;
-    double early_stop;
-    float background[4];
-    const sc_table *table;
-} sc_compose_params;
-
-/* Work counters of one tile (or one call), summed in a fixed order so that
- * statistics are deterministic. */
-typedef struct sc_counters {
-    uint64_t rays, samples, gradient_samples, skipped_samples;
-    uint64_t tf_lookups, composites, terminated_rays;
-} sc_counters;
+/* sc_compose_params and sc_counters: kernel/compose.h. */
 
 void sc_counters_add(sc_counters *into, const sc_counters *add);
 void sc_counters_to_stats(const sc_counters *k, segcast_stats *stats);
@@ -222,16 +199,7 @@ int sc_progress_cancelled(const sc_progress *p);
 
 /* --- Rendering (render.c, camera.c, sample.c) ----------------------------- */
 
-/* One ray in voxel index coordinates (local frame / spacing): the sample of
- * lattice index k is at pos = origin + (k * dt) * dir, for k0 <= k <= k1
- * (no sample when k1 < k0).  dir is the unit direction (local frame)
- * divided by the spacing, so t stays in world units. */
-typedef struct sc_ray_span {
-    double origin[3];
-    double dir[3];
-    double inv_dir[3];  /* 1 / dir, 0 where dir is 0: estimates only */
-    int64_t k0, k1;
-} sc_ray_span;
+/* One ray (sc_ray_span): kernel/ray.h. */
 
 /* Everything a backend needs for one render, prepared once by
  * segcast_render (render.c) after all validation. */
@@ -256,7 +224,21 @@ typedef struct sc_render_job {
     uint32_t threads;            /* resolved (>= 1) */
     const void *accel;           /* sc_accel_prepare; NULL: no skipping */
     sc_progress *progress;       /* the callback's state (never NULL) */
+    /* What the kernels read (kernel/job.h): the fields above in the form
+     * the shared ray and composition code takes; sc_job_prepare_kernel. */
+    sc_kjob kernel;
 } sc_render_job;
+
+/* Fills job->kernel from the other fields (camera, volume, box, dt, view,
+ * image size, params, table, accel): after they are set, before any ray.
+ * segcast_render does it. */
+void sc_job_prepare_kernel(sc_render_job *job);
+/* *out made from the job's other fields, as sc_job_prepare_kernel makes
+ * job->kernel. */
+void sc_job_kernel_fill(const sc_render_job *job, sc_kjob *out);
+/* job->kernel; for a job built by hand without sc_job_prepare_kernel
+ * (kernel.width == 0), *scratch filled from its fields. */
+const sc_kjob *sc_job_kernel(const sc_render_job *job, sc_kjob *scratch);
 
 /* Sets pixels [x0, x1) x [y0, y1) of job->rgba to the background: what a
  * cancelled render leaves where it did not render. */

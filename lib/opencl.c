@@ -1,13 +1,12 @@
 /*
  * opencl.c -- the OpenCL backend: TRC, adaptive SRC and fixed SRC as
- * compute kernels (cl/render.cl, cl/render_packet.cl) that replicate the
- * scalar CPU path bit for bit where the device computes IEEE double
- * (cl_khr_fp64): same rays, lattice, samples, classification, composition
- * and work counters.  Empty-space skipping too: when the job has an
- * empty-brick table (sc_accel_get_bricks) it is uploaded and the kernels
- * test each lattice point's brick, which skips exactly the CPU's points, so
- * images and counters (skipped_samples included) match the CPU with
- * skipping on as well as off.
+ * compute kernels (cl/render.cl) that run the scalar CPU path's own code
+ * (lib/kernel/: ray geometry, sampling, classification, composition), so
+ * that where the device computes IEEE double (cl_khr_fp64) the rays,
+ * lattice, samples, composition and work counters are the CPU's bit for
+ * bit.  Empty-space skipping too: when the job has an empty-brick table
+ * (sc_accel_get_bricks) it is uploaded and the kernels test each lattice
+ * point's brick, which skips exactly the CPU's points.
  *
  * The ICD loader is opened at run time (dlopen), so libsegcast has no
  * link-time dependency on libOpenCL; <CL/cl.h> gives types and constants
@@ -19,27 +18,25 @@
  * A render: choose the device (settings.opencl_device, else
  * $SEGCAST_OPENCL_DEVICE, by index or name substring, else the first GPU,
  * else the first CPU device); build the program once per voxel type (its
- * source embedded, or read from $SEGCAST_CL_DIR); upload the volume when
- * its id changes and the corrected table when its content changes; launch
- * the first kernel of a program once on an empty work-group (PoCL compiles
- * it then) -- all of that is setup_ms.  The frame is render_ms: launches of
- * at most SC_BAND_PIXELS pixels (with a progress callback, which is called
- * and may cancel between them, bands sized to take about
- * SC_PROGRESS_BAND_MS each), the image read straight into the caller's
- * buffer, the per-ray counters summed on the host in pixel order.
+ * source embedded with the headers inlined, or read from $SEGCAST_CL_DIR
+ * with lib/ beside it); upload the volume when its id changes and the
+ * corrected table when its content changes; launch the first kernel of a
+ * program once on an empty work-group (PoCL compiles it then) -- all of
+ * that is setup_ms.  The frame is render_ms: launches of at most
+ * SC_BAND_PIXELS pixels (with a progress callback, which is called and may
+ * cancel between them, bands sized to take about SC_PROGRESS_BAND_MS
+ * each), the image read straight into the caller's buffer, the per-ray
+ * counters summed on the host in pixel order.
  *
- * Two kernels per method.  GPUs run one work-item per pixel (render.cl).
- * CPU devices run one work-item per packet of 8 rays written with vector
- * types (render_packet.cl): PoCL cannot vectorize across work-items whose
- * loops differ in length, so the per-pixel kernel is scalar code there.
- * The volume is a plain buffer in its own type with hand-written
- * trilinear interpolation: that reproduces the CPU's float operations, and
- * on PoCL it was also 4.6x faster than a 3D image with CLK_FILTER_LINEAR
- * (ch2, 512 x 512 rays along -y, step 0.5: 1.9 s against 8.7 s, sampling
- * only), which in addition is not exact (its weights are the driver's).
+ * One work-item per pixel; the job (kernel/job.h's sc_kjob) is the first
+ * argument, by value.  The volume is a plain buffer in its own type with
+ * the shared trilinear interpolation: that reproduces the CPU's float
+ * operations, and on PoCL it was also 4.6x faster than a 3D image with
+ * CLK_FILTER_LINEAR (ch2, 512 x 512 rays along -y, step 0.5: 1.9 s against
+ * 8.7 s, sampling only), which in addition is not exact (its weights are
+ * the driver's).
  *
  * Environment, for development and tests: $SEGCAST_CL_DIR (kernel files),
- * $SEGCAST_OPENCL_PACKET = 0 / 1 (force the pixel or packet kernel),
  * $SEGCAST_OPENCL_FP32 (non-empty: the float kernel of devices without
  * doubles, on any device).
  */
@@ -111,14 +108,44 @@ typedef struct sc_cl_api {
  * they read the same voxels (GPU caches) and run similar lengths. */
 #define SC_GROUP_SIDE 8u
 
-/* The kernels of a program: one work-item per pixel (cl/render.cl), then
- * one per packet of SC_PACKET pixels (cl/render_packet.cl, CPU devices with
- * doubles), each indexed by segcast_method. */
-#define SC_KERNELS 6
-#define SC_PACKET 8u
+/* The kernels of a program: one work-item per pixel (cl/render.cl),
+ * indexed by segcast_method. */
+#define SC_KERNELS 3
 static const char *const kernel_names[SC_KERNELS] = {
-    "sc_render_trc", "sc_render_src", "sc_render_fixed",
-    "sc_packet_trc", "sc_packet_src", "sc_packet_fixed"};
+    "sc_render_trc", "sc_render_src", "sc_render_fixed"};
+
+/* The float variant of kernel/job.h's sc_kjob, for devices (or builds)
+ * without doubles: the same fields, sc_real as float. */
+#define SC_KIND32_REAL float
+#define SC_KIND32_U32 uint32_t
+#define SC_KIND32_I32 int32_t
+#define SC_KIND32_F32 float
+#define SC_KJOB_MEMBER32(kind, name, dims) SC_KIND32_##kind name dims;
+typedef struct sc_kjob_f32 {
+    SC_KJOB_FIELDS(SC_KJOB_MEMBER32)
+} sc_kjob_f32;
+#define SC_KJOB_FIELD_SIZE32(kind, name, dims) + sizeof(SC_KIND32_##kind dims)
+SC_STATIC_CHECK(sc_kjob_f32_is_packed,
+                sizeof(sc_kjob_f32) == (0 SC_KJOB_FIELDS(SC_KJOB_FIELD_SIZE32)));
+
+/* n values of a field: reals rounded to float, the others copied. */
+static void narrow_REAL(void *to, const void *from, size_t n)
+{
+    for (size_t i = 0; i < n; i++) ((float *)to)[i] = (float)((const double *)from)[i];
+}
+static void narrow_copy(void *to, const void *from, size_t n) { memcpy(to, from, 4 * n); }
+#define narrow_U32 narrow_copy
+#define narrow_I32 narrow_copy
+#define narrow_F32 narrow_copy
+
+static void kjob_narrow(const sc_kjob *in, sc_kjob_f32 *out)
+{
+#define SC_KJOB_NARROW(kind, name, dims)                                         \
+    narrow_##kind((void *)&out->name, (const void *)&in->name,                  \
+                  sizeof in->name / sizeof(SC_KIND_##kind));
+    SC_KJOB_FIELDS(SC_KJOB_NARROW)
+#undef SC_KJOB_NARROW
+}
 
 /* One compiled program: per voxel type, since the kernels read the voxels
  * in their stored type (the volume is uploaded as it is). */
@@ -644,15 +671,14 @@ static segcast_status read_kernel_file(segcast_context *ctx, const char *dir,
     return SEGCAST_OK;
 }
 
-/* The OpenCL C type a voxel type is read as, and the unsigned integer type
- * of two voxels (cl/render_packet.cl reads x neighbours as one). */
-static const char *voxel_cl_type(segcast_dtype type, int pair)
+/* The OpenCL C type a voxel type is read as. */
+static const char *voxel_cl_type(segcast_dtype type)
 {
     switch (type) {
-    case SEGCAST_UINT8: return pair ? "ushort" : "uchar";
-    case SEGCAST_UINT16: return pair ? "uint" : "ushort";
-    case SEGCAST_INT16: return pair ? "uint" : "short";
-    case SEGCAST_FLOAT32: return pair ? "ulong" : "float";
+    case SEGCAST_UINT8: return "uchar";
+    case SEGCAST_UINT16: return "ushort";
+    case SEGCAST_INT16: return "short";
+    case SEGCAST_FLOAT32: return "float";
     }
     return "uchar";
 }
@@ -663,9 +689,11 @@ static const char *voxel_cl_type(segcast_dtype type, int pair)
 #define SC_OPTIONS_SIZE 256
 static void program_options(segcast_dtype type, int fp64, char *out, size_t size)
 {
-    /* Without doubles, unsuffixed literals must be float too. */
-    snprintf(out, size, "-cl-std=CL1.2 -DSC_VOXEL=%s -DSC_VOXEL_PAIR=%s -DSC_FP64=%d%s",
-             voxel_cl_type(type, 0), voxel_cl_type(type, 1), fp64,
+    /* Without doubles, unsuffixed literals must be float too.  The size of
+     * the job struct as packed here, checked by the kernel (kernel/job.h). */
+    snprintf(out, size, "-cl-std=CL1.2 -DSC_VOXEL=%s -DSC_FP64=%d -DSC_KJOB_SIZE=%u%s",
+             voxel_cl_type(type), fp64,
+             (unsigned)(fp64 ? sizeof(sc_kjob) : sizeof(sc_kjob_f32)),
              fp64 ? "" : " -cl-single-precision-constant");
 }
 
@@ -690,7 +718,7 @@ const char *sc_opencl_source_name(unsigned index)
 const char *sc_opencl_kernel_name(unsigned index, int *per_pixel)
 {
     if (index >= SC_KERNELS) return NULL;
-    if (per_pixel) *per_pixel = index < 3;
+    if (per_pixel) *per_pixel = 1;
     return kernel_names[index];
 }
 
@@ -741,8 +769,17 @@ static segcast_status get_program(segcast_context *ctx, struct segcast_opencl *c
         }
     }
 
-    char options[SC_OPTIONS_SIZE];
-    program_options(type, cl->fp64, options, sizeof options);
+    char options[SC_OPTIONS_SIZE + 4096 + 16];
+    program_options(type, cl->fp64, options, SC_OPTIONS_SIZE);
+    /* Kernel files from a folder include lib/kernel/ from beside it (the
+     * source tree's layout: cl/ next to lib/). */
+    if (dir && st == SEGCAST_OK) {
+        size_t used = strlen(options);
+        int n = snprintf(options + used, sizeof options - used, " -I %s/../lib", dir);
+        if (n < 0 || (size_t)n >= sizeof options - used)
+            st = sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "segcast_render: "
+                         "$SEGCAST_CL_DIR: path too long");
+    }
     uint64_t key = 14695981039346656037ull;
     for (size_t i = 0; i < count && st == SEGCAST_OK; i++)
         key = hash_bytes(key, sources[i], strlen(sources[i]) + 1);
@@ -767,9 +804,7 @@ static segcast_status get_program(segcast_context *ctx, struct segcast_opencl *c
                 cl->api.clReleaseProgram(program);
             } else {
                 p->program = program;
-                /* The packet kernels exist only with doubles. */
-                int kernels = cl->fp64 ? SC_KERNELS : 3;
-                for (int m = 0; m < kernels && st == SEGCAST_OK; m++) {
+                for (int m = 0; m < SC_KERNELS && st == SEGCAST_OK; m++) {
                     p->kernels[m] = cl->api.clCreateKernel(program, kernel_names[m], &err);
                     if (!p->kernels[m]) {
                         st = cl_fail(ctx, err, kernel_names[m]);
@@ -955,8 +990,8 @@ static segcast_status frame_buffers(segcast_context *ctx, struct segcast_opencl 
 
 /* --- Render ------------------------------------------------------------------ */
 
-/* Kernel arguments in the order of SC_KERNEL_ARGS (cl/render.cl); the
- * first failure is kept with its index. */
+/* Kernel arguments in the order of SC_KERNEL (cl/render.cl); the first
+ * failure is kept with its index. */
 typedef struct sc_args {
     const struct segcast_opencl *cl;
     cl_kernel kernel;
@@ -974,89 +1009,21 @@ static void arg(sc_args *a, size_t size, const void *value)
     a->next++;
 }
 
-static void arg_uint(sc_args *a, cl_uint v) { arg(a, sizeof v, &v); }
-static void arg_int(sc_args *a, cl_int v) { arg(a, sizeof v, &v); }
-static void arg_float(sc_args *a, float v)
-{
-    cl_float f = v;
-    arg(a, sizeof f, &f);
-}
-
-/* `real` is double on fp64 devices, else float. */
-static void arg_real(sc_args *a, double v)
-{
-    if (a->cl->fp64) {
-        cl_double d = v;
-        arg(a, sizeof d, &d);
-    } else {
-        cl_float f = (cl_float)v;
-        arg(a, sizeof f, &f);
-    }
-}
-
-static void arg_real4(sc_args *a, const double v[3])
-{
-    if (a->cl->fp64) {
-        cl_double4 d;
-        memset(&d, 0, sizeof d);
-        for (int i = 0; i < 3; i++) d.s[i] = v[i];
-        arg(a, sizeof d, &d);
-    } else {
-        cl_float4 f;
-        memset(&f, 0, sizeof f);
-        for (int i = 0; i < 3; i++) f.s[i] = (cl_float)v[i];
-        arg(a, sizeof f, &f);
-    }
-}
-
-/* Sets every argument but the last three (y_offset, image, counters). */
-static void set_job_args(sc_args *a, const sc_render_job *job, const sc_accel_bricks *bricks)
+/* Sets every argument but the last three (y_offset, image, counters): the
+ * job, in the precision the program was built for, and the buffers. */
+static void set_job_args(sc_args *a, const sc_render_job *job)
 {
     const struct segcast_opencl *cl = a->cl;
-    const segcast_volume *v = job->volume;
-    const segcast_camera *cam = job->camera;
-    const sc_compose_params *p = &job->params;
+    if (cl->fp64) {
+        arg(a, sizeof job->kernel, &job->kernel);
+    } else {
+        sc_kjob_f32 narrow;
+        kjob_narrow(&job->kernel, &narrow);
+        arg(a, sizeof narrow, &narrow);
+    }
     arg(a, sizeof(cl_mem), &cl->volume);
-    arg_uint(a, (cl_uint)v->dims[0]);
-    arg_uint(a, (cl_uint)v->dims[1]);
-    arg_uint(a, (cl_uint)v->dims[2]);
     arg(a, sizeof(cl_mem), &cl->table);
-    arg_uint(a, job->table.entries);
-    arg_float(a, job->table.lo);
-    arg_float(a, job->table.scale);
-    arg_float(a, job->table.last);
-    arg_real4(a, cam->eye);
-    arg_real4(a, cam->right);
-    arg_real4(a, cam->up);
-    arg_real4(a, cam->dir);
-    arg_int(a, cam->projection == SEGCAST_PERSPECTIVE);
-    arg_real4(a, v->spacing);
-    arg_real(a, job->view_width);
-    arg_real(a, job->view_height);
-    arg_uint(a, job->width);
-    arg_uint(a, job->height);
-    arg_real(a, job->dt);
-    arg_real4(a, job->box_lo);
-    arg_real4(a, job->box_hi);
-    cl_int4 closed;
-    memset(&closed, 0, sizeof closed);
-    for (int i = 0; i < 3; i++) closed.s[i] = job->hi_closed[i] != 0;
-    arg(a, sizeof closed, &closed);
-    arg_float(a, p->similarity);
-    arg_uint(a, p->max_length);
-    arg_int(a, p->use_gradient);
-    arg_float(a, p->gradient_similarity);
-    arg_uint(a, p->fixed_length);
-    arg_int(a, (cl_int)p->representative);
-    arg_real(a, p->early_stop);
-    cl_float4 bg;
-    for (int i = 0; i < 4; i++) bg.s[i] = p->background[i];
-    arg(a, sizeof bg, &bg);
     arg(a, sizeof(cl_mem), &cl->empty);
-    arg_uint(a, (cl_uint)bricks->bricks[0]);
-    arg_uint(a, (cl_uint)bricks->bricks[1]);
-    arg_uint(a, bricks->log2_size);
-    arg_int(a, job->accel != NULL);
 }
 
 /* Pixels per launch at most: bounds the frame buffers (48 bytes of
@@ -1119,15 +1086,7 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
     sc_accel_bricks bricks;
     if (st == SEGCAST_OK) st = upload_empty(ctx, cl, job, &bricks);
 
-    /* Packets of rays on CPU devices (see cl/render_packet.cl); pixels
-     * elsewhere.  $SEGCAST_OPENCL_PACKET = 0 or 1 overrides the choice (the
-     * tests run both kernels on PoCL). */
-    int packet = cl->fp64 && (cl->device_type & CL_DEVICE_TYPE_CPU);
-    const char *force = getenv("SEGCAST_OPENCL_PACKET");
-    if (force && (force[0] == '0' || force[0] == '1') && !force[1])
-        packet = cl->fp64 && force[0] == '1';
-    const int method = (int)job->params.method + (packet ? 3 : 0);
-    const uint32_t lanes = packet ? SC_PACKET : 1;
+    const int method = (int)job->params.method;
     const size_t gx = st == SEGCAST_OK ? program->group[method][0] : 1;
     const size_t gy = st == SEGCAST_OK ? program->group[method][1] : 1;
     const uint32_t width = job->width, height = job->height;
@@ -1146,9 +1105,10 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
 
     cl_kernel kernel = program->kernels[method];
     sc_args a = {cl, kernel, 0, CL_SUCCESS, 0};
-    set_job_args(&a, job, &bricks);
+    set_job_args(&a, job);
     const cl_uint band_arg = a.next;
-    arg_uint(&a, 0);
+    cl_uint no_offset = 0;
+    arg(&a, sizeof no_offset, &no_offset);
     arg(&a, sizeof(cl_mem), &cl->image);
     arg(&a, sizeof(cl_mem), &cl->counters);
     if (a.err != CL_SUCCESS) {
@@ -1182,8 +1142,7 @@ segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
         rows = height - y0 < band_rows ? height - y0 : band_rows;
         double band_start = sc_now_ms();
         size_t pixels = (size_t)rows * width;
-        const size_t items_x = (width + lanes - 1) / lanes;
-        const size_t global[2] = {(items_x + gx - 1) / gx * gx, (rows + gy - 1) / gy * gy};
+        const size_t global[2] = {(width + gx - 1) / gx * gx, (rows + gy - 1) / gy * gy};
         cl_uint offset = y0;
         cl_int err = cl->api.clSetKernelArg(kernel, band_arg, sizeof offset, &offset);
         const char *what = "clSetKernelArg (y_offset)";

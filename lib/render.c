@@ -12,157 +12,79 @@
 #define SC_DEFAULT_TILE 32u
 #define SC_PI 3.14159265358979323846
 
-/* Lattice indices beyond 2^52 are not exact in a double; rays that would
- * need them (an eye absurdly far away at a tiny step) take no sample. */
-#define SC_MAX_LATTICE 4503599627370496.0
-#define SC_MAX_K ((int64_t)1 << 52)
+/* --- The kernel job ------------------------------------------------------- */
 
-/* --- Geometry of one ray ------------------------------------------------ */
+/* kernel/job.h's enums are segcast.h's. */
+SC_STATIC_CHECK(sc_method_values, SC_METHOD_TRC == SEGCAST_TRC &&
+                SC_METHOD_SRC == SEGCAST_SRC && SC_METHOD_SRC_FIXED == SEGCAST_SRC_FIXED);
+SC_STATIC_CHECK(sc_rep_values, SC_REP_LAST == SEGCAST_REP_LAST &&
+                SC_REP_FIRST == SEGCAST_REP_FIRST && SC_REP_MEAN == SEGCAST_REP_MEAN);
 
-/* Whether lattice point k of the span passes one face of the box on axis
- * a: lo <= p (the lower face, always closed), or p <= hi on a closed upper
- * face, p < hi on a half-open one (a face shared with a neighbour box,
- * which takes the points on it).  The position is computed exactly as the
- * renderers compute it, so that the decision and the sample agree bit for
- * bit, and two boxes that share a face never both take, or both miss, a
- * point on it. */
-static int face_passed(const sc_render_job *job, const sc_ray_span *span, int a,
-                       int upper, int64_t k)
+void sc_job_kernel_fill(const sc_render_job *job, sc_kjob *k)
 {
-    double p = span->origin[a] + ((double)k * job->dt) * span->dir[a];
-    if (!upper) return p >= job->box_lo[a];
-    return job->hi_closed[a] ? p <= job->box_hi[a] : p < job->box_hi[a];
+    const segcast_camera *cam = job->camera;
+    const segcast_volume *v = job->volume;
+    const sc_compose_params *p = &job->params;
+    memset(k, 0, sizeof *k);
+    for (int a = 0; a < 3; a++) {
+        k->eye[a] = cam->eye[a];
+        k->right[a] = cam->right[a];
+        k->up[a] = cam->up[a];
+        k->dir[a] = cam->dir[a];
+        k->spacing[a] = v->spacing[a];
+        k->box_lo[a] = job->box_lo[a];
+        k->box_hi[a] = job->box_hi[a];
+        k->dims[a] = (uint32_t)v->dims[a]; /* <= SEGCAST_MAX_DIM */
+        k->hi_closed[a] = job->hi_closed[a] != 0;
+    }
+    k->view_width = job->view_width;
+    k->view_height = job->view_height;
+    k->dt = job->dt;
+    k->early_stop = p->early_stop;
+    k->width = job->width;
+    k->height = job->height;
+    k->perspective = cam->projection == SEGCAST_PERSPECTIVE;
+    k->method = p->method;
+    k->max_length = p->max_length;
+    k->fixed_length = p->fixed_length;
+    k->use_gradient = p->use_gradient;
+    k->representative = p->representative;
+    k->similarity = p->similarity;
+    k->gradient_similarity = p->gradient_similarity;
+    for (int c = 0; c < 4; c++) k->background[c] = p->background[c];
+    k->table_entries = job->table.entries;
+    k->table_lo = job->table.lo;
+    k->table_scale = job->table.scale;
+    k->table_last = job->table.last;
+    k->skipping = job->accel != NULL;
+    if (job->accel) {
+        sc_accel_bricks b;
+        sc_accel_get_bricks(job, &b);
+        /* The brick grid is the volume's, 1/8 of its dims at most. */
+        k->bricks[0] = (uint32_t)b.bricks[0];
+        k->bricks[1] = (uint32_t)b.bricks[1];
+        k->brick_log2 = b.log2_size;
+    }
 }
 
-/* The first k in [-1, SC_MAX_K] at which face_passed(...) == want, for a
- * face whose test flips once along the ray (positions are monotonic in k,
- * since every rounding step is), starting from the analytic guess: gallop
- * away from it until the test flips, then bisect.  Exact whatever the
- * rounding of the guess, in a few evaluations when the guess is good. */
-static int64_t first_k(const sc_render_job *job, const sc_ray_span *span, int a, int upper,
-                       int want, double guess)
+void sc_job_prepare_kernel(sc_render_job *job)
 {
-    if (!(guess > -1.0)) guess = -1.0; /* also NaN */
-    if (guess > (double)SC_MAX_K) guess = (double)SC_MAX_K;
-    int64_t g = (int64_t)floor(guess);
-    int64_t lo, hi; /* face_passed(lo) != want, face_passed(hi) == want */
-    if (face_passed(job, span, a, upper, g) == want) {
-        hi = g;
-        lo = g;
-        for (int64_t step = 1; lo > -1; step *= 2) {
-            lo = hi - step < -1 ? -1 : hi - step;
-            if (face_passed(job, span, a, upper, lo) != want) break;
-            hi = lo;
-        }
-        if (lo == hi) return hi; /* true from -1 on */
-    } else {
-        lo = g;
-        hi = g;
-        for (int64_t step = 1; hi < SC_MAX_K; step *= 2) {
-            hi = lo + step > SC_MAX_K ? SC_MAX_K : lo + step;
-            if (face_passed(job, span, a, upper, hi) == want) break;
-            lo = hi;
-        }
-        if (lo == hi) return SC_MAX_K + 1; /* never within range */
-    }
-    while (hi - lo > 1) {
-        int64_t mid = lo + (hi - lo) / 2;
-        if (face_passed(job, span, a, upper, mid) == want) hi = mid;
-        else lo = mid;
-    }
-    return hi;
+    sc_job_kernel_fill(job, &job->kernel);
+}
+
+const sc_kjob *sc_job_kernel(const sc_render_job *job, sc_kjob *scratch)
+{
+    if (job->kernel.width != 0) return &job->kernel;
+    sc_job_kernel_fill(job, scratch);
+    return scratch;
 }
 
 int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y, sc_ray_span *span)
 {
-    const segcast_camera *cam = job->camera;
-    const double *spacing = job->volume->spacing;
-    /* The pixel centre on the image plane (segcast.h, "Rays"). */
-    double px = (((double)x + 0.5) / (double)job->width - 0.5) * job->view_width;
-    double py = (0.5 - ((double)y + 0.5) / (double)job->height) * job->view_height;
-    double o[3], d[3];
-    if (cam->projection == SEGCAST_ORTHOGRAPHIC) {
-        for (int a = 0; a < 3; a++) {
-            o[a] = cam->eye[a] + px * cam->right[a] + py * cam->up[a];
-            d[a] = cam->dir[a];
-        }
-    } else {
-        for (int a = 0; a < 3; a++) {
-            o[a] = cam->eye[a];
-            d[a] = cam->dir[a] + px * cam->right[a] + py * cam->up[a];
-        }
-        double len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-        for (int a = 0; a < 3; a++) d[a] /= len;
-    }
-    /* Index coordinates: dividing the direction by the spacing too keeps
-     * t in world units. */
-    for (int a = 0; a < 3; a++) {
-        span->origin[a] = o[a] / spacing[a];
-        span->dir[a] = d[a] / spacing[a];
-    }
-    span->k0 = 0;
-    span->k1 = -1;
-
-    /* Slab method on the box, clipped to t >= 0: a quick answer for the
-     * rays that clearly miss, and the guesses for the exact ends below.
-     * An axis of zero extent (a dimension of 1) has no positive path
-     * length: no sample. */
-    const double dt = job->dt;
-    /* Reciprocals, so that the slabs and the guesses below multiply: they
-     * are estimates (the exact ends come from face_passed), and divisions
-     * were a good part of a ray's setup. */
-    double *inv_dir = span->inv_dir;
-    double t_enter = 0.0, t_exit = INFINITY;
-    for (int a = 0; a < 3; a++) {
-        double lo = job->box_lo[a], hi = job->box_hi[a];
-        if (!(hi > lo)) return 0;
-        double o_a = span->origin[a], d_a = span->dir[a];
-        inv_dir[a] = 0.0;
-        if (d_a == 0.0) {
-            /* Parallel to the faces: p = o_a at every k, on the faces
-             * included (with the half-open rule, as face_passed). */
-            if (!face_passed(job, span, a, 0, 0) || !face_passed(job, span, a, 1, 0)) return 0;
-            continue;
-        }
-        inv_dir[a] = 1.0 / d_a;
-        double t1 = (lo - o_a) * inv_dir[a], t2 = (hi - o_a) * inv_dir[a];
-        if (t1 > t2) {
-            double swap = t1;
-            t1 = t2;
-            t2 = swap;
-        }
-        if (t1 > t_enter) t_enter = t1;
-        if (t2 < t_exit) t_exit = t2;
-    }
-    /* Rays that graze an edge can come out a rounding error short, so
-     * only a miss by more than a step is final here. */
-    if (t_enter - t_exit > dt) return 0;
-    if (!(t_exit / dt < SC_MAX_LATTICE)) return 0;
-
-    /* The samples are exactly the lattice points k >= 0 that pass all six
-     * face tests.  Each test flips once along the ray, so the points form
-     * the interval between the last "starts passing" and the first "stops
-     * passing" of the faces. */
-    int64_t k0 = 0, k1 = SC_MAX_K;
-    const double inv_dt = 1.0 / dt;
-    for (int a = 0; a < 3; a++) {
-        double d_a = span->dir[a];
-        if (d_a == 0.0) continue;
-        double o_a = span->origin[a], scale = inv_dir[a] * inv_dt;
-        double t_lo = (job->box_lo[a] - o_a) * scale, t_hi = (job->box_hi[a] - o_a) * scale;
-        /* Moving up the axis, the lower face starts passing and the upper
-         * one stops; moving down, the other way round. */
-        int enter_face = d_a > 0 ? 0 : 1, exit_face = 1 - enter_face;
-        double enter_guess = d_a > 0 ? t_lo : t_hi, exit_guess = d_a > 0 ? t_hi : t_lo;
-        int64_t first_in = first_k(job, span, a, enter_face, 1, enter_guess);
-        int64_t first_out = first_k(job, span, a, exit_face, 0, exit_guess);
-        if (first_in > k0) k0 = first_in;
-        if (first_out - 1 < k1) k1 = first_out - 1;
-    }
-    if (k1 < k0) return 0;
-    span->k0 = k0;
-    span->k1 = k1;
-    return 1;
+    if (job->kernel.width != 0) return sc_kjob_ray(&job->kernel, x, y, span);
+    sc_kjob scratch;
+    sc_job_kernel_fill(job, &scratch);
+    return sc_kjob_ray(&scratch, x, y, span);
 }
 
 /* --- CPU tile scheduler ------------------------------------------------- */
@@ -452,6 +374,7 @@ segcast_status segcast_render(segcast_context *ctx,
             return st;
         }
     }
+    sc_job_prepare_kernel(&job);
 
     segcast_stats result;
     memset(&result, 0, sizeof result);

@@ -1,160 +1,71 @@
 /*
  * render_scalar.c -- the scalar CPU tile renderer, the reference of every
- * other backend: per pixel, the ray's lattice samples (sc_job_ray) are
- * taken by trilinear interpolation and fed through the composer of
- * compose.h, exactly as segcast_composite feeds given samples.
+ * other backend: per pixel, kernel/march.h takes the ray's lattice samples
+ * (kernel/ray.h) by trilinear interpolation (lib/sample.c) and feeds them
+ * through the composer of kernel/compose.h, exactly as segcast_composite
+ * feeds given samples.  cl/render.cl runs the same code on OpenCL devices.
  */
 #include "compose.h"
 
-/* The sample at lattice index k, computed from k directly (no incremental
- * position, so no drift along long rays) and exactly as the face tests
- * of sc_job_ray (render.c) compute it, so that the points a ray takes are
- * the points inside its box. */
-static inline void lattice_position(const sc_render_job *job, const sc_ray_span *span,
-                                    int64_t k, double pos[3])
+/* What kernel/march.h asks of its includer: here, the volume in any voxel
+ * type and lib/accel.c's walk for skipping. */
+typedef struct sc_march {
+    const sc_kjob *job;
+    const sc_compose_params *params;
+    int skipping;
+    const sc_render_job *render;
+} sc_march;
+
+static inline float sc_march_sample(const sc_march *m, const double p[3])
 {
-    double t = (double)k * job->dt;
-    pos[0] = span->origin[0] + t * span->dir[0];
-    pos[1] = span->origin[1] + t * span->dir[1];
-    pos[2] = span->origin[2] + t * span->dir[2];
+    return sc_sample_trilinear(m->render->volume, p[0], p[1], p[2]);
 }
 
-static inline float sample_at(const sc_render_job *job, const sc_ray_span *span, int64_t k)
+static inline float sc_march_gradient(const sc_march *m, const double p[3])
 {
-    double p[3];
-    lattice_position(job, span, k, p);
-    return sc_sample_trilinear(job->volume, p[0], p[1], p[2]);
+    return sc_gradient_magnitude(m->render->volume, p[0], p[1], p[2]);
 }
 
-/* Empty-space skipping along a span.  sc_accel_next gives the first
- * lattice point at or after k that may be visible; sc_accel_run_end the
- * end of the visible run that starts there.  Inside a run every point is
- * taken without asking again, which is the same as asking at each point
- * (sc_accel_next would answer the point itself) and much cheaper.  Returns
- * the point to take (> span->k1 when the rest of the span is empty), sets
- * *run_end, and counts the skipped points. */
-static inline int64_t skip_empty(const sc_render_job *job, const sc_ray_span *span,
-                                 int64_t k, int64_t *run_end, sc_counters *counters)
+static inline int64_t sc_march_next(const sc_march *m, const sc_ray_span *s, int64_t k)
 {
-    int64_t next = sc_accel_next(job, span, k);
-    if (next > k) counters->skipped_samples += (uint64_t)(next - k);
-    *run_end = next <= span->k1 ? sc_accel_run_end(job, span, next) : next;
-    return next;
+    return sc_accel_next(m->render, s, k);
 }
 
-/* TRC (eq. 2): every lattice sample is classified and composited; skipped
- * samples are transparent and would composite nothing. */
-static void ray_trc(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                    sc_counters *k)
+static inline int64_t sc_march_run_end(const sc_march *m, const sc_ray_span *s, int64_t k)
 {
-    int64_t run_end = job->accel ? span->k0 : span->k1 + 1;
-    for (int64_t i = span->k0; i <= span->k1; i++) {
-        if (i >= run_end) {
-            i = skip_empty(job, span, i, &run_end, k);
-            if (i > span->k1) break;
-        }
-        float v = sample_at(job, span, i);
-        k->samples++;
-        if (sc_trc_push(ray, &job->params, v, k)) break;
-    }
+    return sc_accel_run_end(m->render, s, k);
 }
 
-/* Fixed SRC: segments of n lattice points from the ray's first sample, the
- * last one shorter; one sample (the segment's first) stands for each
- * (eq. 7-9 with W(alpha, len)). */
-static void ray_fixed(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                      sc_counters *k)
-{
-    const int64_t n = job->params.fixed_length;
-    int64_t run_end = job->accel ? span->k0 : span->k1 + 1;
-    int64_t start = span->k0;
-    while (start <= span->k1) {
-        if (start >= run_end) {
-            int64_t next = sc_accel_next(job, span, start);
-            if (next > start) {
-                /* Jump to the first segment start at or after `next`: the
-                 * segments before it have transparent first samples. */
-                int64_t jump = span->k0 + (next - span->k0 + n - 1) / n * n;
-                int64_t end = jump <= span->k1 ? jump : span->k1 + 1;
-                k->skipped_samples += (uint64_t)(end - start);
-                start = jump;
-                continue; /* the new start may be empty too */
-            }
-            run_end = sc_accel_run_end(job, span, start);
-        }
-        int64_t left = span->k1 - start + 1;
-        uint32_t len = left < n ? (uint32_t)left : (uint32_t)n;
-        float v = sample_at(job, span, start);
-        k->samples++;
-        if (sc_fixed_push(ray, &job->params, v, len, k)) break;
-        start += n;
-    }
-}
-
-/* Adaptive SRC (eq. 4, 7-9): the composer merges similar samples; a run of
- * skipped empty space ends the open segment like a change of value. */
-static void ray_src(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                    sc_counters *k)
-{
-    const int use_gradient = job->params.use_gradient;
-    int64_t run_end = job->accel ? span->k0 : span->k1 + 1;
-    for (int64_t i = span->k0; i <= span->k1; i++) {
-        if (i >= run_end) {
-            int64_t next = skip_empty(job, span, i, &run_end, k);
-            if (next > i) {
-                /* A skipped run ends the open segment (internal.h). */
-                if (ray->len > 0 && sc_src_close(ray, &job->params, k)) return;
-                i = next;
-                if (i > span->k1) break;
-            }
-        }
-        double p[3];
-        lattice_position(job, span, i, p);
-        float v = sc_sample_trilinear(job->volume, p[0], p[1], p[2]);
-        k->samples++;
-        float g = 0.0f;
-        if (use_gradient) {
-            g = sc_gradient_magnitude(job->volume, p[0], p[1], p[2]);
-            k->gradient_samples += 6;
-        }
-        if (sc_src_push(ray, &job->params, v, g, k)) return;
-    }
-}
+#include "kernel/march.h"
 
 void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k)
 {
-    for (uint32_t y = y0; y < y1; y++) {
-        for (uint32_t x = x0; x < x1; x++) {
-            sc_ray ray;
-            sc_ray_start(&ray);
-            sc_ray_span span;
-            k->rays++;
-            if (sc_job_ray(job, x, y, &span)) {
-                switch (job->params.method) {
-                case SEGCAST_TRC: ray_trc(job, &span, &ray, k); break;
-                case SEGCAST_SRC_FIXED: ray_fixed(job, &span, &ray, k); break;
-                case SEGCAST_SRC: ray_src(job, &span, &ray, k); break;
-                }
-                sc_ray_finish(&ray, &job->params, k);
-            }
+    sc_kjob kernel;
+    const sc_kjob *kj = sc_job_kernel(job, &kernel);
+    const sc_march m = {kj, &job->params, job->accel != NULL, job};
+    for (uint32_t y = y0; y < y1; y++)
+        for (uint32_t x = x0; x < x1; x++)
             /* Row 0 is the top row (segcast.h, "Output"). */
-            float *out = job->rgba + 4 * ((size_t)y * job->width + x);
-            sc_ray_output(&ray, &job->params, out);
-        }
-    }
+            sc_march_pixel(&m, x, y, job->rgba + 4 * ((size_t)y * job->width + x), k);
 }
 
 void sc_sample_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k)
 {
+    sc_kjob kernel;
+    const sc_kjob *kj = sc_job_kernel(job, &kernel);
     for (uint32_t y = y0; y < y1; y++) {
         for (uint32_t x = x0; x < x1; x++) {
             sc_ray_span span;
             float sum = 0.0f;
             k->rays++;
-            if (sc_job_ray(job, x, y, &span)) {
-                for (int64_t i = span.k0; i <= span.k1; i++) sum += sample_at(job, &span, i);
+            if (sc_kjob_ray(kj, x, y, &span)) {
+                for (int64_t i = span.k0; i <= span.k1; i++) {
+                    double p[3];
+                    sc_lattice_position(kj, &span, i, p);
+                    sum += sc_sample_trilinear(job->volume, p[0], p[1], p[2]);
+                }
                 k->samples += (uint64_t)(span.k1 - span.k0 + 1);
             }
             float *out = job->rgba + 4 * ((size_t)y * job->width + x);

@@ -11,8 +11,9 @@
  * and $SEGCAST_OPENCL_DEVICE, missing devices, build failures with their
  * log, and a process without any OpenCL platform.
  *
- * The renders run twice, with the packet kernel (CPU devices) and the
- * pixel kernel (GPUs) chosen by $SEGCAST_OPENCL_PACKET.
+ * The kernels are the scalar path's code (lib/kernel/), so on a device
+ * with doubles images and counters are expected bit for bit;
+ * test_region_faces.c checks the partition of regions on every backend.
  *
  * Where no OpenCL platform exists the tests are skipped with the reason,
  * unless $CI is set: there, no platform is a failure. */
@@ -685,20 +686,15 @@ static void test_kernel_dir(void)
         free_scene(&sc);
         return;
     }
-    /* Every kernel file the library has must be there: render.cl broken,
-     * render_packet.cl empty. */
-    char path[128], other[128];
+    /* Every kernel file the library has must be there: render.cl broken. */
+    char path[128];
     snprintf(path, sizeof path, "%s/render.cl", dir);
-    snprintf(other, sizeof other, "%s/render_packet.cl", dir);
     FILE *f = fopen(path, "w");
     CHECK(f != NULL, "cannot write %s", path);
     if (f) {
         fputs("__kernel void sc_render_trc(__global float *x) { x[0] = undeclared_name; }\n", f);
         fclose(f);
     }
-    f = fopen(other, "w");
-    CHECK(f != NULL, "cannot write %s", other);
-    if (f) fclose(f);
     setenv("SEGCAST_CL_DIR", dir, 1);
     segcast_stats stats = SEGCAST_STATS_INIT;
     CHECK_STATUS(render_on(&sc, NULL, &stats), SEGCAST_ERROR_BACKEND);
@@ -708,7 +704,6 @@ static void test_kernel_dir(void)
     remove(path);
     CHECK_STATUS(render_on(&sc, NULL, &stats), SEGCAST_ERROR_NOT_FOUND);
     unsetenv("SEGCAST_CL_DIR");
-    remove(other);
     rmdir(dir);
     /* The embedded kernels again, in the same context. */
     OK(render_on(&sc, NULL, &stats));
@@ -839,27 +834,20 @@ int main(int argc, char **argv)
     char why[256];
     size_t dims[3];
     uint8_t *probe = load_ch2(dims, why, sizeof why);
-    /* Both kernels on this device: packets of rays (CPU devices: the
-     * default on PoCL) and one pixel per work-item (GPUs). */
-    for (int packet = 1; packet >= 0; packet--) {
-        setenv("SEGCAST_OPENCL_PACKET", packet ? "1" : "0", 1);
-        for (skipping = 0; skipping <= 1; skipping++) {
-            printf("     %s kernel, empty-space skipping %s:\n", packet ? "packet" : "pixel",
-                   skipping ? "on" : "off");
-            skipped_seen = 0;
-            RUN(test_phantom_every_method);
-            if (probe) RUN(test_ch2_every_method);
-            else SKIP(test_ch2_every_method, why);
-            RUN(test_types_projection_region);
-            RUN(test_region_faces);
-            RUN(test_opaque_stop);
-            RUN(test_skip_closes_and_stops);
-            RUN(test_many_bands);
-            RUN(test_skipped_some);
-        }
+    for (skipping = 0; skipping <= 1; skipping++) {
+        printf("     empty-space skipping %s:\n", skipping ? "on" : "off");
+        skipped_seen = 0;
+        RUN(test_phantom_every_method);
+        if (probe) RUN(test_ch2_every_method);
+        else SKIP(test_ch2_every_method, why);
+        RUN(test_types_projection_region);
+        RUN(test_region_faces);
+        RUN(test_opaque_stop);
+        RUN(test_skip_closes_and_stops);
+        RUN(test_many_bands);
+        RUN(test_skipped_some);
     }
     skipping = 0;
-    unsetenv("SEGCAST_OPENCL_PACKET");
     free(probe);
     RUN(test_float_kernel);
     RUN(test_upload_caches);

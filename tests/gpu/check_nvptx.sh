@@ -32,6 +32,9 @@
 # missing, one line says so), 1 a kernel did not compile, 2 set-up error.
 B=${B:-build}
 DIR=${SEGCAST_CL_DIR:-cl}
+# The kernels include the shared headers lib/kernel/*.h, beside cl/ (the
+# library inlines them when it embeds the sources, tools/embed_cl.c).
+KERNEL_INCLUDE=$DIR/../lib
 CLANG=${SEGCAST_NVPTX_CLANG:-clang}
 ARCH=${SEGCAST_NVPTX_ARCH:-sm_90}
 OUTDIR=$B/nvptx
@@ -45,14 +48,14 @@ if [ "${1-}" = --one ]; then
     if [ "$(sed -n "${n}p" "$OUTDIR/depth.txt")" = ir ]; then
         # shellcheck disable=SC2086
         "$CLANG" -x cl -target nvptx64-nvidia-nvcl -Xclang -finclude-default-header \
-            $opts -O0 -emit-llvm -c -o /dev/null "$OUTDIR/program.cl" \
+            -I "$KERNEL_INCLUDE" $opts -O0 -emit-llvm -c -o /dev/null "$OUTDIR/program.cl" \
             >"$OUTDIR/set-$n.log" 2>&1
         echo $? >"$OUTDIR/set-$n.rc"
         exit 0
     fi
     # shellcheck disable=SC2086
     "$CLANG" -x cl -target nvptx64-nvidia-nvcl -Xclang -finclude-default-header \
-        $LIBCLC_FLAGS $opts -S -o "$OUTDIR/set-$n.ptx" "$OUTDIR/program.cl" \
+        -I "$KERNEL_INCLUDE" $LIBCLC_FLAGS $opts -S -o "$OUTDIR/set-$n.ptx" "$OUTDIR/program.cl" \
         >"$OUTDIR/set-$n.log" 2>&1
     rc=$?
     echo $rc >"$OUTDIR/set-$n.rc"

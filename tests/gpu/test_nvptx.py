@@ -55,6 +55,8 @@ def kernel_copy(tmp_path):
     d.mkdir()
     for name in programs()[0]:
         shutil.copy(ROOT / "cl" / name, d / name)
+    # The kernels include lib/kernel/*.h from beside the folder.
+    shutil.copytree(ROOT / "lib" / "kernel", tmp_path / "lib" / "kernel")
     return d
 
 

@@ -1,0 +1,151 @@
+/*
+ * kernel/march.h -- the three methods along one ray's span, and a whole
+ * pixel: TRC (eq. 2), fixed SRC and adaptive SRC (eq. 4, 7-9), with
+ * empty-space skipping, written once for the scalar renderer and the
+ * OpenCL kernels.
+ *
+ * The includer defines, before including this header, the type sc_march
+ * with at least the members
+ *   const sc_kjob *job;  const sc_compose_params *params;  int skipping;
+ * and these functions of it:
+ *   float sc_march_sample(const sc_march *m, const sc_real p[3])
+ *   float sc_march_gradient(const sc_march *m, const sc_real p[3])
+ *       the trilinear sample and gradient magnitude at index position p;
+ *   int64_t sc_march_next(const sc_march *m, const sc_ray_span *s, int64_t k)
+ *       the first lattice index >= k whose sample may be visible, k1 + 1
+ *       when none is (every point in [k, result) lies in a brick whose
+ *       values all classify to alpha = 0);
+ *   int64_t sc_march_run_end(const sc_march *m, const sc_ray_span *s, int64_t k)
+ *       the first lattice index >= k in such a brick, k1 + 1 when none.
+ * The host answers the last two with lib/accel.c's walk (sc_accel_next,
+ * sc_accel_run_end), OpenCL by testing each point's brick: the same
+ * answers, so images and counters (skipped samples too) agree.
+ *
+ * Skipping, as internal.h states it: TRC jumps to the next visible point
+ * (exact: the skipped samples composite nothing); fixed SRC to the first
+ * segment start at or after it (its skipped segments have transparent
+ * samples); adaptive SRC closes its open segment first (a skipped run ends
+ * a segment, as a change of value would).
+ */
+#ifndef SC_KERNEL_MARCH_H
+#define SC_KERNEL_MARCH_H
+
+#include "kernel/compose.h"
+#include "kernel/ray.h"
+
+SC_KINLINE float sc_march_sample_at(const sc_march *m, const sc_ray_span *span, int64_t k)
+{
+    sc_real p[3];
+    sc_lattice_position(m->job, span, k, p);
+    return sc_march_sample(m, p);
+}
+
+/* Inside a visible run every point is taken without asking again, which
+ * is the same as asking at each point (sc_march_next would answer the
+ * point itself) and much cheaper.  Returns the point to take (> k1 when
+ * the rest of the span is empty), sets *run_end, and counts the skipped
+ * points. */
+SC_KINLINE int64_t sc_march_skip(const sc_march *m, const sc_ray_span *span, int64_t k,
+                                int64_t *run_end, sc_counters *c)
+{
+    int64_t next = sc_march_next(m, span, k);
+    if (next > k) c->skipped_samples += (uint64_t)(next - k);
+    *run_end = next <= span->k1 ? sc_march_run_end(m, span, next) : next;
+    return next;
+}
+
+/* TRC (eq. 2): every lattice sample is classified and composited. */
+SC_KINLINE void sc_march_trc(const sc_march *m, const sc_ray_span *span, sc_ray *ray,
+                            sc_counters *c)
+{
+    int64_t run_end = m->skipping ? span->k0 : span->k1 + 1;
+    for (int64_t i = span->k0; i <= span->k1; i++) {
+        if (i >= run_end) {
+            i = sc_march_skip(m, span, i, &run_end, c);
+            if (i > span->k1) break;
+        }
+        float v = sc_march_sample_at(m, span, i);
+        c->samples++;
+        if (sc_trc_push(ray, m->params, v, c)) break;
+    }
+}
+
+/* Fixed SRC: segments of n lattice points from the ray's first sample, the
+ * last one shorter; one sample (the segment's first) stands for each
+ * (eq. 7-9 with W(alpha, len)). */
+SC_KINLINE void sc_march_fixed(const sc_march *m, const sc_ray_span *span, sc_ray *ray,
+                              sc_counters *c)
+{
+    const int64_t n = m->params->fixed_length;
+    int64_t run_end = m->skipping ? span->k0 : span->k1 + 1;
+    int64_t start = span->k0;
+    while (start <= span->k1) {
+        if (start >= run_end) {
+            int64_t next = sc_march_next(m, span, start);
+            if (next > start) {
+                /* Jump to the first segment start at or after `next`: the
+                 * segments before it have transparent first samples. */
+                int64_t jump = span->k0 + (next - span->k0 + n - 1) / n * n;
+                int64_t end = jump <= span->k1 ? jump : span->k1 + 1;
+                c->skipped_samples += (uint64_t)(end - start);
+                start = jump;
+                continue; /* the new start may be empty too */
+            }
+            run_end = sc_march_run_end(m, span, start);
+        }
+        int64_t left = span->k1 - start + 1;
+        uint32_t len = left < n ? (uint32_t)left : (uint32_t)n;
+        float v = sc_march_sample_at(m, span, start);
+        c->samples++;
+        if (sc_fixed_push(ray, m->params, v, len, c)) break;
+        start += n;
+    }
+}
+
+/* Adaptive SRC (eq. 4, 7-9): the composer merges similar samples. */
+SC_KINLINE void sc_march_src(const sc_march *m, const sc_ray_span *span, sc_ray *ray,
+                            sc_counters *c)
+{
+    const int use_gradient = m->params->use_gradient;
+    int64_t run_end = m->skipping ? span->k0 : span->k1 + 1;
+    for (int64_t i = span->k0; i <= span->k1; i++) {
+        if (i >= run_end) {
+            int64_t next = sc_march_skip(m, span, i, &run_end, c);
+            if (next > i) {
+                if (ray->len > 0 && sc_src_close(ray, m->params, c)) return;
+                i = next;
+                if (i > span->k1) break;
+            }
+        }
+        sc_real p[3];
+        sc_lattice_position(m->job, span, i, p);
+        float v = sc_march_sample(m, p);
+        c->samples++;
+        float g = 0.0f;
+        if (use_gradient) {
+            g = sc_march_gradient(m, p);
+            c->gradient_samples += 6;
+        }
+        if (sc_src_push(ray, m->params, v, g, c)) return;
+    }
+}
+
+/* Pixel (x, y): its ray through the method, over the background, into
+ * out (premultiplied RGBA). */
+SC_KINLINE void sc_march_pixel(const sc_march *m, uint32_t x, uint32_t y, float out[4],
+                              sc_counters *c)
+{
+    sc_ray ray;
+    sc_ray_start(&ray);
+    sc_ray_span span;
+    c->rays++;
+    if (sc_kjob_ray(m->job, x, y, &span)) {
+        if (m->params->method == SC_METHOD_TRC) sc_march_trc(m, &span, &ray, c);
+        else if (m->params->method == SC_METHOD_SRC_FIXED) sc_march_fixed(m, &span, &ray, c);
+        else sc_march_src(m, &span, &ray, c);
+        sc_ray_finish(&ray, m->params, c);
+    }
+    sc_ray_output(&ray, m->params, out);
+}
+
+#endif /* SC_KERNEL_MARCH_H */
