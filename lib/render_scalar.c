@@ -6,6 +6,7 @@
  * feeds given samples.  cl/render.cl runs the same code on OpenCL devices.
  */
 #include "compose.h"
+#include "fixed_lattice.h"
 
 /* What kernel/march.h asks of its includer: here, the volume in any voxel
  * type and lib/accel.c's walk for skipping. */
@@ -37,6 +38,21 @@ static inline int64_t sc_march_run_end(const sc_march *m, const sc_ray_span *s, 
 }
 
 #include "kernel/march.h"
+
+/* The host entry points of fixed_lattice.h. */
+int64_t sc_volume_entry(const sc_render_job *job, const sc_ray_span *span)
+{
+    sc_kjob kernel;
+    return sc_volume_entry_k(sc_job_kernel(job, &kernel), span);
+}
+
+int64_t sc_fixed_first_segment(const sc_render_job *job, const sc_ray_span *span,
+                               sc_ray *ray, sc_counters *k)
+{
+    sc_kjob kernel;
+    const sc_march m = {sc_job_kernel(job, &kernel), &job->params, job->accel != NULL, job};
+    return sc_march_fixed_first(&m, span, ray, k);
+}
 
 void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k)

@@ -31,6 +31,7 @@
 #define SC_KERNEL_MARCH_H
 
 #include "kernel/compose.h"
+#include "kernel/fixed_lattice.h"
 #include "kernel/ray.h"
 
 SC_KINLINE float sc_march_sample_at(const sc_march *m, const sc_ray_span *span, int64_t k)
@@ -70,22 +71,46 @@ SC_KINLINE void sc_march_trc(const sc_march *m, const sc_ray_span *span, sc_ray 
     }
 }
 
-/* Fixed SRC: segments of n lattice points from the ray's first sample, the
- * last one shorter; one sample (the segment's first) stands for each
- * (eq. 7-9 with W(alpha, len)). */
-SC_KINLINE void sc_march_fixed(const sc_march *m, const sc_ray_span *span, sc_ray *ray,
-                              sc_counters *c)
+/* Fixed SRC's first segment on the lattice (kernel/fixed_lattice.h):
+ * composited with its representative max(j n, kv), or skipped (its points
+ * counted) when that lies in empty space.  Returns the start of the next
+ * segment, or k1 + 1 once the ray has ended. */
+SC_KINLINE int64_t sc_march_fixed_first(const sc_march *m, const sc_ray_span *span,
+                                        sc_ray *ray, sc_counters *c)
 {
     const int64_t n = m->params->fixed_length;
-    int64_t run_end = m->skipping ? span->k0 : span->k1 + 1;
-    int64_t start = span->k0;
+    const int64_t start = span->k0 / n * n, next = start + n; /* k0 >= 0 */
+    const int64_t last = next - 1 < span->k1 ? next - 1 : span->k1;
+    const uint32_t len = (uint32_t)(last - span->k0 + 1);
+    const int64_t kv = start < span->k0 ? sc_volume_entry_k(m->job, span) : span->k0;
+    const int64_t rep = start > kv ? start : kv;
+    /* A transparent representative composites nothing (internal.h). */
+    if (m->skipping && sc_march_next(m, span, rep) > rep) {
+        c->skipped_samples += len;
+        return next;
+    }
+    float v = sc_march_sample_at(m, span, rep);
+    c->samples++;
+    if (sc_fixed_push(ray, m->params, v, len, c)) return span->k1 + 1;
+    return next;
+}
+
+/* Fixed SRC on the lattice of segments: the first segment, then one sample
+ * (the start j n) for each segment of n, the last one cut at k1 (eq. 7-9
+ * with W(alpha, len)). */
+SC_KINLINE void sc_march_fixed(const sc_march *m, const sc_ray_span *span, sc_ray *ray,
+                               sc_counters *c)
+{
+    const int64_t n = m->params->fixed_length;
+    int64_t start = sc_march_fixed_first(m, span, ray, c);
+    int64_t run_end = m->skipping ? start : span->k1 + 1;
     while (start <= span->k1) {
         if (start >= run_end) {
             int64_t next = sc_march_next(m, span, start);
             if (next > start) {
-                /* Jump to the first segment start at or after `next`: the
-                 * segments before it have transparent first samples. */
-                int64_t jump = span->k0 + (next - span->k0 + n - 1) / n * n;
+                /* The segments starting before `next` have transparent
+                 * representatives. */
+                int64_t jump = sc_fixed_start_at_or_after(next, n);
                 int64_t end = jump <= span->k1 ? jump : span->k1 + 1;
                 c->skipped_samples += (uint64_t)(end - start);
                 start = jump;

@@ -2,7 +2,9 @@
  * backend: two boxes that share a face take, ray for ray, exactly the
  * samples of the whole box between them (none twice, none lost), and their
  * images composited front to back (segcast_composite_over) are the whole
- * image within float rounding (segcast.h, settings->region).
+ * image within float rounding (segcast.h, settings->region), for TRC and
+ * for fixed SRC on its lattice of segments (whose counts do not add up: a
+ * segment across the face takes its one sample in both boxes).
  *
  * The rays are the hard ones: exactly on a shared face, a hair inside and
  * outside it, parallel to each axis (along the face and across it), on the
@@ -140,6 +142,10 @@ typedef struct result {
     segcast_stats stats;
 } result;
 
+/* TRC, or fixed SRC on its lattice of segments (n = 4), whose images also
+ * partition (segcast.h); adaptive SRC's segments end at faces. */
+static segcast_method method = SEGCAST_TRC;
+
 static int render(const backend *be, segcast_volume *vol, const view *v, int skipping,
                   const size_t *lo, const size_t *hi, result *out)
 {
@@ -147,7 +153,8 @@ static int render(const backend *be, segcast_volume *vol, const view *v, int ski
     segcast_settings_default(&s);
     s.backend = be->backend;
     s.isa = be->isa;
-    s.method = SEGCAST_TRC; /* the partition of images is TRC's (segcast.h) */
+    s.method = method;
+    s.fixed_length = 4;
     s.step = 0.5;
     s.threads = 1;
     s.early_stop = 1.0;
@@ -193,13 +200,16 @@ static uint64_t check_face(segcast_volume *vol, const view *v, int axis, size_t 
         if (ok) {
             uint64_t w = visited(&whole.stats), na = visited(&ra.stats),
                      nb = visited(&rb.stats);
-            CHECK(na + nb == w, "%s, %s: A %llu + B %llu samples != whole %llu", v->what,
+            /* Fixed SRC: a segment across the face takes its representative
+             * in both boxes, so only TRC's counts add up. */
+            CHECK(method != SEGCAST_TRC || na + nb == w,
+                  "%s, %s: A %llu + B %llu samples != whole %llu", v->what,
                   be->name, (unsigned long long)na, (unsigned long long)nb,
                   (unsigned long long)w);
-            if (!skipping)
+            if (!skipping && method == SEGCAST_TRC)
                 CHECK(ra.stats.samples + rb.stats.samples == whole.stats.samples,
                       "%s, %s: taken samples do not partition", v->what, be->name);
-            CHECK(want_b < 0 || nb == (uint64_t)want_b, "%s, %s: B took %llu, want %lld",
+            CHECK(want_b < 0 || method != SEGCAST_TRC || nb == (uint64_t)want_b, "%s, %s: B took %llu, want %lld",
                   v->what, be->name, (unsigned long long)nb, want_b);
             const uint64_t counts[3] = {w, na, nb};
             if (b == 0) memcpy(scalar_counts, counts, sizeof counts);
@@ -383,10 +393,14 @@ int main(void)
                                     0.2f, 0.8f, 0.4f, 0.06f, 0.1f, 0.3f, 1.0f, 0.1f};
     OK(segcast_tf_create_table(ctx, table, 4, 40.0, 240.0, 1.0, &tf));
     if (constant_volume && varying_volume && tf) {
-        RUN(test_issue_case);
-        RUN(test_axis_rays);
-        RUN(test_across_rays);
-        RUN(test_perspective_edges);
+        for (int m = 0; m < 2; m++) {
+            method = m ? SEGCAST_SRC_FIXED : SEGCAST_TRC;
+            printf("     %s:\n", m ? "fixed SRC, n 4" : "TRC");
+            RUN(test_issue_case);
+            RUN(test_axis_rays);
+            RUN(test_across_rays);
+            RUN(test_perspective_edges);
+        }
     }
     segcast_volume_release(constant_volume);
     segcast_volume_release(varying_volume);
