@@ -1,54 +1,110 @@
 /*
  * render_scalar.c -- the scalar CPU tile renderer, the reference of every
- * other backend: per pixel, the ray's lattice samples (sc_job_ray) are
- * taken by trilinear interpolation and fed through the composer of
- * compose.h, exactly as segcast_composite feeds given samples.
+ * other backend: per pixel, kernel/march.h takes the ray's lattice samples
+ * (kernel/ray.h) by trilinear interpolation (lib/sample.c) and feeds them
+ * through the composer of kernel/compose.h, exactly as segcast_composite
+ * feeds given samples.  cl/render.cl runs the same code on OpenCL devices.
  */
 #include "compose.h"
 #include "fixed_lattice.h"
 
-/* The sample at lattice index k, computed from k directly (no incremental
- * position, so no drift along long rays) and exactly as the face tests
- * of sc_job_ray (render.c) compute it, so that the points a ray takes are
- * the points inside its box. */
-static inline void lattice_position(const sc_render_job *job, const sc_ray_span *span,
-                                    int64_t k, double pos[3])
+/* What kernel/march.h asks of its includer: here, the volume in any voxel
+ * type and lib/accel.c's walk for skipping. */
+typedef struct sc_march {
+    const sc_kjob *job;
+    const sc_compose_params *params;
+    int skipping;
+    const sc_render_job *render;
+    struct sc_lit_ray *lit;  /* the pixel's lit-ray state (shading) */
+} sc_march;
+
+static inline float sc_march_sample(const sc_march *m, const double p[3])
 {
-    double t = (double)k * job->dt;
-    pos[0] = span->origin[0] + t * span->dir[0];
-    pos[1] = span->origin[1] + t * span->dir[1];
-    pos[2] = span->origin[2] + t * span->dir[2];
+    return sc_sample_trilinear(m->render->volume, p[0], p[1], p[2]);
 }
 
-static inline float sample_at(const sc_render_job *job, const sc_ray_span *span, int64_t k)
+static inline float sc_march_gradient(const sc_march *m, const double p[3])
+{
+    return sc_gradient_magnitude(m->render->volume, p[0], p[1], p[2]);
+}
+
+static inline int64_t sc_march_next(const sc_march *m, const sc_ray_span *s, int64_t k)
+{
+    return sc_accel_next(m->render, s, k);
+}
+
+static inline int64_t sc_march_run_end(const sc_march *m, const sc_ray_span *s, int64_t k)
+{
+    return sc_accel_run_end(m->render, s, k);
+}
+
+/* What the scalar renderer alone implements yet (segcast.h, "Backends"),
+ * through kernel/march.h's hooks: clipping planes, shading, and the
+ * skipping of MIP and MinIP. */
+
+/* What a lit ray needs to take a sample's gradient (kernel/compose.h's
+ * SC_LIT_SAMPLE). */
+struct sc_lit_ray {
+    const sc_render_job *job;
+    const sc_kjob *kjob;
+    const sc_ray_span *span;
+    sc_shade_ray vectors;
+};
+
+float sc_lit_sample(const struct sc_lit_ray *lit, int64_t at, float rgb[3], float alpha,
+                    sc_counters *k)
 {
     double p[3];
-    lattice_position(job, span, k, p);
-    return sc_sample_trilinear(job->volume, p[0], p[1], p[2]);
+    float g[3];
+    sc_lattice_position(lit->kjob, lit->span, at, p);
+    sc_gradient(lit->job->volume, p[0], p[1], p[2], g);
+    k->gradient_samples += 6;
+    return sc_shade_sample(&lit->job->shade, &lit->vectors, g, rgb, alpha);
 }
 
-/* Empty-space skipping along a span.  sc_accel_next gives the first
- * lattice point at or after k that may be visible; sc_accel_run_end the
- * end of the visible run that starts there.  Inside a run every point is
- * taken without asking again, which is the same as asking at each point
- * (sc_accel_next would answer the point itself) and much cheaper.  Returns
- * the point to take (> span->k1 when the rest of the span is empty), sets
- * *run_end, and counts the skipped points. */
-static inline int64_t skip_empty(const sc_render_job *job, const sc_ray_span *span,
-                                 int64_t k, int64_t *run_end, sc_counters *counters)
+/* The span cut to the clipping planes (kernel/clip.h) and, on a lit job,
+ * the ray's view vectors (kernel/shade.h): its unit direction in the
+ * volume's frame is the span's (index) direction times the spacing.  The
+ * lit-ray state lives in the caller's frame (scalar_pixel). */
+static int scalar_span(const sc_march *m, sc_ray_span *span, sc_ray *ray)
 {
-    int64_t next = sc_accel_next(job, span, k);
-    if (next > k) counters->skipped_samples += (uint64_t)(next - k);
-    *run_end = next <= span->k1 ? sc_accel_run_end(job, span, next) : next;
-    return next;
+    const sc_render_job *job = m->render;
+    if (!sc_clip_span(&job->clip, span->origin, span->dir, job->dt, &span->k0, &span->k1))
+        return 0;
+    if (job->lit) {
+        struct sc_lit_ray *lit = m->lit;
+        double d[3], len2 = 0.0;
+        for (int a = 0; a < 3; a++) {
+            d[a] = span->dir[a] * job->volume->spacing[a];
+            len2 += d[a] * d[a];
+        }
+        for (int a = 0; a < 3; a++) d[a] /= sqrt(len2);
+        lit->job = job;
+        lit->kjob = m->job;
+        lit->span = span;
+        sc_shade_ray_setup(&job->shade, d, &lit->vectors);
+        ray->lit = lit;
+    }
+    return 1;
+}
+
+/* Fixed SRC's first representative: the first kept point at or after kv. */
+static int64_t scalar_clip_entry(const sc_march *m, const sc_ray_span *span, int64_t kv)
+{
+    const sc_render_job *job = m->render;
+    int64_t k1 = span->k1;
+    sc_clip_span(&job->clip, span->origin, span->dir, job->dt, &kv, &k1);
+    return kv;
 }
 
 /* A TRC projection (MIP, MinIP) with skipping: a brick whose value range
  * cannot pass the ray's running maximum (minimum) is skipped whole, which
- * changes nothing (blend.h); every other point is taken. */
-static void ray_projection(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                           sc_counters *k)
+ * changes nothing (kernel/blend.h); every other point is taken. */
+static int scalar_projection(const sc_march *m, const sc_ray_span *span, sc_ray *ray,
+                             sc_counters *k)
 {
+    const sc_render_job *job = m->render;
+    if (!job->range_grid) return 0;
     const int blend = (int)job->params.blend;
     for (int64_t i = span->k0; i <= span->k1;) {
         float range[2];
@@ -59,176 +115,66 @@ static void ray_projection(const sc_render_job *job, const sc_ray_span *span, sc
             continue;
         }
         for (; i <= last; i++) {
-            float v = sample_at(job, span, i);
+            double p[3];
+            sc_lattice_position(m->job, span, i, p);
             k->samples++;
             ray->at = i;
-            sc_trc_push(ray, &job->params, v, k);
+            sc_trc_push(ray, m->params, sc_march_sample(m, p), k);
         }
     }
+    return 1;
 }
 
-/* TRC (eq. 2): every lattice sample is classified and composited; skipped
- * samples are transparent and would composite nothing. */
-static void ray_trc(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                    sc_counters *k)
+#define SC_MARCH_SPAN(m, span, ray) scalar_span(m, span, ray)
+#define SC_MARCH_CLIP_ENTRY(m, span, kv) scalar_clip_entry(m, span, kv)
+#define SC_MARCH_PROJECTION(m, span, ray, c) scalar_projection(m, span, ray, c)
+#include "kernel/march.h"
+
+/* The host entry points of fixed_lattice.h. */
+int64_t sc_volume_entry(const sc_render_job *job, const sc_ray_span *span)
 {
-    if (job->range_grid) {
-        ray_projection(job, span, ray, k);
-        return;
-    }
-    int64_t run_end = job->accel ? span->k0 : span->k1 + 1;
-    for (int64_t i = span->k0; i <= span->k1; i++) {
-        if (i >= run_end) {
-            i = skip_empty(job, span, i, &run_end, k);
-            if (i > span->k1) break;
-        }
-        float v = sample_at(job, span, i);
-        k->samples++;
-        ray->at = i;
-        if (sc_trc_push(ray, &job->params, v, k)) break;
-    }
+    sc_kjob kernel;
+    return sc_volume_entry_k(sc_job_kernel(job, &kernel), span);
 }
 
-/* Fixed SRC on the lattice of segments (fixed_lattice.h): the first
- * segment, then one sample (the start j n) for each segment of n, the last
- * one cut at k1 (eq. 7-9 with W(alpha, len)). */
-static void ray_fixed(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                      sc_counters *k)
+int64_t sc_fixed_first_segment(const sc_render_job *job, const sc_ray_span *span,
+                               sc_ray *ray, sc_counters *k)
 {
-    const int64_t n = job->params.fixed_length;
-    int64_t start = sc_fixed_first_segment(job, span, ray, k);
-    int64_t run_end = job->accel ? start : span->k1 + 1;
-    while (start <= span->k1) {
-        if (start >= run_end) {
-            int64_t next = sc_accel_next(job, span, start);
-            if (next > start) {
-                /* The segments starting before `next` have transparent
-                 * representatives. */
-                int64_t jump = sc_fixed_start_at_or_after(next, n);
-                int64_t end = jump <= span->k1 ? jump : span->k1 + 1;
-                k->skipped_samples += (uint64_t)(end - start);
-                start = jump;
-                continue; /* the new start may be empty too */
-            }
-            run_end = sc_accel_run_end(job, span, start);
-        }
-        int64_t left = span->k1 - start + 1;
-        uint32_t len = left < n ? (uint32_t)left : (uint32_t)n;
-        float v = sample_at(job, span, start);
-        k->samples++;
-        ray->at = start;
-        if (sc_fixed_push(ray, &job->params, v, len, k)) break;
-        start += n;
-    }
-}
-
-/* Adaptive SRC (eq. 4, 7-9): the composer merges similar samples; a run of
- * skipped empty space ends the open segment like a change of value. */
-static void ray_src(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                    sc_counters *k)
-{
-    const int use_gradient = job->params.use_gradient;
-    int64_t run_end = job->accel ? span->k0 : span->k1 + 1;
-    for (int64_t i = span->k0; i <= span->k1; i++) {
-        if (i >= run_end) {
-            int64_t next = skip_empty(job, span, i, &run_end, k);
-            if (next > i) {
-                /* A skipped run ends the open segment (internal.h). */
-                if (ray->len > 0 && sc_src_close(ray, &job->params, k)) return;
-                i = next;
-                if (i > span->k1) break;
-            }
-        }
-        double p[3];
-        lattice_position(job, span, i, p);
-        float v = sc_sample_trilinear(job->volume, p[0], p[1], p[2]);
-        k->samples++;
-        float g = 0.0f;
-        if (use_gradient) {
-            g = sc_gradient_magnitude(job->volume, p[0], p[1], p[2]);
-            k->gradient_samples += 6;
-        }
-        ray->at = i;
-        if (sc_src_push(ray, &job->params, v, g, k)) return;
-    }
-}
-
-/* What a lit ray needs to take a sample's gradient (compose.h). */
-struct sc_lit_ray {
-    const sc_render_job *job;
-    const sc_ray_span *span;
-    sc_shade_ray vectors;
-};
-
-float sc_lit_sample(const struct sc_lit_ray *lit, int64_t at, float rgb[3], float alpha,
-                    sc_counters *k)
-{
-    double p[3];
-    float g[3];
-    lattice_position(lit->job, lit->span, at, p);
-    sc_gradient(lit->job->volume, p[0], p[1], p[2], g);
-    k->gradient_samples += 6;
-    return sc_shade_sample(&lit->job->shade, &lit->vectors, g, rgb, alpha);
-}
-
-/* The view vectors of a lit ray: its unit direction in the volume's frame
- * is the span's (index) direction times the spacing. */
-static void lit_ray_start(const sc_render_job *job, const sc_ray_span *span,
-                          struct sc_lit_ray *lit)
-{
-    double d[3], len2 = 0.0;
-    for (int a = 0; a < 3; a++) {
-        d[a] = span->dir[a] * job->volume->spacing[a];
-        len2 += d[a] * d[a];
-    }
-    for (int a = 0; a < 3; a++) d[a] /= sqrt(len2);
-    lit->job = job;
-    lit->span = span;
-    sc_shade_ray_setup(&job->shade, d, &lit->vectors);
+    sc_kjob kernel;
+    const sc_march m = {sc_job_kernel(job, &kernel), &job->params, job->accel != NULL, job,
+                        NULL};
+    return sc_march_fixed_first(&m, span, ray, k);
 }
 
 void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k)
 {
-    for (uint32_t y = y0; y < y1; y++) {
-        for (uint32_t x = x0; x < x1; x++) {
-            sc_ray ray;
-            sc_ray_start(&ray);
-            sc_ray_span span;
-            struct sc_lit_ray lit;
-            k->rays++;
-            /* Clipping planes cut the span (clip.h); shading needs the ray's
-             * view vectors (shade.h). */
-            if (sc_job_ray(job, x, y, &span) &&
-                sc_clip_span(&job->clip, span.origin, span.dir, job->dt, &span.k0, &span.k1)) {
-                if (job->lit) {
-                    lit_ray_start(job, &span, &lit);
-                    ray.lit = &lit;
-                }
-                switch (job->params.method) {
-                case SEGCAST_TRC: ray_trc(job, &span, &ray, k); break;
-                case SEGCAST_SRC_FIXED: ray_fixed(job, &span, &ray, k); break;
-                case SEGCAST_SRC: ray_src(job, &span, &ray, k); break;
-                }
-                sc_ray_finish(&ray, &job->params, k);
-            }
+    sc_kjob kernel;
+    const sc_kjob *kj = sc_job_kernel(job, &kernel);
+    struct sc_lit_ray lit;
+    const sc_march m = {kj, &job->params, job->accel != NULL, job, &lit};
+    for (uint32_t y = y0; y < y1; y++)
+        for (uint32_t x = x0; x < x1; x++)
             /* Row 0 is the top row (segcast.h, "Output"). */
-            float *out = job->rgba + 4 * ((size_t)y * job->width + x);
-            sc_ray_output(&ray, &job->params, out);
-        }
-    }
+            sc_march_pixel(&m, x, y, job->rgba + 4 * ((size_t)y * job->width + x), k);
 }
 
 void sc_sample_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k)
 {
+    sc_kjob kernel;
+    const sc_kjob *kj = sc_job_kernel(job, &kernel);
     for (uint32_t y = y0; y < y1; y++) {
         for (uint32_t x = x0; x < x1; x++) {
             sc_ray_span span;
             float sum = 0.0f;
             k->rays++;
-            if (sc_job_ray(job, x, y, &span)) {
-                for (int64_t i = span.k0; i <= span.k1; i++) sum += sample_at(job, &span, i);
+            if (sc_kjob_ray(kj, x, y, &span)) {
+                for (int64_t i = span.k0; i <= span.k1; i++) {
+                    double p[3];
+                    sc_lattice_position(kj, &span, i, p);
+                    sum += sc_sample_trilinear(job->volume, p[0], p[1], p[2]);
+                }
                 k->samples += (uint64_t)(span.k1 - span.k0 + 1);
             }
             float *out = job->rgba + 4 * ((size_t)y * job->width + x);

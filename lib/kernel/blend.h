@@ -7,12 +7,12 @@
  *   sc_reduce the maximum, minimum or mean of a ray's sample values (MIP,
  *             MinIP, average intensity), a segment counting n times.
  *
- * C99 that OpenCL C also compiles (lib/kernel/types.h).
+ * C99 that OpenCL C also compiles (kernel/types.h).
  */
 #ifndef SC_KERNEL_BLEND_H
 #define SC_KERNEL_BLEND_H
 
-#include "types.h"
+#include "kernel/types.h"
 
 /* --- Back to front ------------------------------------------------------- */
 
@@ -34,14 +34,14 @@ typedef struct sc_btf {
     uint32_t count[SC_BTF_LEVELS];
 } sc_btf;
 
-static inline void sc_btf_start(sc_btf *b)
+SC_KINLINE void sc_btf_start(sc_btf *b)
 {
     for (int l = 0; l < SC_BTF_LEVELS; l++) b->count[l] = 0;
 }
 
 /* C' = C_i + (1 - A_i) C'_{i+1} (eq. 3 / eq. 10) over entries n-1 .. 0 of
  * one level, starting from `behind` (what lies behind them). */
-static inline void sc_btf_fold(sc_real entry[][4], uint32_t n, const sc_real behind[4],
+SC_KINLINE void sc_btf_fold(sc_real entry[][4], uint32_t n, const sc_real behind[4],
                                sc_real out[4])
 {
     sc_real acc[4];
@@ -54,7 +54,7 @@ static inline void sc_btf_fold(sc_real entry[][4], uint32_t n, const sc_real beh
 }
 
 /* Appends the next contribution (premultiplied colour c, opacity a). */
-static inline void sc_btf_push(sc_btf *b, sc_real r, sc_real g, sc_real bl, sc_real a)
+SC_KINLINE void sc_btf_push(sc_btf *b, sc_real r, sc_real g, sc_real bl, sc_real a)
 {
     const sc_real none[4] = {0, 0, 0, 0};
     sc_real v[4] = {r, g, bl, a};
@@ -75,7 +75,7 @@ static inline void sc_btf_push(sc_btf *b, sc_real r, sc_real g, sc_real bl, sc_r
 }
 
 /* The ray's composite: each level lies in front of the levels below it. */
-static inline void sc_btf_result(sc_btf *b, sc_real out[4])
+SC_KINLINE void sc_btf_result(sc_btf *b, sc_real out[4])
 {
     sc_real acc[4] = {0, 0, 0, 0};
     for (int l = 0; l < SC_BTF_LEVELS; l++) sc_btf_fold(b->entry[l], b->count[l], acc, acc);
@@ -95,14 +95,14 @@ typedef struct sc_reduce {
     sc_real weight;  /* samples counted (a segment of n: n) */
 } sc_reduce;
 
-static inline void sc_reduce_start(sc_reduce *r)
+SC_KINLINE void sc_reduce_start(sc_reduce *r)
 {
     r->value = 0;
     r->weight = 0;
 }
 
 /* Counts value v n times; NaN is ignored (it has no order). */
-static inline void sc_reduce_push(sc_reduce *r, int blend, float v, uint32_t n)
+SC_KINLINE void sc_reduce_push(sc_reduce *r, int blend, float v, uint32_t n)
 {
     if (v != v || n == 0) return;
     sc_real x = (sc_real)v;
@@ -115,7 +115,7 @@ static inline void sc_reduce_push(sc_reduce *r, int blend, float v, uint32_t n)
 /* Whether values in [lo, hi] (a brick's bounds; lo > hi: no value but
  * NaN) can change a maximum (MIP) or minimum (MinIP) so far: the rule that
  * lets a projection skip bricks (segcast.h, "Blend modes"). */
-static inline int sc_reduce_can_change(const sc_reduce *r, int blend, float lo, float hi)
+SC_KINLINE int sc_reduce_can_change(const sc_reduce *r, int blend, float lo, float hi)
 {
     if (!(lo <= hi)) return 0;
     if (r->weight == 0) return 1;
@@ -123,7 +123,7 @@ static inline int sc_reduce_can_change(const sc_reduce *r, int blend, float lo, 
 }
 
 /* The reduced value; 0 when the ray had no (non-NaN) sample. */
-static inline int sc_reduce_result(const sc_reduce *r, int blend, float *v)
+SC_KINLINE int sc_reduce_result(const sc_reduce *r, int blend, float *v)
 {
     if (r->weight == 0) return 0;
     *v = (float)(blend == SC_BLEND_AVERAGE ? r->value / r->weight : r->value);

@@ -4,12 +4,12 @@
  * half-spaces, deciding each lattice point on the very position that the
  * sampler reads, pos = origin + (k dt) dir (index coordinates).
  *
- * C99 that OpenCL C also compiles (lib/kernel/types.h).
+ * C99 that OpenCL C also compiles (kernel/types.h).
  */
 #ifndef SC_KERNEL_CLIP_H
 #define SC_KERNEL_CLIP_H
 
-#include "types.h"
+#include "kernel/types.h"
 
 #define SC_CLIP_MAX 6
 
@@ -26,7 +26,7 @@ typedef struct sc_clip {
 
 /* Whether plane i keeps lattice point k of the ray (origin, dir, dt): the
  * position is computed per axis exactly as the renderers compute it. */
-static inline int sc_clip_keeps(const sc_clip *clip, uint32_t i, const sc_real origin[3],
+SC_KINLINE int sc_clip_keeps(const sc_clip *clip, uint32_t i, const sc_real origin[3],
                                 const sc_real dir[3], sc_real dt, int64_t k)
 {
     sc_real t = (sc_real)k * dt, f = 0;
@@ -39,7 +39,7 @@ static inline int sc_clip_keeps(const sc_clip *clip, uint32_t i, const sc_real o
  * linear in t), so each plane keeps a half-line of k: found by bisection
  * on the actual test, never on an estimate, so the ends are exactly the
  * first and last kept points. */
-static inline int sc_clip_span(const sc_clip *clip, const sc_real origin[3],
+SC_KINLINE int sc_clip_span(const sc_clip *clip, const sc_real origin[3],
                                const sc_real dir[3], sc_real dt, int64_t *k0, int64_t *k1)
 {
     for (uint32_t i = 0; i < clip->count && *k0 <= *k1; i++) {

@@ -3,7 +3,7 @@
  * vtkVolumeProperty's parameters, two-sided (normals flipped towards the
  * viewer), and the optional gradient-opacity factor (segcast.h, "Shading").
  *
- * C99 that OpenCL C also compiles (lib/kernel/types.h): no libc but the math
+ * C99 that OpenCL C also compiles (kernel/types.h): no libc but the math
  * functions both have, no pointers but to the caller's private values.  The
  * caller takes the gradient (central differences of the trilinear field, in
  * data units per voxel along the index axes) only for samples of non-zero
@@ -12,7 +12,7 @@
 #ifndef SC_KERNEL_SHADE_H
 #define SC_KERNEL_SHADE_H
 
-#include "types.h"
+#include "kernel/types.h"
 
 /* The lighting of one render, in the volume's frame (host: lib/lighting.c). */
 typedef struct sc_shade {
@@ -33,7 +33,7 @@ typedef struct sc_shade_ray {
 
 /* dir: the ray's unit direction in the volume's frame (not divided by the
  * spacing).  H = normalize(L + V), zero where L = -V (no highlight). */
-static inline void sc_shade_ray_setup(const sc_shade *s, const sc_real dir[3],
+SC_KINLINE void sc_shade_ray_setup(const sc_shade *s, const sc_real dir[3],
                                       sc_shade_ray *r)
 {
     sc_real len2 = 0;
@@ -51,7 +51,7 @@ static inline void sc_shade_ray_setup(const sc_shade *s, const sc_real dir[3],
  * rgb replaced by the lit colour:
  *   rgb' = min(1, (k_a + k_d max(N.L, 0)) rgb + k_s max(N.H, 0)^p),
  * the specular term only where N.L > 0, N flipped so that N.V >= 0. */
-static inline float sc_shade_sample(const sc_shade *s, const sc_shade_ray *r,
+SC_KINLINE float sc_shade_sample(const sc_shade *s, const sc_shade_ray *r,
                                     const float g[3], float rgb[3], float alpha)
 {
     if (s->gradient_opacity) {
