@@ -15,10 +15,20 @@
  * SC_FP64; SC_KJOB_SIZE, the size of the sc_kjob the host packed, checked
  * against this compiler's layout below.
  */
+/* kernel/compose.h's shading hook: kernel/march.h's sc_march_lit_sample
+ * (through lit_sample below). */
+struct sc_lit_ray;
+struct sc_counters;
+float lit_sample(const struct sc_lit_ray *lit, long at, float rgb[3], float alpha,
+                 struct sc_counters *k);
+#define SC_LIT_SAMPLE(lit, at, rgb, alpha, k) lit_sample(lit, at, rgb, alpha, k)
+
+#include "kernel/clip.h"
 #include "kernel/compose.h"
 #include "kernel/job.h"
 #include "kernel/ray.h"
 #include "kernel/sample.h"
+#include "kernel/shade.h"
 
 typedef SC_VOXEL voxel;
 SC_DEFINE_SAMPLER(voxel, voxel)
@@ -31,6 +41,9 @@ typedef struct sc_march {
     const sc_kjob *job;
     const sc_compose_params *params;
     int skipping;
+    const sc_shade *shade;
+    const sc_clip *clip;
+    struct sc_lit_ray *lit;
     __global const voxel *volume;
     __global const uchar *empty; /* lib/accel.c's bricks (skipping only) */
 } sc_march;
@@ -43,6 +56,11 @@ SC_KINLINE float sc_march_sample(const sc_march *m, const sc_real p[3])
 SC_KINLINE float sc_march_gradient(const sc_march *m, const sc_real p[3])
 {
     return sc_gradient_voxel(m->volume, m->job->dims, p[0], p[1], p[2]);
+}
+
+SC_KINLINE void sc_march_gradient_vector(const sc_march *m, const sc_real p[3], float g[3])
+{
+    sc_gradient_vector_voxel(m->volume, m->job->dims, p[0], p[1], p[2], g);
 }
 
 /* Whether lattice point k lies in an empty brick: the brick of the cell
@@ -75,6 +93,12 @@ SC_KINLINE long sc_march_run_end(const sc_march *m, const sc_ray_span *s, long k
 
 #include "kernel/march.h"
 
+float lit_sample(const struct sc_lit_ray *lit, long at, float rgb[3], float alpha,
+                 struct sc_counters *k)
+{
+    return sc_march_lit_sample(lit, at, rgb, alpha, k);
+}
+
 /* The per-ray counters in the counters buffer (lib/opencl.c RAY_COUNTERS):
  * samples, gradient_samples, tf_lookups, composites, terminated, skipped. */
 #define RAY_COUNTERS_CL 6
@@ -104,11 +128,14 @@ SC_KINLINE void render_pixel(const sc_kjob *job, int method, __global const voxe
     params.early_stop = job->early_stop;
     for (int c = 0; c < 4; c++) params.background[c] = job->background[c];
     params.table = &table;
-    /* The host refuses blend modes and back to front on OpenCL for now
-     * (segcast.h, "Backends"). */
-    params.blend = SC_BLEND_COMPOSITE;
-    params.back_to_front = 0;
-    const sc_march m = {job, &params, job->skipping, volume, empty};
+    params.blend = job->blend;
+    params.back_to_front = job->back_to_front;
+    sc_shade shade;
+    sc_shade_from_kjob(job, &shade);
+    sc_clip clip;
+    sc_clip_from_kjob(job, &clip);
+    struct sc_lit_ray lit;
+    const sc_march m = {job, &params, job->skipping, &shade, &clip, &lit, volume, empty};
     sc_counters k = {0, 0, 0, 0, 0, 0, 0};
     float out[4];
     sc_march_pixel(&m, x, y, out, &k);

@@ -704,11 +704,16 @@ typedef struct segcast_settings {
  * ones (skipping, SRC segments start at the cut, statistics count the
  * kept points only).
  *
- * Backends.  The scalar CPU renderer implements all of the above.  The SIMD
- * renderers do not yet: with shade, gradient_opacity, back_to_front, a
- * blend other than COMPOSITE or clipping planes, the CPU backend renders
- * with the scalar renderer and stats.isa says SEGCAST_ISA_SCALAR.  The
- * OpenCL backend answers SEGCAST_ERROR_UNSUPPORTED for these settings.
+ * Backends.  The scalar CPU renderer and the OpenCL kernels run the same
+ * code for all of the above (lib/kernel/shade.h, blend.h, clip.h through
+ * kernel/march.h): with cl_khr_fp64 bit for bit, in float within 5e-5
+ * (the float normal's rounding, raised to the specular power).  OpenCL
+ * takes every lattice point of a MIP or MinIP (the brick-range skipping is
+ * the CPU's), so its stats.skipped_samples are 0 there; the image is the
+ * same.  The SIMD renderers do not implement these settings yet: with
+ * shade, gradient_opacity, back_to_front, a blend other than COMPOSITE or
+ * clipping planes, the CPU backend renders with the scalar renderer and
+ * stats.isa says SEGCAST_ISA_SCALAR.
  * segcast_composite (values without positions) takes blend and
  * back_to_front, and refuses shade, gradient_opacity and clipping planes.
  * ------------------------------------------------------------------------- */

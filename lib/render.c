@@ -20,6 +20,10 @@ SC_STATIC_CHECK(sc_method_values, SC_METHOD_TRC == SEGCAST_TRC &&
 SC_STATIC_CHECK(sc_rep_values, SC_REP_LAST == SEGCAST_REP_LAST &&
                 SC_REP_FIRST == SEGCAST_REP_FIRST && SC_REP_MEAN == SEGCAST_REP_MEAN);
 
+SC_STATIC_CHECK(sc_blend_values, SC_BLEND_COMPOSITE == SEGCAST_BLEND_COMPOSITE &&
+                SC_BLEND_MIP == SEGCAST_BLEND_MIP && SC_BLEND_MINIP == SEGCAST_BLEND_MINIP &&
+                SC_BLEND_AVERAGE == SEGCAST_BLEND_AVERAGE);
+
 void sc_job_kernel_fill(const sc_render_job *job, sc_kjob *k)
 {
     const segcast_camera *cam = job->camera;
@@ -56,6 +60,25 @@ void sc_job_kernel_fill(const sc_render_job *job, sc_kjob *k)
     k->table_lo = job->table.lo;
     k->table_scale = job->table.scale;
     k->table_last = job->table.last;
+    /* Shading and clipping (lib/lighting.c, lib/clipping.c), for the
+     * kernels' sc_shade_from_kjob and sc_clip_from_kjob. */
+    const sc_shade *sh = &job->shade;
+    for (int a = 0; a < 3; a++) k->to_light[a] = sh->to_light[a];
+    k->ambient = sh->ambient;
+    k->diffuse = sh->diffuse;
+    k->specular = sh->specular;
+    k->specular_power = sh->specular_power;
+    k->inv_g_ref = sh->inv_g_ref;
+    k->lit = job->lit;
+    k->shade = sh->shade;
+    k->gradient_opacity = sh->gradient_opacity;
+    k->blend = p->blend;
+    k->back_to_front = p->back_to_front;
+    k->clip_count = job->clip.count;
+    for (uint32_t i = 0; i < SC_CLIP_MAX; i++) {
+        for (int a = 0; a < 3; a++) k->clip_normal[3 * i + a] = job->clip.normal[i][a];
+        k->clip_offset[i] = job->clip.offset[i];
+    }
     k->skipping = job->accel != NULL;
     if (job->accel) {
         sc_accel_bricks b;
@@ -319,11 +342,6 @@ segcast_status segcast_render(segcast_context *ctx,
             tile_fn = sc_render_tile_scalar;
             isa = SEGCAST_ISA_SCALAR;
         }
-    } else if (sc_settings_need_scalar(settings)) {
-        return sc_fail(ctx, SEGCAST_ERROR_UNSUPPORTED, "%s: settings: shade, "
-                       "gradient_opacity, back_to_front, blend and clip_planes are not "
-                       "implemented by the OpenCL backend yet (the CPU backend renders "
-                       "them)", fn);
     }
 
     /* Every backend works in the volume's local frame: the camera moves

@@ -14,8 +14,10 @@ typedef struct sc_march {
     const sc_kjob *job;
     const sc_compose_params *params;
     int skipping;
-    const sc_render_job *render;
+    const sc_shade *shade;
+    const sc_clip *clip;
     struct sc_lit_ray *lit;  /* the pixel's lit-ray state (shading) */
+    const sc_render_job *render;
 } sc_march;
 
 static inline float sc_march_sample(const sc_march *m, const double p[3])
@@ -28,6 +30,11 @@ static inline float sc_march_gradient(const sc_march *m, const double p[3])
     return sc_gradient_magnitude(m->render->volume, p[0], p[1], p[2]);
 }
 
+static inline void sc_march_gradient_vector(const sc_march *m, const double p[3], float g[3])
+{
+    sc_gradient(m->render->volume, p[0], p[1], p[2], g);
+}
+
 static inline int64_t sc_march_next(const sc_march *m, const sc_ray_span *s, int64_t k)
 {
     return sc_accel_next(m->render, s, k);
@@ -38,64 +45,8 @@ static inline int64_t sc_march_run_end(const sc_march *m, const sc_ray_span *s, 
     return sc_accel_run_end(m->render, s, k);
 }
 
-/* What the scalar renderer alone implements yet (segcast.h, "Backends"),
- * through kernel/march.h's hooks: clipping planes, shading, and the
- * skipping of MIP and MinIP. */
-
-/* What a lit ray needs to take a sample's gradient (kernel/compose.h's
- * SC_LIT_SAMPLE). */
-struct sc_lit_ray {
-    const sc_render_job *job;
-    const sc_kjob *kjob;
-    const sc_ray_span *span;
-    sc_shade_ray vectors;
-};
-
-float sc_lit_sample(const struct sc_lit_ray *lit, int64_t at, float rgb[3], float alpha,
-                    sc_counters *k)
-{
-    double p[3];
-    float g[3];
-    sc_lattice_position(lit->kjob, lit->span, at, p);
-    sc_gradient(lit->job->volume, p[0], p[1], p[2], g);
-    k->gradient_samples += 6;
-    return sc_shade_sample(&lit->job->shade, &lit->vectors, g, rgb, alpha);
-}
-
-/* The span cut to the clipping planes (kernel/clip.h) and, on a lit job,
- * the ray's view vectors (kernel/shade.h): its unit direction in the
- * volume's frame is the span's (index) direction times the spacing.  The
- * lit-ray state lives in the caller's frame (scalar_pixel). */
-static int scalar_span(const sc_march *m, sc_ray_span *span, sc_ray *ray)
-{
-    const sc_render_job *job = m->render;
-    if (!sc_clip_span(&job->clip, span->origin, span->dir, job->dt, &span->k0, &span->k1))
-        return 0;
-    if (job->lit) {
-        struct sc_lit_ray *lit = m->lit;
-        double d[3], len2 = 0.0;
-        for (int a = 0; a < 3; a++) {
-            d[a] = span->dir[a] * job->volume->spacing[a];
-            len2 += d[a] * d[a];
-        }
-        for (int a = 0; a < 3; a++) d[a] /= sqrt(len2);
-        lit->job = job;
-        lit->kjob = m->job;
-        lit->span = span;
-        sc_shade_ray_setup(&job->shade, d, &lit->vectors);
-        ray->lit = lit;
-    }
-    return 1;
-}
-
-/* Fixed SRC's first representative: the first kept point at or after kv. */
-static int64_t scalar_clip_entry(const sc_march *m, const sc_ray_span *span, int64_t kv)
-{
-    const sc_render_job *job = m->render;
-    int64_t k1 = span->k1;
-    sc_clip_span(&job->clip, span->origin, span->dir, job->dt, &kv, &k1);
-    return kv;
-}
+/* The skipping of MIP and MinIP, which the scalar renderer alone
+ * implements (segcast.h, "Backends"), through kernel/march.h's hook. */
 
 /* A TRC projection (MIP, MinIP) with skipping: a brick whose value range
  * cannot pass the ray's running maximum (minimum) is skipped whole, which
@@ -125,10 +76,15 @@ static int scalar_projection(const sc_march *m, const sc_ray_span *span, sc_ray 
     return 1;
 }
 
-#define SC_MARCH_SPAN(m, span, ray) scalar_span(m, span, ray)
-#define SC_MARCH_CLIP_ENTRY(m, span, kv) scalar_clip_entry(m, span, kv)
 #define SC_MARCH_PROJECTION(m, span, ray, c) scalar_projection(m, span, ray, c)
 #include "kernel/march.h"
+
+/* kernel/compose.h's shading hook (internal.h). */
+float sc_lit_sample(const struct sc_lit_ray *lit, int64_t at, float rgb[3], float alpha,
+                    sc_counters *k)
+{
+    return sc_march_lit_sample(lit, at, rgb, alpha, k);
+}
 
 /* The host entry points of fixed_lattice.h. */
 int64_t sc_volume_entry(const sc_render_job *job, const sc_ray_span *span)
@@ -141,8 +97,8 @@ int64_t sc_fixed_first_segment(const sc_render_job *job, const sc_ray_span *span
                                sc_ray *ray, sc_counters *k)
 {
     sc_kjob kernel;
-    const sc_march m = {sc_job_kernel(job, &kernel), &job->params, job->accel != NULL, job,
-                        NULL};
+    const sc_march m = {sc_job_kernel(job, &kernel), &job->params, job->accel != NULL,
+                        &job->shade, &job->clip, NULL, job};
     return sc_march_fixed_first(&m, span, ray, k);
 }
 
@@ -152,7 +108,8 @@ void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
     sc_kjob kernel;
     const sc_kjob *kj = sc_job_kernel(job, &kernel);
     struct sc_lit_ray lit;
-    const sc_march m = {kj, &job->params, job->accel != NULL, job, &lit};
+    const sc_march m = {kj, &job->params, job->accel != NULL, &job->shade, &job->clip, &lit,
+                        job};
     for (uint32_t y = y0; y < y1; y++)
         for (uint32_t x = x0; x < x1; x++)
             /* Row 0 is the top row (segcast.h, "Output"). */

@@ -9,7 +9,7 @@
 #ifndef SC_KERNEL_CLIP_H
 #define SC_KERNEL_CLIP_H
 
-#include "kernel/types.h"
+#include "kernel/job.h"
 
 #define SC_CLIP_MAX 6
 
@@ -23,6 +23,16 @@ typedef struct sc_clip {
     sc_real normal[SC_CLIP_MAX][3];
     sc_real offset[SC_CLIP_MAX];
 } sc_clip;
+
+/* The planes of a job as the kernels get them (kernel/job.h). */
+SC_KINLINE void sc_clip_from_kjob(const sc_kjob *job, sc_clip *clip)
+{
+    clip->count = job->clip_count;
+    for (uint32_t i = 0; i < SC_CLIP_MAX; i++) {
+        for (int a = 0; a < 3; a++) clip->normal[i][a] = job->clip_normal[3 * i + a];
+        clip->offset[i] = job->clip_offset[i];
+    }
+}
 
 /* Whether plane i keeps lattice point k of the ray (origin, dir, dt): the
  * position is computed per axis exactly as the renderers compute it. */

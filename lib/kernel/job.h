@@ -36,6 +36,10 @@
     X(REAL, view_width, ) X(REAL, view_height, )                                 \
     X(REAL, dt, )           /* lattice step in world units: t_k = k dt */        \
     X(REAL, early_stop, )                                                        \
+    /* shading (kernel/shade.h's sc_shade) and clipping (kernel/clip.h) */      \
+    X(REAL, to_light, [3]) X(REAL, ambient, ) X(REAL, diffuse, )                 \
+    X(REAL, specular, ) X(REAL, specular_power, ) X(REAL, inv_g_ref, )           \
+    X(REAL, clip_normal, [18]) X(REAL, clip_offset, [6])                         \
     X(U32, dims, [3])       /* voxels per axis */                               \
     X(U32, width, ) X(U32, height, )                                             \
     X(U32, perspective, )                                                        \
@@ -48,7 +52,10 @@
     X(U32, table_entries, ) X(F32, table_lo, ) X(F32, table_scale, )             \
     X(F32, table_last, )                                                         \
     /* empty-space skipping: brick grid (sc_accel_bricks), 0: none */           \
-    X(U32, bricks, [2]) X(U32, brick_log2, ) X(I32, skipping, )
+    X(U32, bricks, [2]) X(U32, brick_log2, ) X(I32, skipping, )                  \
+    /* shade or gradient opacity on; the 0.3 settings (segcast.h) */           \
+    X(I32, lit, ) X(I32, shade, ) X(I32, gradient_opacity, ) X(I32, blend, )     \
+    X(I32, back_to_front, ) X(U32, clip_count, )
 
 #define SC_KIND_REAL sc_real
 #define SC_KIND_U32 uint32_t

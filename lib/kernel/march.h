@@ -7,10 +7,15 @@
  * The includer defines, before including this header, the type sc_march
  * with at least the members
  *   const sc_kjob *job;  const sc_compose_params *params;  int skipping;
- * and these functions of it:
+ *   const sc_shade *shade;  const sc_clip *clip;  struct sc_lit_ray *lit;
+ * (the lighting and clipping planes of the job, and the pixel's lit-ray
+ * state, written by sc_march_pixel) and these functions of it:
  *   float sc_march_sample(const sc_march *m, const sc_real p[3])
  *   float sc_march_gradient(const sc_march *m, const sc_real p[3])
- *       the trilinear sample and gradient magnitude at index position p;
+ *   void sc_march_gradient_vector(const sc_march *m, const sc_real p[3],
+ *                                 float g[3])
+ *       the trilinear sample, gradient magnitude and gradient at index
+ *       position p;
  *   int64_t sc_march_next(const sc_march *m, const sc_ray_span *s, int64_t k)
  *       the first lattice index >= k whose sample may be visible, k1 + 1
  *       when none is (every point in [k, result) lies in a brick whose
@@ -21,16 +26,12 @@
  * sc_accel_run_end), OpenCL by testing each point's brick: the same
  * answers, so images and counters (skipped samples too) agree.
  *
- * Two optional hooks (macros; without them nothing changes): the host's
- * scalar renderer uses them for what it alone implements yet (segcast.h,
- * "Backends"):
- *   SC_MARCH_SPAN(m, span, ray)  after the span is found: cuts it to the
- *       clipping planes (kernel/clip.h) and sets the ray up for shading;
- *       0 when nothing is left of it;
+ * Shading: kernel/compose.h calls the includer's SC_LIT_SAMPLE for each
+ * visible sample of a lit ray; both includers define it as
+ * sc_march_lit_sample below.  One optional hook (a macro; without it
+ * nothing changes), which the host alone defines (segcast.h, "Backends"):
  *   SC_MARCH_PROJECTION(m, span, ray, c)  before TRC: marches a MIP or
- *       MinIP with its own skipping and returns 1, or returns 0;
- *   SC_MARCH_CLIP_ENTRY(m, span, kv)  fixed SRC: the first point at or
- *       after the volume's entry kv that the clipping planes keep.
+ *       MinIP with its own skipping and returns 1, or returns 0.
  *
  * Skipping, as internal.h states it: TRC jumps to the next visible point
  * (exact: the skipped samples composite nothing); fixed SRC to the first
@@ -41,9 +42,54 @@
 #ifndef SC_KERNEL_MARCH_H
 #define SC_KERNEL_MARCH_H
 
+#include "kernel/clip.h"
 #include "kernel/compose.h"
 #include "kernel/fixed_lattice.h"
 #include "kernel/ray.h"
+#include "kernel/shade.h"
+
+/* What a lit ray needs to take a sample's gradient. */
+struct sc_lit_ray {
+    const sc_march *m;
+    const sc_ray_span *span;
+    sc_shade_ray vectors;
+};
+
+/* A visible sample of opacity alpha at lattice point `at`: its gradient
+ * (6 samples) and Blinn-Phong (kernel/shade.h); returns the opacity. */
+SC_KINLINE float sc_march_lit_sample(const struct sc_lit_ray *lit, int64_t at, float rgb[3],
+                                    float alpha, sc_counters *c)
+{
+    sc_real p[3];
+    float g[3];
+    sc_lattice_position(lit->m->job, lit->span, at, p);
+    sc_march_gradient_vector(lit->m, p, g);
+    c->gradient_samples += 6;
+    return sc_shade_sample(lit->m->shade, &lit->vectors, g, rgb, alpha);
+}
+
+/* After the span is found: cut to the clipping planes (kernel/clip.h), and
+ * on a lit job the ray's view vectors: its unit direction in the volume's
+ * frame is the span's (index) direction times the spacing.  0 when
+ * nothing is left of the span. */
+SC_KINLINE int sc_march_begin(const sc_march *m, sc_ray_span *span, sc_ray *ray)
+{
+    if (!sc_clip_span(m->clip, span->origin, span->dir, m->job->dt, &span->k0, &span->k1))
+        return 0;
+    if (m->job->lit) {
+        sc_real d[3], len2 = 0;
+        for (int a = 0; a < 3; a++) {
+            d[a] = span->dir[a] * m->job->spacing[a];
+            len2 += d[a] * d[a];
+        }
+        for (int a = 0; a < 3; a++) d[a] /= sqrt(len2);
+        m->lit->m = m;
+        m->lit->span = span;
+        sc_shade_ray_setup(m->shade, d, &m->lit->vectors);
+        ray->lit = m->lit;
+    }
+    return 1;
+}
 
 SC_KINLINE float sc_march_sample_at(const sc_march *m, const sc_ray_span *span, int64_t k)
 {
@@ -98,11 +144,13 @@ SC_KINLINE int64_t sc_march_fixed_first(const sc_march *m, const sc_ray_span *sp
     const int64_t last = next - 1 < span->k1 ? next - 1 : span->k1;
     const uint32_t len = (uint32_t)(last - span->k0 + 1);
     int64_t kv = start < span->k0 ? sc_volume_entry_k(m->job, span) : span->k0;
-#ifdef SC_MARCH_CLIP_ENTRY
-    /* Clipping planes cut the entry too, so that the representative is a
-     * point they keep (segcast.h, "Clipping planes"). */
-    if (kv < span->k0) kv = SC_MARCH_CLIP_ENTRY(m, span, kv);
-#endif
+    if (kv < span->k0 && m->clip->count) {
+        /* Clipping planes cut the entry too, so that the representative is
+         * a point they keep (segcast.h, "Clipping planes"): the first kept
+         * point at or after kv, which is at most k0. */
+        int64_t k1 = span->k1;
+        sc_clip_span(m->clip, span->origin, span->dir, m->job->dt, &kv, &k1);
+    }
     const int64_t rep = start > kv ? start : kv;
     /* A transparent representative composites nothing (internal.h). */
     if (m->skipping && sc_march_next(m, span, rep) > rep) {
@@ -187,11 +235,7 @@ SC_KINLINE void sc_march_pixel(const sc_march *m, uint32_t x, uint32_t y, float 
     sc_ray_start(&ray);
     sc_ray_span span;
     c->rays++;
-#ifdef SC_MARCH_SPAN
-    if (sc_kjob_ray(m->job, x, y, &span) && SC_MARCH_SPAN(m, &span, &ray)) {
-#else
-    if (sc_kjob_ray(m->job, x, y, &span)) {
-#endif
+    if (sc_kjob_ray(m->job, x, y, &span) && sc_march_begin(m, &span, &ray)) {
         if (m->params->method == SC_METHOD_TRC) sc_march_trc(m, &span, &ray, c);
         else if (m->params->method == SC_METHOD_SRC_FIXED) sc_march_fixed(m, &span, &ray, c);
         else sc_march_src(m, &span, &ray, c);

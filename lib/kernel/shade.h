@@ -12,7 +12,7 @@
 #ifndef SC_KERNEL_SHADE_H
 #define SC_KERNEL_SHADE_H
 
-#include "kernel/types.h"
+#include "kernel/job.h"
 
 /* The lighting of one render, in the volume's frame (host: lib/lighting.c). */
 typedef struct sc_shade {
@@ -25,10 +25,27 @@ typedef struct sc_shade {
     sc_real inv_g_ref;        /* 1 / g_ref, g_ref = (hi - lo) / 2 of the TF */
 } sc_shade;
 
+/* The lighting of a job as the kernels get it (kernel/job.h): the host
+ * copies its sc_shade into these fields (render.c). */
+SC_KINLINE void sc_shade_from_kjob(const sc_kjob *job, sc_shade *s)
+{
+    s->shade = job->shade;
+    s->gradient_opacity = job->gradient_opacity;
+    s->ambient = job->ambient;
+    s->diffuse = job->diffuse;
+    s->specular = job->specular;
+    s->specular_power = job->specular_power;
+    for (int a = 0; a < 3; a++) {
+        s->to_light[a] = job->to_light[a];
+        s->inv_spacing[a] = 1.0 / job->spacing[a];
+    }
+    s->inv_g_ref = job->inv_g_ref;
+}
+
 /* The vectors of one ray: V towards the eye and the half vector H. */
 typedef struct sc_shade_ray {
     sc_real to_eye[3];
-    sc_real half[3];
+    sc_real halfway[3]; /* "half" is a type in OpenCL C */
 } sc_shade_ray;
 
 /* dir: the ray's unit direction in the volume's frame (not divided by the
@@ -39,11 +56,11 @@ SC_KINLINE void sc_shade_ray_setup(const sc_shade *s, const sc_real dir[3],
     sc_real len2 = 0;
     for (int a = 0; a < 3; a++) {
         r->to_eye[a] = -dir[a];
-        r->half[a] = s->to_light[a] + r->to_eye[a];
-        len2 += r->half[a] * r->half[a];
+        r->halfway[a] = s->to_light[a] + r->to_eye[a];
+        len2 += r->halfway[a] * r->halfway[a];
     }
     sc_real inv = len2 > 0 ? 1 / sqrt(len2) : 0;
-    for (int a = 0; a < 3; a++) r->half[a] *= inv;
+    for (int a = 0; a < 3; a++) r->halfway[a] *= inv;
 }
 
 /* Shades one sample of colour rgb (not premultiplied) and opacity alpha > 0
@@ -73,7 +90,7 @@ SC_KINLINE float sc_shade_sample(const sc_shade *s, const sc_shade_ray *r,
         sc_real n_l = 0, n_h = 0;
         for (int a = 0; a < 3; a++) {
             n_l += n[a] * inv * s->to_light[a];
-            n_h += n[a] * inv * r->half[a];
+            n_h += n[a] * inv * r->halfway[a];
         }
         if (n_l > 0) {
             diffuse = n_l;

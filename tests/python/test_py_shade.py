@@ -170,16 +170,38 @@ def test_adaptive_src_shades_each_segment_once():
     assert off["gradient_samples"] == 0
 
 
-def test_opencl_refuses_what_it_does_not_implement():
+@pytest.mark.parametrize("fp32", [False, True])
+def test_opencl_runs_the_same_code_as_the_scalar_renderer(fp32, monkeypatch):
+    # cl/render.cl includes lib/kernel/shade.h, blend.h and clip.h through
+    # kernel/march.h: with fp64 (PoCL) the very bits of the scalar oracle,
+    # else float within the tolerance of the unshaded OpenCL path.
     if not segcast.opencl_devices():
         pytest.skip("no OpenCL device")
-    vol = segcast.Volume(segcast.phantom("shepp-logan", 16))
+    if fp32:
+        # Float accumulators and positions (segcast.h, experimental):
+        # 2.2e-5 measured on these scenes, against 1e-5 unshaded; the
+        # specular power amplifies the float normal's rounding.
+        monkeypatch.setenv("SEGCAST_OPENCL_FP32", "1")
+    vol = segcast.Volume(segcast.phantom("shepp-logan", 32), spacing=(1.0, 1.1, 0.9))
     tf = segcast.TransferFunction.preset("shepp-logan")
-    cam = segcast.Camera.looking(vol, "-y", "+z")
-    for kw in (dict(shade=True), dict(blend="mip"), dict(back_to_front=True),
-               dict(clip=(8, 8, 8, 0, 1, 0)), dict(gradient_opacity=True)):
-        with pytest.raises(segcast.UnsupportedError, match="OpenCL backend"):
-            segcast.render(vol, tf, cam, 8, 8, backend="opencl", **kw)
+    c = np.array(vol.center)
+    cams = (segcast.Camera.looking(vol, "-y", "+z"),
+            segcast.Camera.perspective(c + (10, -50, 8), c, (0, 0, 1), 50.0))
+    settings = [dict(shade=True), dict(shade=True, light=(1, -1, 0.5), specular=0.6),
+                dict(gradient_opacity=True), dict(back_to_front=True, early_stop=1.0),
+                dict(blend="mip"), dict(blend="minip"), dict(blend="average"),
+                dict(clip=[(*c, 1, 0.2, 0), (*(c + 3), 0, 0, -1)], shade=True)]
+    for cam in cams:
+        for method in METHODS:
+            for kw in settings:
+                cpu, a = segcast.render(vol, tf, cam, 20, 16, method=method, isa="scalar",
+                                        skip=False, **kw)
+                gpu, b = segcast.render(vol, tf, cam, 20, 16, method=method, skip=False,
+                                        backend="opencl", **kw)
+                assert np.abs(gpu - cpu).max() <= (5e-5 if fp32 else 1e-6), (method, kw)
+                if not fp32:
+                    for key in ("samples", "gradient_samples", "tf_lookups", "composites"):
+                        assert a[key] == b[key], (method, kw, key)
 
 
 @pytest.mark.parametrize("kw, match", [

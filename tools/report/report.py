@@ -373,8 +373,8 @@ headlight; `--shade`), and as a maximum intensity projection through an opaque g
 (`--blend mip --tf docs/shade/grey.tf`), each rendered by `segcast render
 /usr/share/mricron/templates/ch2.nii.gz --view-height 192 --size 256x256` with those options
 (segcast.h, "Shading" and "Blend modes"). Shading, projections, clipping planes and back-to-front
-composition are rendered by the scalar CPU renderer for now; `make bench` compares shaded with
-unshaded.
+composition are rendered by the scalar CPU renderer for now (OpenCL runs the same code);
+`make bench` compares shaded with unshaded.
 
 | unshaded | shaded | MIP |
 |---|---|---|
