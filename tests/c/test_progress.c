@@ -291,8 +291,12 @@ static void test_sized_structs(void)
     CHECK_STATUS(render(&bad, img, NULL), SEGCAST_ERROR_INVALID_ARGUMENT);
     CHECK(strstr(segcast_last_error(ctx), "settings->size 0") != NULL, "%s",
           segcast_last_error(ctx));
-    bad.size = sizeof s - sizeof(void *);
+    /* Shorter than the first sized layout (0.2, which ends with
+     * progress_user); a 0.2-sized struct itself is read with defaults. */
+    bad.size = offsetof(segcast_settings, progress_user);
     CHECK_STATUS(render(&bad, img, NULL), SEGCAST_ERROR_INVALID_ARGUMENT);
+    bad.size = offsetof(segcast_settings, progress_user) + sizeof(void *);
+    CHECK_STATUS(render(&bad, img, NULL), SEGCAST_OK);
 
     /* A newer header's larger struct: accepted while its unknown tail is 0. */
     struct { segcast_settings s; uint64_t newer[2]; } big;
