@@ -668,8 +668,8 @@ typedef struct segcast_settings {
  * sample of a ray, the recurrence runs over groups of 16 consecutive
  * contributions, and again over the groups' results (16 at a time, up to
  * seven levels); `over` is associative, so this is eq. 3 exactly in exact
- * arithmetic and equal to front to back within float rounding (about 1e-15
- * on the scalar renderer).  There is NO early ray termination (the back is
+ * arithmetic and equal to front to back within float rounding (the tests
+ * allow 1e-6 per channel on every method).  There is NO early ray termination (the back is
  * composited first): every visible sample is taken, so it costs what front
  * to back costs with early_stop = 1, and stats.terminated_rays is 0.
  *
@@ -701,8 +701,11 @@ typedef struct segcast_settings {
  * behind it (up to a point within rounding of the plane, where the plane
  * test and the position may disagree by one ulp).  Convex clipping is an
  * interval per ray, so clipped renders keep every property of unclipped
- * ones (skipping, SRC segments start at the cut, statistics count the
- * kept points only).
+ * ones (skipping, adaptive SRC segments start at the cut, statistics count
+ * the kept points only).  A fixed-SRC segment cut by a plane is
+ * represented by its first kept point (the lattice rule's max(j n, kv)
+ * with kv the first point that the volume's box and the planes keep), so
+ * no colour from behind a plane shows.
  *
  * Backends.  The scalar CPU renderer and the OpenCL kernels run the same
  * code for all of the above (lib/kernel/shade.h, blend.h, clip.h through
