@@ -1,5 +1,6 @@
 """segcast.dask: chunks of a dask array rendered as bricks and composited
-in visibility order equal the render of the whole volume (TRC), for
+in visibility order equal the render of the whole volume (TRC and fixed
+SRC), for
 orthographic and perspective cameras, oblique and axis-aligned, the eye
 outside and inside the volume, an oriented volume, uneven chunks and a
 last chunk of one voxel; on the default scheduler and on a
@@ -50,6 +51,37 @@ def test_trc_equals_whole_volume(scene, camera):
     assert stats["samples"] > 0
 
 
+@pytest.mark.parametrize("camera", ["orthographic oblique", "orthographic axis",
+                                    "perspective outside", "perspective inside"])
+@pytest.mark.parametrize("n, step", [(3, 0.5), (6, 0.8)])
+def test_fixed_src_equals_whole_volume(scene, camera, n, step):
+    """Fixed SRC's segments lie on the lattice and a chunk's first segment
+    takes the whole render's representative, which the widened overlap
+    holds: the whole render within float rounding (segments that started
+    at each chunk's entry differed by up to 0.3)."""
+    vox, tf, vol, cams = scene
+    cam = cams[camera]
+    opts = dict(method="src-fixed", n=n, step=step, isa="scalar")
+    want, _ = segcast.render(vol, tf, cam, W, H, early_stop=1.0, **opts)
+    got, stats = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, **opts, **PLACE)
+    assert want.max() > 0.3
+    assert np.abs(got - want).max() <= 1e-5
+    assert stats["bricks"] > 20
+
+
+def test_fixed_src_reach():
+    """The voxels read beyond each face: ceil((n - 1) dt |d_a| / spacing_a),
+    one more where that is a whole number; the bound |d_a| <= 1 for
+    perspective; nothing for other methods."""
+    spacing, direction = (1.0, 2.0, 0.5), np.eye(3)
+    ortho = segcast.Camera.orthographic((0, 0, -10), (0, 0, 0), (0, 1, 0), 10)
+    persp = segcast.Camera.perspective((0, 0, -10), (0, 0, 0), (0, 1, 0), 40)
+    # dt = 0.5 * 0.5; along z: e = 2 * 0.25 / 0.5 = 1 (whole: 2).
+    assert sd._fixed_reach(spacing, direction, ortho, {"method": "src-fixed"}) == (0, 0, 2)
+    assert sd._fixed_reach(spacing, direction, persp, {"method": "src-fixed", "n": 5}) == (2, 1, 3)
+    assert sd._fixed_reach(spacing, direction, persp, {"method": "trc"}) == (0, 0, 0)
+
+
 def test_simd_bricks_within_the_simd_bound(scene):
     """With the default (SIMD, float32) renderer the bricks stay within the
     SIMD paths' own bound against the scalar oracle (segcast.h,
@@ -61,6 +93,13 @@ def test_simd_bricks_within_the_simd_bound(scene):
                                    isa="scalar")
         got, _ = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, method="trc",
                            **PLACE)
+        assert np.abs(got - oracle).max() <= 1e-5 + samples * 2.0 ** -23
+        # Fixed SRC: each brick's SIMD samples are the oracle's within the
+        # same position bound, through W(alpha, n) (measured 3e-6 here).
+        oracle, _ = segcast.render(vol, tf, cam, W, H, method="src-fixed", early_stop=1.0,
+                                   isa="scalar")
+        got, _ = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H,
+                           method="src-fixed", **PLACE)
         assert np.abs(got - oracle).max() <= 1e-5 + samples * 2.0 ** -23
 
 

@@ -21,9 +21,22 @@ Why this is the whole image, and where it is not:
   own volume and stays half-open (a face at a volume's last index is
   closed; that voxel is never sampled).  With the gradient criterion G the
   central differences reach one voxel further on both sides: one voxel below
-  the lower faces too.  A chunk whose only voxel is the last (c0 = n - 1)
-  has no samples of its own (its face belongs to the brick below) and is
-  skipped.
+  the lower faces too.  Fixed SRC ("src-fixed", segments of n) reads
+  further: its segments lie on the camera's lattice (segment j holds the
+  lattice points k with floor(k / n) == j, segcast.h "Composition"), a
+  brick composites its part of each, and the brick's first segment on a
+  ray takes the whole render's representative, lattice point j n (or the
+  ray's entry into the whole volume), which lies up to e_a = (n - 1) dt
+  |d_a| / spacing_a voxels before the brick's face on axis a (d the unit
+  ray direction in the volume's frame: the view direction for
+  orthographic, at most 1 for perspective).  So the task reads ceil(e_a)
+  voxels more on each side of the chunk (one more where e_a is a whole
+  number, against rounding), clamped to the volume; the representative's
+  trilinear neighbours are then in the brick, and so is the ray's entry
+  into the whole volume where that is the representative, so the brick's
+  own volume box gives the same kv (segcast.h).  A chunk whose only voxel
+  is the last (c0 = n - 1) has no samples of its own (its face belongs to
+  the brick below) and is skipped.
 * Where its samples fall.  The brick is a volume of its own whose origin is
   the whole volume's origin moved by D diag(spacing) (its first voxel's
   indices), so its voxels sit at their world positions and the camera's
@@ -39,11 +52,13 @@ Why this is the whole image, and where it is not:
   exactly on a shared face could in principle land in both bricks or neither
   after such a rounding, which needs the lattice to hit the face to within
   1e-13: never observed.
-* TRC is exact in that sense.  Adaptive SRC ("src") ends a segment at every
-  brick face (each brick composites its own segments), and fixed SRC
-  ("src-fixed") starts its segments of n samples at each brick's first
-  sample instead of the ray's: both are close to, not equal to, the render
-  of the whole volume (docs/dask.md gives the measured differences).
+* TRC and fixed SRC are exact in that sense (fixed SRC on the scalar ISA;
+  the SIMD ISAs place each brick's samples relative to anchors of its own
+  spans, within their position bound of the oracle, so bricks and whole
+  then differ by up to twice SIMD's bound).  Adaptive SRC ("src") ends a
+  segment at every brick face (each brick composites its own segments): it
+  is close to, not equal to, the render of the whole volume (docs/dask.md
+  gives the measured differences).
   early_stop < 1 would stop rays per brick (a brick cannot see the opacity
   in front of it), so the bricks render with early_stop 1: compare with
   segcast.render(..., early_stop=1), not its default 1 - 2^-9.
@@ -221,11 +236,29 @@ def _render_brick(block, tf_spec, camera_spec, width, height, spacing, origin, d
     return Partial(x0, y0, np.ascontiguousarray(image[y0:y1, x0:x1]), stats)
 
 
+def _fixed_reach(spacing, direction, camera, options):
+    """Fixed SRC: the voxels a brick reads beyond each face per axis (x, y,
+    z) for the representatives of its first segments (module docstring):
+    ceil(e_a), or e_a + 1 where e_a is a whole number; 0 for other methods."""
+    if options.get("method", "src") != "src-fixed":
+        return (0, 0, 0)
+    n = int(options.get("n", 3))
+    dt = float(options.get("step", 0.5)) * min(spacing)
+    if camera.projection == "perspective":
+        d = np.ones(3)
+    else:
+        _, view, _, _ = _camera_basis(camera)
+        d = np.abs(direction.T @ view)
+    e = (n - 1) * dt * d / np.asarray(spacing, float)
+    return tuple(int(np.floor(v)) + 1 if v > 0 else 0 for v in e)
+
+
 def _plan(shape_zyx, chunks_zyx, spacing, origin, direction, camera, width, height,
-          gradient):
+          gradient, reach=(0, 0, 0)):
     """The bricks of a chunk grid: for each, the slices (z, y, x) it reads,
     its volume's origin, its region, its pixel footprint and its sort key;
-    the list in visibility order."""
+    the list in visibility order.  reach: voxels more to read on each side
+    per axis (x, y, z), for fixed SRC's representatives."""
     dims = shape_zyx[::-1]
     cuts = [_boundaries(c) for c in chunks_zyx[::-1]]  # x, y, z
     step = np.asarray(spacing, float)
@@ -251,9 +284,10 @@ def _plan(shape_zyx, chunks_zyx, spacing, origin, direction, camera, width, heig
                         break
                     # Module docstring: the voxel past the face for the
                     # trilinear samples below it, one more to keep the face
-                    # half-open, and one more on each side for gradients.
-                    lo = max(c0 - 1, 0) if gradient else c0
-                    hi = min(c1 + (2 if gradient else 1), n - 1)
+                    # half-open, one more on each side for gradients, and
+                    # fixed SRC's reach on each side.
+                    lo = max(c0 - (1 if gradient else 0) - reach[a], 0)
+                    hi = min(c1 + (2 if gradient else 1) + reach[a], n - 1)
                     lo_v.append(lo), hi_v.append(hi)
                     region_lo.append(c0 - lo), region_hi.append(top - lo)
                     key += _rank(b[a], cuts[a], eye_index[a], dir_index[a], perspective)
@@ -326,10 +360,10 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     scheduler (a client made current, else dask's local one).
     split_every: partials composited per reduction task.
 
-    The image equals segcast.render of the whole volume for TRC up to
-    float rounding (module docstring; docs/dask.md); adaptive SRC ends its
-    segments at chunk faces and fixed SRC starts them at each chunk's first
-    sample, so those differ slightly.
+    The image equals segcast.render of the whole volume for TRC and fixed
+    SRC up to float rounding (module docstring; docs/dask.md: fixed SRC
+    reads (n - 1) step voxels more around each chunk); adaptive SRC ends
+    its segments at chunk faces, so it differs slightly.
 
     Returns (image, stats): image (height, width, 4) float32 premultiplied;
     stats the summed C statistics of the bricks plus "bricks" (rendered),
@@ -370,7 +404,7 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     options = dict(options, threads=threads, early_stop=1.0)
     gradient = options.get("method", "src") == "src" and options.get("G") is not None
     bricks = _plan(array.shape, array.chunks, spacing, origin, direction, camera, width,
-                   height, gradient)
+                   height, gradient, _fixed_reach(spacing, direction, camera, options))
     tf_spec, camera_spec = _tf_spec(tf), _camera_spec(camera)
     render_brick = dask.delayed(_render_brick, pure=True)
     partials = [render_brick(array[brick["slices"]], tf_spec, camera_spec, width, height,
