@@ -123,6 +123,13 @@ def test_footprints_bound_the_bytes(scene):
     cam = cams["orthographic oblique"]
     _, stats = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, method="trc", **PLACE)
     assert stats["partial_bytes"] < 0.5 * stats["bricks"] * W * H * 16
+    # The overlap: slabs of two voxels past the upper faces (of a brick of
+    # 32 x 40 x 28 at most 2 / 28 + 2 / 40 + 2 / 32 of its voxels more), and
+    # fixed SRC's reach on both sides on top of that.
+    assert 0 < stats["overlap_bytes"] < 0.25 * vox.nbytes
+    _, fixed = sd.render(da.from_array(vox, chunks=CHUNKS), tf, cam, W, H, method="src-fixed",
+                         **PLACE)
+    assert fixed["overlap_bytes"] > 1.5 * stats["overlap_bytes"]
 
 
 def test_order_matters(scene):

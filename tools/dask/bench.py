@@ -6,7 +6,10 @@ Writes the phantom chunk by chunk (never whole in memory), then prints one
 JSON line per measurement: the error against the single-process render
 (TRC, fixed and adaptive SRC; orthographic oblique, orthographic along an
 axis, perspective oblique), the time for 1, 2 and 4 workers, the bytes of
-partial images moved per frame and each worker's peak resident memory.
+partial images and overlap slabs moved per frame, where the workers' time
+goes (dask's task stream: reading, rendering, compositing, transfers) and
+each worker's peak resident memory.  $DASK_BENCH_REPEATS (default 3) frames
+per worker count; quote their median.
 Usage: bench.py DIR [SIZE [CHUNK]]  (default 1024 and 128)."""
 import json
 import os
@@ -83,15 +86,50 @@ class PeakRSS:
         return sorted(round(v / 2 ** 20) for v in self.peak.values())
 
 
+def breakdown(task_stream):
+    """Seconds of worker time per kind of task in one frame, from dask's
+    task stream: 'read' (the zarr chunks and their slicing: every task
+    that is not a render or a composite), 'render' (_render_brick: the
+    brick's volume, segcast_render, the crop), 'composite'
+    (composite_over), and 'transfer' (data moved between workers)."""
+    out = {"read": 0.0, "render": 0.0, "composite": 0.0, "transfer": 0.0, "tasks": 0}
+    for task in task_stream:
+        name = distributed.utils.key_split(task["key"])
+        kind = "render" if name.endswith("render_brick") else \
+            "composite" if name == "composite_over" else "read"
+        out["tasks"] += 1
+        for ss in task["startstops"]:
+            seconds = ss["stop"] - ss["start"]
+            if ss["action"] == "compute":
+                out[kind] += seconds
+            elif ss["action"] == "transfer":
+                out["transfer"] += seconds
+    return {k: round(v, 3) if isinstance(v, float) else v for k, v in out.items()}
+
+
+def frame(array, tf, cam, W, H, client, **options):
+    """One frame on the cluster: (image, row of measurements)."""
+    with distributed.get_task_stream(client) as ts:
+        t = time.perf_counter()
+        image, stats = sd.render(array, tf, cam, W, H, client=client, **options)
+        seconds = time.perf_counter() - t
+    row = {"seconds": round(seconds, 2), "bricks": stats["bricks"],
+           "partial_bytes": stats["partial_bytes"], "overlap_bytes": stats["overlap_bytes"],
+           "render_ms_sum": round(stats["render_ms"], 1)}
+    row.update(breakdown(ts.data))
+    return image, row
+
+
 def main():
     folder = sys.argv[1]
     size = int(sys.argv[2]) if len(sys.argv) > 2 else 1024
     chunk = int(sys.argv[3]) if len(sys.argv) > 3 else 128
+    repeats = int(os.environ.get("DASK_BENCH_REPEATS", "3"))
     os.makedirs(folder, exist_ok=True)
     t = time.perf_counter()
     path, raw = write(folder, size, chunk)
-    print(json.dumps({"phantom": size, "chunk": chunk, "write_s": time.perf_counter() - t}),
-          flush=True)
+    print(json.dumps({"phantom": size, "chunk": chunk, "write_s": time.perf_counter() - t,
+                      "cpus": os.cpu_count(), "load_average": os.getloadavg()}), flush=True)
     tf = segcast.TransferFunction.from_points([(40, 0), (80, 0.02), (150, 0.08), (230, 0.5)],
                                               [(0, (0.3, 0.4, 0.9)), (255, (1, 0.9, 0.7))],
                                               domain=(0, 255))
@@ -107,35 +145,46 @@ def main():
     }
     array = da.from_zarr(path)
     W = H = 512
+    timed = ("trc", "orthographic oblique")
+    # Accuracy (4 workers): every method on the default ISA, and TRC and
+    # fixed SRC with the scalar ISA on both sides (the exact pairs).
+    runs = [(m, name, None) for name in cams for m in ("trc", "src-fixed", "src")] + \
+        [(m, name, "scalar") for name in cams for m in ("trc", "src-fixed")]
     for workers in (4, 2, 1):
         with distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
                                       memory_limit="512MB", processes=True,
                                       dashboard_address=None) as cluster, \
                 distributed.Client(cluster) as client:
             rss = PeakRSS(client)
-            runs = [(m, name) for name in cams for m in ("trc", "src-fixed", "src")] \
-                if workers == 4 else [("trc", "orthographic oblique")]
-            for method, name in runs:
-                t = time.perf_counter()
-                image, stats = sd.render(array, tf, cams[name], W, H, method=method,
-                                         client=client)
-                seconds = time.perf_counter() - t
-                row = {"workers": workers, "method": method, "camera": name,
-                       "seconds": round(seconds, 2), "bricks": stats["bricks"],
-                       "partial_bytes": stats["partial_bytes"],
-                       "render_ms_sum": round(stats["render_ms"], 1)}
-                if workers == 4:
+            if workers == 4:
+                for method, name, isa in runs:
+                    image, row = frame(array, tf, cams[name], W, H, client, method=method,
+                                       isa=isa)
+                    row.update({"workers": workers, "method": method, "camera": name,
+                                "isa": isa or segcast.isa_best()})
                     t = time.perf_counter()
-                    want, st = segcast.render(whole, tf, cams[name], W, H, method=method,
-                                              early_stop=1.0)
+                    want, _ = segcast.render(whole, tf, cams[name], W, H, method=method,
+                                             early_stop=1.0, isa=isa)
                     row["single_process_s"] = round(time.perf_counter() - t, 2)
                     err = np.abs(image - want)
                     row["max_error"] = float(err.max())
                     row["rmse"] = float(np.sqrt((err[..., :3] ** 2).mean()))
                     row["peak"] = float(want.max())
+                    print(json.dumps(row), flush=True)
+            # Time against workers: the same frame `repeats` times.
+            for r in range(repeats):
+                _, row = frame(array, tf, cams[timed[1]], W, H, client, method=timed[0])
+                row.update({"workers": workers, "method": timed[0], "camera": timed[1],
+                            "repeat": r, "load_average": os.getloadavg()[0]})
                 print(json.dumps(row), flush=True)
             print(json.dumps({"workers": workers, "worker_peak_rss_mb": rss.stop()}),
                   flush=True)
+    for r in range(repeats):
+        t = time.perf_counter()
+        segcast.render(whole, tf, cams[timed[1]], W, H, method=timed[0], early_stop=1.0)
+        print(json.dumps({"single_process": True, "method": timed[0], "camera": timed[1],
+                          "threads": os.cpu_count(), "seconds": round(time.perf_counter() - t, 2),
+                          "repeat": r}), flush=True)
 
 
 if __name__ == "__main__":

@@ -304,12 +304,18 @@ def _plan(shape_zyx, chunks_zyx, spacing, origin, direction, camera, width, heig
                 bricks.append({
                     "key": key, "index": b,
                     "slices": tuple(slice(lo_v[a], hi_v[a] + 1) for a in (2, 1, 0)),
+                    "own": tuple(slice(int(cuts[a][b[a]]), int(cuts[a][b[a] + 1]))
+                                 for a in (2, 1, 0)),
                     "origin": tuple(origin + direction @ (np.array(lo_v, float) * step)),
                     "region": (tuple(region_lo), tuple(region_hi)),
                     "footprint": footprint,
                 })
     bricks.sort(key=lambda brick: (brick["key"], brick["index"][::-1]))
     return bricks
+
+
+def _voxels(slices):
+    return int(np.prod([s.stop - s.start for s in slices]))
 
 
 # --- The renderer ----------------------------------------------------------------------
@@ -367,9 +373,10 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
 
     Returns (image, stats): image (height, width, 4) float32 premultiplied;
     stats the summed C statistics of the bricks plus "bricks" (rendered),
-    "chunks" and "partial_bytes" (the bytes of the cropped partial images
-    sent to the reduction: what moves per frame, besides the one- or
-    two-voxel overlap slabs)."""
+    "chunks", "partial_bytes" (the bytes of the cropped partial images
+    sent to the reduction: what moves per frame, besides the overlap) and
+    "overlap_bytes" (the voxels the bricks read beyond their own chunks:
+    the slabs of neighbouring chunks that move to them)."""
     if not isinstance(array, da.Array):
         raise TypeError("segcast.dask.render: array must be a dask array, got %s (wrap it "
                         "with dask.array.from_array or from_zarr)" % type(array).__name__)
@@ -431,4 +438,6 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     stats["chunks"] = int(np.prod([len(c) for c in array.chunks]))
     stats["partial_bytes"] = int(sum(4 * 4 * (b["footprint"][2] - b["footprint"][0]) *
                                      (b["footprint"][3] - b["footprint"][1]) for b in bricks))
+    stats["overlap_bytes"] = int(array.dtype.itemsize * sum(
+        _voxels(b["slices"]) - _voxels(b["own"]) for b in bricks))
     return image.astype(np.float32, copy=False), stats
