@@ -142,7 +142,8 @@ def test_order_matters(scene):
                                                PLACE["direction"], None)
     bricks = sd._plan(vox.shape, da.from_array(vox, chunks=CHUNKS).chunks, spacing, origin,
                       direction, cam, W, H, False)
-    parts = [sd._render_brick(vox[b["slices"]], sd._tf_spec(tf), sd._camera_spec(cam), W, H,
+    parts = [sd._render_brick((vox[b["slices"]].shape, [((slice(None),) * 3, vox[b["slices"]],
+                                                         (slice(None),) * 3)]), sd._tf_spec(tf), sd._camera_spec(cam), W, H,
                               spacing, b["origin"], direction, b["region"], b["footprint"],
                               {"method": "trc", "threads": 1, "early_stop": 1.0,
                                "isa": "scalar"}) for b in bricks]

@@ -221,14 +221,25 @@ def _tf_spec(tf):
 
 # --- One brick ------------------------------------------------------------------------
 
-def _render_brick(block, tf_spec, camera_spec, width, height, spacing, origin, direction,
+def _slab(chunk, slices):
+    """The part of a neighbour's chunk that a brick reads, cut where that
+    chunk lies, so that only the slab moves."""
+    return np.ascontiguousarray(chunk[slices])
+
+
+def _render_brick(pieces, tf_spec, camera_spec, width, height, spacing, origin, direction,
                   region, footprint, options):
     """The task of one chunk: its voxels (z, y, x, with the overlap) as a
-    brick placed at `origin`, rendered with `region` and cropped."""
+    brick placed at `origin`, rendered with `region` and cropped.  pieces:
+    (shape, [(destination slices, array, slices of it), ...]), the brick's
+    voxels gathered from its own chunk and its neighbours' slabs."""
     table, domain, unit = tf_spec
     tf = TransferFunction(table, domain, unit)
     camera = _camera_from(camera_spec)
-    block = np.ascontiguousarray(block)  # a view of a larger array is copied once
+    shape, parts = pieces
+    block = np.empty(shape, parts[0][1].dtype)
+    for destination, part, cut in parts:
+        block[destination] = part[cut]
     volume = Volume(block, spacing=spacing, origin=origin, direction=direction,
                     copy=block.dtype not in (np.uint8, np.uint16, np.int16, np.float32))
     image, stats = _render_volume(volume, tf, camera, width, height, region=region, **options)
@@ -312,6 +323,34 @@ def _plan(shape_zyx, chunks_zyx, spacing, origin, direction, camera, width, heig
                 })
     bricks.sort(key=lambda brick: (brick["key"], brick["index"][::-1]))
     return bricks
+
+
+def _pieces(brick, chunk_sizes, chunks, slab):
+    """What a brick task reads: its own chunk (whole, from where it lies)
+    and, from each neighbour, a slab task's output.  A graph of whole-chunk
+    reads, not of slices of the array: dask fuses a slice into the read of
+    its chunk, and a compressed store decompresses the whole chunk for
+    every slab, up to 27 times per chunk with fixed SRC's overlap."""
+    per_axis = []
+    for a, want in enumerate(brick["slices"]):  # z, y, x
+        bounds = _boundaries(chunk_sizes[a])
+        spans = []
+        for c in range(len(chunk_sizes[a])):
+            g0, g1 = max(want.start, bounds[c]), min(want.stop, bounds[c + 1])
+            if g0 < g1:
+                spans.append((c, slice(g0 - want.start, g1 - want.start),
+                              slice(g0 - bounds[c], g1 - bounds[c])))
+        per_axis.append(spans)
+    own = brick["index"][::-1]  # z, y, x
+    parts = []
+    for z, y, x in np.ndindex(*(len(s) for s in per_axis)):
+        (cz, dz, sz), (cy, dy, sy), (cx, dx, sx) = per_axis[0][z], per_axis[1][y], per_axis[2][x]
+        chunk, cut = chunks[cz, cy, cx], (sz, sy, sx)
+        if (cz, cy, cx) != own:
+            chunk, cut = slab(chunk, cut), (slice(None),) * 3
+        parts.append(((dz, dy, dx), chunk, cut))
+    shape = tuple(s.stop - s.start for s in brick["slices"])
+    return shape, parts
 
 
 def _voxels(slices):
@@ -414,9 +453,11 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
                    height, gradient, _fixed_reach(spacing, direction, camera, options))
     tf_spec, camera_spec = _tf_spec(tf), _camera_spec(camera)
     render_brick = dask.delayed(_render_brick, pure=True)
-    partials = [render_brick(array[brick["slices"]], tf_spec, camera_spec, width, height,
-                             spacing, brick["origin"], direction, brick["region"],
-                             brick["footprint"], options)
+    chunks = array.to_delayed()
+    slab = dask.delayed(_slab, pure=True)
+    partials = [render_brick(_pieces(brick, array.chunks, chunks, slab), tf_spec, camera_spec,
+                             width, height, spacing, brick["origin"], direction,
+                             brick["region"], brick["footprint"], options)
                 for brick in bricks]
     reduce = dask.delayed(composite_over, pure=True)
     # A tree that keeps the order: consecutive runs of split_every.
