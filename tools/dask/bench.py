@@ -115,7 +115,8 @@ def frame(array, tf, cam, W, H, client, **options):
         seconds = time.perf_counter() - t
     row = {"seconds": round(seconds, 2), "bricks": stats["bricks"],
            "partial_bytes": stats["partial_bytes"], "overlap_bytes": stats["overlap_bytes"],
-           "render_ms_sum": round(stats["render_ms"], 1)}
+           "render_ms_sum": round(stats["render_ms"], 1),
+           "setup_ms_sum": round(stats["setup_ms"], 1)}
     row.update(breakdown(ts.data))
     return image, row
 
