@@ -1,37 +1,20 @@
 /*
- * fixed_lattice.h -- fixed SRC's segments on the camera-fixed lattice.
- *
- * Segment j of a ray holds the lattice points k with floor(k / n) == j
- * (t_k = k dt), intersected with the ray's span [k0, k1]; its one sample,
- * the representative, is lattice point max(j n, kv), kv the ray's first
- * point inside the VOLUME's box (not the region's), and the segment's m
- * points in the span composite W(alpha, m) (eq. 7-9).  So a region renders
- * exactly its part of each segment, with the representative of the whole
- * render: regions that share faces composite (segcast_composite_over) to
- * the whole image up to float rounding, as TRC does.  Only the span's first
- * segment can start before k0 or have kv as representative (later ones
- * start at j n > k0 >= kv): every renderer composites it with
- * sc_fixed_first_segment and then steps the lattice j n, (j + 1) n, ...
- * itself (SIMD and OpenCL included: cl/render.cl mirrors both functions).
+ * fixed_lattice.h -- fixed SRC's segments on the camera-fixed lattice, for
+ * the library's renderers that step the lattice themselves (lib/simd).
+ * The definition, shared with the scalar renderer and the OpenCL kernels,
+ * is kernel/fixed_lattice.h (the lattice, kv) and kernel/march.h
+ * (sc_march_fixed_first, the first segment); these are their host entry
+ * points over a render job (defined in render_scalar.c).
  */
 #ifndef SEGCAST_FIXED_LATTICE_H
 #define SEGCAST_FIXED_LATTICE_H
 
 #include "compose.h"
+#include "kernel/fixed_lattice.h"
 
 /* kv: the first lattice point k >= 0 of the span's ray inside the volume's
- * closed box [0, dims - 1] (<= span->k0, since the region lies inside it),
- * by the face tests of sc_job_ray on that box, so kv == k0 bit for bit when
- * no region is set. */
+ * closed box [0, dims - 1] (<= span->k0), sc_volume_entry_k. */
 int64_t sc_volume_entry(const sc_render_job *job, const sc_ray_span *span);
-
-/* The first lattice segment start at or after k: where a ray goes on after
- * empty space that reaches k (the segments starting before k have
- * transparent representatives). */
-static inline int64_t sc_fixed_start_at_or_after(int64_t k, int64_t n)
-{
-    return (k + n - 1) / n * n;
-}
 
 /* Composites the span's first segment (skipped, with its points counted,
  * when job->accel finds its representative in an empty brick) and returns

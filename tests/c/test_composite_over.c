@@ -255,22 +255,14 @@ static void test_recipe_fixed_simd(void)
     }
 }
 
-/* OpenCL (PoCL here): the lattice in cl/render.cl (the pixel kernel) and
- * cl/render_packet.cl (the packet kernel), both forced in turn. */
+/* OpenCL (PoCL here): the lattice of kernel/march.h in cl/render.cl. */
 static void test_recipe_fixed_opencl(void)
 {
     segcast_settings s = recipe_settings(SEGCAST_SRC_FIXED, SEGCAST_BACKEND_OPENCL,
                                          SEGCAST_ISA_AUTO);
-    setenv("SEGCAST_OPENCL_PACKET", "0", 1);
-    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL pixel kernel");
+    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL");
     s.empty_space_skipping = 0;
-    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL pixel kernel, no skipping");
-    s.empty_space_skipping = 1;
-    setenv("SEGCAST_OPENCL_PACKET", "1", 1);
-    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL packet kernel");
-    s.empty_space_skipping = 0;
-    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL packet kernel, no skipping");
-    unsetenv("SEGCAST_OPENCL_PACKET");
+    recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL, no skipping");
 }
 
 int main(void)
