@@ -766,7 +766,29 @@ SEGCAST_API segcast_status segcast_opencl_device_name(segcast_context *ctx,
  * ======================================================================== */
 #if defined(SEGCAST_EXPERIMENTAL) && !defined(SEGCAST_H_EXPERIMENTAL)
 #define SEGCAST_H_EXPERIMENTAL
-/* No functions yet.  The first candidate is an entry point for `make
- * bench`'s sampling microbenchmark (it uses lib/internal.h today), declared
- * here without SEGCAST_API so that only libsegcast.a exports it. */
+#ifdef __cplusplus
+extern "C" {
+#endif
+/* Declared without SEGCAST_API, so that only libsegcast.a exports these. */
+
+/* The sampling microbenchmark of `make bench` (tools/bench): the bound the
+ * machine sets on the renderer's sampling stage.  It takes exactly the
+ * samples a TRC segcast_render with these settings takes when nothing is
+ * skipped and no ray terminates (the same rays, lattice t_k = k dt, region,
+ * tiles and settings.threads, and the same per-ISA dispatch, scalar
+ * fallback included), trilinear interpolation only: no classification, no
+ * composition.  rgba[4 * pixel] receives the sum of the pixel's samples,
+ * the other three channels 0 (so the work cannot be optimised away; the
+ * image is no picture).  settings.method, empty_space_skipping and
+ * early_stop are ignored; settings.backend must be SEGCAST_BACKEND_CPU
+ * (else SEGCAST_ERROR_UNSUPPORTED).  stats as segcast_render fills them:
+ * rays, samples (tf_lookups and composites 0), isa, threads, render_ms.
+ * Other errors are segcast_render's, and so are their messages. */
+segcast_status segcast_sample_benchmark(segcast_context *ctx,
+    const segcast_volume *volume, const segcast_camera *camera,
+    const segcast_settings *settings, uint32_t width, uint32_t height,
+    float *rgba, size_t rgba_floats, segcast_stats *stats);
+#ifdef __cplusplus
+}
+#endif
 #endif /* SEGCAST_EXPERIMENTAL */

@@ -21,7 +21,7 @@
 typedef struct sc_isa_entry {
     segcast_isa isa;
     sc_tile_fn tile;
-    sc_sample_fn sample;
+    sc_tile_fn sample;  /* the sampling microbenchmark's (ctx->sampling_only) */
 } sc_isa_entry;
 
 static const sc_isa_entry built[] = {
@@ -172,18 +172,7 @@ segcast_status sc_dispatch_tile_fn(segcast_context *ctx, segcast_isa requested,
     if (st != SEGCAST_OK) return st;
     if (entry->isa != SEGCAST_ISA_SCALAR && !sc_simd_takes_volume(volume->dims))
         entry = find_built(SEGCAST_ISA_SCALAR);
-    *fn = entry->tile;
-    *used = entry->isa;
-    return SEGCAST_OK;
-}
-
-segcast_status sc_dispatch_sample_fn(segcast_context *ctx, segcast_isa requested,
-                                     sc_sample_fn *fn, segcast_isa *used)
-{
-    const sc_isa_entry *entry;
-    segcast_status st = resolve(ctx, requested, &entry);
-    if (st != SEGCAST_OK) return st;
-    *fn = entry->sample;
+    *fn = ctx->sampling_only ? entry->sample : entry->tile;
     *used = entry->isa;
     return SEGCAST_OK;
 }

@@ -31,6 +31,11 @@ struct segcast_context {
     struct segcast_opencl *opencl;  /* NULL until the OpenCL backend is used */
     struct sc_accel_cache *accel_cache; /* accel.c: the empty-brick table of
                                            the last render; NULL until then */
+    /* Set by segcast_sample_benchmark (sample_benchmark.c) around the one
+     * segcast_render call it makes, 0 otherwise: the CPU dispatch then
+     * hands out the ISA's sampling function instead of its tile renderer,
+     * so the microbenchmark runs in the render's own job and tile loop. */
+    int sampling_only;
 };
 
 /* Records a formatted message in ctx (when ctx is not NULL) and returns
@@ -288,6 +293,7 @@ void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
  * checks support, and returns the tile function and the ISA used for this
  * volume (a volume the SIMD renderers do not take is rendered by the
  * scalar one, and *used says so: stats.isa names the code that ran).
+ * With ctx->sampling_only, the function is that ISA's sampler (below).
  * SEGCAST_ERROR_UNSUPPORTED when the requested ISA cannot run here. */
 segcast_status sc_dispatch_tile_fn(segcast_context *ctx, segcast_isa requested,
                                    const segcast_volume *volume, sc_tile_fn *fn,
@@ -343,16 +349,14 @@ void sc_accel_get_bricks(const sc_render_job *job, sc_accel_bricks *out);
 
 /* --- Sampling microbenchmark (per ISA, beside the tile renderers) ---------- */
 
-/* Takes exactly the samples TRC would take on these pixels (same rays,
- * same lattice, no classification, no composition, no skipping, no early
- * termination) and writes their sum per pixel to rgba[4 * pixel], so the
- * work cannot be optimised away.  The machine's bound for `make bench`. */
-typedef void (*sc_sample_fn)(const sc_render_job *job, uint32_t x0, uint32_t y0,
-                             uint32_t x1, uint32_t y1, sc_counters *k);
+/* A tile function (sc_tile_fn) that takes exactly the samples TRC would
+ * take on these pixels (same rays, same lattice, no classification, no
+ * composition, no skipping, no early termination) and writes their sum per
+ * pixel to rgba[4 * pixel] (the other channels 0), so the work cannot be
+ * optimised away.  One per ISA, each beside its tile renderer; reached only
+ * through segcast_sample_benchmark (segcast.h, experimental). */
 void sc_sample_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k);
-segcast_status sc_dispatch_sample_fn(segcast_context *ctx, segcast_isa requested,
-                                     sc_sample_fn *fn, segcast_isa *used);
 
 /* --- OpenCL (opencl.c) ---------------------------------------------------- */
 

@@ -13,6 +13,7 @@
  * 10^5 voxels away.  Also: the sampling-only tile functions, $SEGCAST_ISA
  * and settings.isa, and unsupported ISAs.  ISAs the machine lacks are
  * skipped with the reason. */
+#define SEGCAST_EXPERIMENTAL
 #include "check.h"
 #include "internal.h"
 
@@ -388,7 +389,9 @@ static void test_long_ray_avx512(void) { long_ray_isa(SEGCAST_ISA_AVX512); }
 
 /* --- The sampling-only tile functions ---------------------------------------- */
 
-/* A job as segcast_render prepares it, for sc_dispatch_sample_fn. */
+/* Through segcast_sample_benchmark (segcast.h, experimental), which runs
+ * them in segcast_render's own job and tile loop: uneven tiles (29 pixels)
+ * and two threads, against the scalar sampler. */
 static void sample_isa(segcast_isa isa)
 {
     scene sc;
@@ -396,36 +399,17 @@ static void sample_isa(segcast_isa isa)
     segcast_camera *cam = camera(1);
     segcast_settings s;
     segcast_settings_default(&s);
-    sc_render_job job;
-    memset(&job, 0, sizeof job);
-    job.volume = sc.volume;
-    job.tf = sc.tf;
-    job.camera = cam;
-    job.settings = &s;
-    job.width = W;
-    job.height = H;
-    job.dt = 0.5;
-    job.view_height = 2.0 * tan(0.5 * 50.0 * 3.14159265358979323846 / 180.0);
-    job.view_width = job.view_height * W / H;
-    for (int a = 0; a < 3; a++) {
-        job.box_lo[a] = 0.0;
-        job.box_hi[a] = (double)(sc.volume->dims[a] - 1);
-        job.hi_closed[a] = 1;
-    }
+    s.tile_size = 29;
+    s.threads = 2;
     static float ref[4 * W * H], img[4 * W * H];
-    sc_sample_fn fn;
-    segcast_isa used;
-    sc_counters ka, kb;
-    memset(&ka, 0, sizeof ka);
-    memset(&kb, 0, sizeof kb);
-    CHECK_STATUS(sc_dispatch_sample_fn(ctx, isa, &fn, &used), SEGCAST_OK);
-    CHECK(used == isa, "used %s", segcast_isa_name(used));
-    job.rgba = ref;
-    sc_sample_tile_scalar(&job, 0, 0, W, H, &ka);
-    job.rgba = img;
-    /* Two uneven tiles, as the scheduler would hand them out. */
-    fn(&job, 0, 0, 29, H, &kb);
-    fn(&job, 29, 0, W, H, &kb);
+    segcast_stats ka = SEGCAST_STATS_INIT, kb = SEGCAST_STATS_INIT;
+    s.isa = SEGCAST_ISA_SCALAR;
+    CHECK_STATUS(segcast_sample_benchmark(ctx, sc.volume, cam, &s, W, H, ref, 4 * W * H, &ka),
+                 SEGCAST_OK);
+    s.isa = isa;
+    CHECK_STATUS(segcast_sample_benchmark(ctx, sc.volume, cam, &s, W, H, img, 4 * W * H, &kb),
+                 SEGCAST_OK);
+    CHECK(kb.isa == isa && ka.isa == SEGCAST_ISA_SCALAR, "used %s", segcast_isa_name(kb.isa));
     /* Sums of ~100 samples in float, of slightly different positions. */
     double worst = 0.0;
     for (size_t i = 0; i < 4 * W * H; i++) {
@@ -438,6 +422,8 @@ static void sample_isa(segcast_isa isa)
           "%s: samples %llu vs %llu, rays %llu vs %llu", segcast_isa_name(isa),
           (unsigned long long)ka.samples, (unsigned long long)kb.samples,
           (unsigned long long)ka.rays, (unsigned long long)kb.rays);
+    CHECK(kb.tf_lookups == 0 && kb.composites == 0 && kb.skipped_samples == 0,
+          "%s: the sampler classified or skipped", segcast_isa_name(isa));
     segcast_camera_destroy(cam);
     free_scene(&sc);
 }
