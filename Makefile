@@ -38,8 +38,11 @@ SIMD_SRC := $(sort $(wildcard lib/simd/*.c))
 CL_SRC   := $(sort $(wildcard cl/*.cl))
 LIB_OBJ  := $(LIB_SRC:%.c=$(B)/%.o) $(SIMD_SRC:%.c=$(B)/%.o) $(B)/lib/cl_embedded.o
 
-CLI_SRC  := $(sort $(wildcard tools/segcast/*.c))
+# The standard scenes (tools/scenes: the table, the timing protocol, the
+# cached reference) are shared by `segcast demo` and tools/bench.
+CLI_SRC  := $(sort $(wildcard tools/segcast/*.c tools/scenes/*.c))
 CLI_OBJ  := $(CLI_SRC:%.c=$(B)/%.o)
+CLI_HDR  := $(wildcard tools/segcast/*.h tools/scenes/*.h)
 
 CTEST_SRC := $(sort $(wildcard tests/c/test_*.c))
 CTEST_BIN := $(CTEST_SRC:tests/c/%.c=$(B)/tests/%)
@@ -54,7 +57,7 @@ help:
 	@echo "make check      build and run every test (C, CLI, Python)"
 	@echo "make check-nvptx  the OpenCL kernels compiled for NVIDIA GPUs (nvptx64)"
 	@echo "make gpu-bench  the GPU benchmark (docs/gpu.md)"
-	@echo "make bench      the standard scenes: speed next to error (tools/bench)"
+	@echo "make bench      the standard scenes: speed next to error (build/segcast-bench)"
 	@echo "make report     docs/report.md: speed against error, plots"
 	@echo "make dask-bench segcast.dask on a 1024^3 zarr volume (docs/dask.md)"
 	@echo "make fuzz       each fuzz target for a minute"
@@ -111,9 +114,12 @@ $(B)/segcast.pc: tools/segcast.pc.in $(B)/segcast.pc.vars
 
 # --- command-line tool -----------------------------------------------------
 
-$(B)/tools/segcast/%.o: tools/segcast/%.c include/segcast.h $(wildcard tools/segcast/*.h)
+$(B)/tools/segcast/%.o: tools/segcast/%.c include/segcast.h $(CLI_HDR)
 	@mkdir -p $(@D)
-	$(CC) $(CPPFLAGS) -Itools/segcast $(PNG_CFLAGS) $(CFLAGS) -c $< -o $@
+	$(CC) $(CPPFLAGS) -Itools/segcast -Itools/scenes $(PNG_CFLAGS) $(CFLAGS) -c $< -o $@
+$(B)/tools/scenes/%.o: tools/scenes/%.c include/segcast.h $(CLI_HDR)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -Itools/segcast -Itools/scenes $(CFLAGS) -c $< -o $@
 $(B)/segcast: $(CLI_OBJ) $(B)/libsegcast.a
 	$(CC) $(LDFLAGS) $(CLI_OBJ) $(B)/libsegcast.a -o $@ $(PNG_LIBS) $(BZ2_LIBS) $(LDLIBS_LIB)
 
@@ -154,7 +160,7 @@ venv: $(VENV)/.ok
 # (with allocation-failure injection), valgrind and TSan, then each fuzz
 # target for a short fixed time on the committed corpus (tests/sanitize.mk).
 check: $(B)/.deps-ok
-	$(MAKE) all tests
+	$(MAKE) all tests bench-bin
 	$(MAKE) check-nvptx
 	$(MAKE) $(VENV)/.ok
 	sh tests/run.sh

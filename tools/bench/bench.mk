@@ -20,11 +20,31 @@
 #     rounds alternating with this build's (tools/bench/paired.py).
 #   the other scenes: TRC and SRC on the best ISA.
 
+# The program: build/segcast-bench (tools/bench/*.c), linked with the
+# static library (the experimental segcast_sample_benchmark is in no
+# shared library) and the segcast tool's files but main.c (the volume
+# readers, the PNG writer, tools/scenes).  `make check` builds it for
+# tests/cli/test_bench.py; `make install` does not install it.
+BENCH_SRC := $(sort $(wildcard tools/bench/*.c))
+BENCH_OBJ := $(BENCH_SRC:%.c=$(B)/%.o)
+BENCH_TOOL_LIB := $(B)/tools/libsegcast-tool.a
+$(B)/tools/bench/%.o: tools/bench/%.c include/segcast.h $(CLI_HDR) $(wildcard tools/bench/*.h)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -Itools/segcast -Itools/scenes $(CFLAGS) -c $< -o $@
+$(BENCH_TOOL_LIB): $(filter-out $(B)/tools/segcast/main.o,$(CLI_OBJ))
+	rm -f $@
+	$(AR) rcs $@ $^
+$(B)/segcast-bench: $(BENCH_OBJ) $(BENCH_TOOL_LIB) $(B)/libsegcast.a
+	$(CC) $(LDFLAGS) $(BENCH_OBJ) $(BENCH_TOOL_LIB) $(B)/libsegcast.a -o $@ $(PNG_LIBS) \
+	  $(BZ2_LIBS) $(LDLIBS_LIB)
+bench-bin: $(B)/segcast-bench
+.PHONY: bench-bin
+
 BENCH_DIR     := $(B)/bench
 BENCH_VENV    := $(B)/bench-venv
 BENCH_THREADS ?= 2
 BENCH_REPEAT  ?= 5
-BENCH_RUN      = $(B)/segcast bench --threads $(BENCH_THREADS) --repeat $(BENCH_REPEAT) \
+BENCH_RUN      = $(B)/segcast-bench --threads $(BENCH_THREADS) --repeat $(BENCH_REPEAT) \
                  --cache-dir $(B)/bench-cache
 BENCH_JSON     = $(BENCH_DIR)/ch2-isa.json $(BENCH_DIR)/ch2-fixed.json \
                  $(BENCH_DIR)/ch2-step50.json $(BENCH_DIR)/paired.json \
@@ -35,7 +55,7 @@ BENCH_BASELINE ?= 2b1fe6d
 BENCH_BASELINE_DIR := $(B)/bench-baseline
 
 bench: $(B)/.deps-ok
-	$(MAKE) all
+	$(MAKE) all bench-bin
 	sh tools/bench/setup-bench.sh $(BENCH_VENV) $(PYTHON)
 	@mkdir -p $(BENCH_DIR)
 	rm -f $(BENCH_JSON)
@@ -51,7 +71,7 @@ bench: $(B)/.deps-ok
 	  $(MAKE) -C $(BENCH_BASELINE_DIR) build/.deps-ok build/segcast >/dev/null || \
 	  echo "bench: cannot build the baseline $(BENCH_BASELINE): no paired rows"; fi
 	if [ -x $(BENCH_BASELINE_DIR)/build/segcast ]; then \
-	  $(PYTHON) tools/bench/paired.py --segcast $(B)/segcast \
+	  $(PYTHON) tools/bench/paired.py --bench $(B)/segcast-bench \
 	    --baseline $(BENCH_BASELINE_DIR)/build/segcast --baseline-name $(BENCH_BASELINE) \
 	    --threads $(BENCH_THREADS) --repeat $(BENCH_REPEAT) --cache-dir $(B)/bench-cache \
 	    --json $(BENCH_DIR)/paired.json; fi
@@ -62,7 +82,7 @@ bench: $(B)/.deps-ok
 	if $(BENCH_VENV)/bin/python -c 'import vtk, numpy' 2>/dev/null; then \
 	  $(BENCH_VENV)/bin/python tools/bench/vtk_bench.py --threads $(BENCH_THREADS) \
 	    --repeat $(BENCH_REPEAT) --segcast-json $(BENCH_DIR)/ch2-isa.json \
-	    --segcast $(B)/segcast --cache-dir $(B)/bench-cache \
+	    --bench $(B)/segcast-bench --cache-dir $(B)/bench-cache \
 	    --json $(BENCH_DIR)/vtk.json --out-dir $(BENCH_DIR) || echo "bench: the VTK comparison failed"; \
 	else echo "bench: no VTK in $(BENCH_VENV) (tools/bench/setup-bench.sh): VTK row not run"; fi
 	$(PYTHON) tools/bench/make_table.py --json $(BENCH_DIR)/bench.json --md $(BENCH_DIR)/bench.md \

@@ -5,8 +5,9 @@
  * subcommands; nifti.c, nrrd.c and raw.c the volume readers (each parses a
  * memory buffer, so the fuzz targets can call them directly); image.c the
  * image writers; util.c errors, option parsing, file and output helpers;
- * interrupt.c SIGINT and SIGTERM; declared.c how much of a stream to read.
- * bench.c and scenes.c (another engineer's) provide `bench` and `demo`.
+ * interrupt.c SIGINT and SIGTERM; declared.c how much of a stream to read;
+ * demo.c `demo`, on the standard scenes of tools/scenes/.  segcast-bench
+ * (tools/bench) links these files too, all but main.c.
  */
 #ifndef SEGCAST_CLI_H
 #define SEGCAST_CLI_H
@@ -22,7 +23,7 @@
 #define CLI_PRINTF(a, b)
 #endif
 
-/* --- The interface used by bench.c and scenes.c (keep these signatures) --- */
+/* --- The interface used by tools/scenes and tools/bench (keep these) ------- */
 
 /* 0 on success; on failure a message "WHAT: what is wrong" in err. path may be "-". */
 int cli_load_volume(segcast_context *ctx, const char *path, segcast_volume **out,
@@ -32,10 +33,10 @@ int cli_write_png(const char *path, const float *rgba, uint32_t w, uint32_t h,
                   char *err, size_t errsize);
 /* Prints "segcast: WHAT: MESSAGE\n" on stderr. */
 void cli_error(const char *what, const char *fmt, ...) CLI_PRINTF(2, 3);
-int cmd_bench(int argc, char **argv);
-int cmd_demo(int argc, char **argv);
+/* The name messages start with: "segcast", or "segcast-bench" (main sets it). */
+extern const char *cli_program;
 
-/* --- The tool's own files (not used by bench.c) -------------------------- */
+/* --- The tool's own files ------------------------------------------------- */
 
 #include "reader.h"
 
@@ -48,7 +49,8 @@ int cmd_demo(int argc, char **argv);
 /* Prints "segcast: MESSAGE\n" (MESSAGE already "WHAT: what is wrong"). */
 void cli_error_msg(const char *msg);
 /* A usage error: prints "segcast: CMD: MESSAGE (see segcast CMD --help)"
- * and returns CLI_EXIT_USAGE. */
+ * (cmd NULL: "PROGRAM: MESSAGE (see PROGRAM --help)") and returns
+ * CLI_EXIT_USAGE. */
 int cli_usage(const char *cmd, const char *fmt, ...) CLI_PRINTF(2, 3);
 
 /* Command-line scanning: options (-x, --long, --long=value) and operands
@@ -262,6 +264,7 @@ int cmd_render(int argc, char **argv);
 int cmd_info(int argc, char **argv);
 int cmd_phantom(int argc, char **argv);
 int cmd_tf(int argc, char **argv);
+int cmd_demo(int argc, char **argv);
 
 /* JSON string output with escapes. */
 void cli_json_string(FILE *f, const char *s);

@@ -19,7 +19,6 @@ static const struct command {
     {"info", cmd_info, "what a volume file holds; without FILE: the library"},
     {"phantom", cmd_phantom, "write a built-in phantom as a NRRD volume"},
     {"tf", cmd_tf, "list transfer function presets, or print one"},
-    {"bench", cmd_bench, "time the standard scenes"},
     {"demo", cmd_demo, "render the default scene, with times and error"},
 };
 #define N_COMMANDS (sizeof commands / sizeof commands[0])

@@ -21,6 +21,8 @@
 
 /* --- messages ------------------------------------------------------------- */
 
+const char *cli_program = "segcast";
+
 /* One line whatever the text holds (file names may contain newlines). */
 static void print_line(const char *msg)
 {
@@ -29,7 +31,7 @@ static void print_line(const char *msg)
     for (const char *p = msg; *p && n + 1 < sizeof buf; p++)
         buf[n++] = ((unsigned char)*p < 0x20 || *p == 0x7f) ? '?' : *p;
     buf[n] = '\0';
-    fprintf(stderr, "segcast: %s\n", buf);
+    fprintf(stderr, "%s: %s\n", cli_program, buf);
     fflush(stderr);
 }
 
@@ -53,7 +55,8 @@ int cli_usage(const char *cmd, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    snprintf(line, sizeof line, "%s: %s (see segcast %s --help)", cmd, msg, cmd);
+    if (cmd) snprintf(line, sizeof line, "%s: %s (see %s %s --help)", cmd, msg, cli_program, cmd);
+    else snprintf(line, sizeof line, "%s (see %s --help)", msg, cli_program);
     print_line(line);
     return CLI_EXIT_USAGE;
 }

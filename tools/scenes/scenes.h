@@ -66,6 +66,10 @@ int scene_open(segcast_context *ctx, const scene_def *def, uint32_t width,
 /* Releases what scene_open created; a zeroed scene is a no-op. */
 void scene_close(scene *s);
 
+/* The settings of every scene: the library's defaults on an opaque black
+ * background (docs/scenes.md). */
+void scene_settings_default(segcast_settings *set);
+
 /* Monotonic wall clock in milliseconds (for load and frame times). */
 double scene_clock_ms(void);
 

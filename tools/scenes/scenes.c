@@ -48,6 +48,16 @@ double scene_clock_ms(void)
     return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
 }
 
+void scene_settings_default(segcast_settings *set)
+{
+    segcast_settings_default(set);
+    /* Opaque black leaves RGB (and so every error figure) as over a
+     * transparent background, and makes the PNGs look like the scenes'
+     * definition, and like VTK's window. */
+    set->background[0] = set->background[1] = set->background[2] = 0.0f;
+    set->background[3] = 1.0f;
+}
+
 size_t scene_count(void) { return SCENE_COUNT; }
 
 const scene_def *scene_at(size_t index)
