@@ -45,7 +45,7 @@ SAN_ENV   := ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1:detect_stac
 
 check-sanitize: $(B)/.deps-ok
 	CFLAGS='$(SAN_FLAGS)' LDFLAGS='$(SAN_FLAGS)' CPPFLAGS='-DSEGCAST_FAULT_INJECTION' \
-	  $(MAKE) B=$(SAN_B) OPT=-O1 lib cli tests
+	  $(MAKE) B=$(SAN_B) OPT=-O1 lib cli tests bench-bin
 	$(MAKE) $(VENV)/.ok
 	$(SAN_ENV) B=$(SAN_B) PY=$(VENV)/bin/python PYDIRS=tests/cli \
 	  SEGCAST_BIN=$(CURDIR)/$(SAN_B)/segcast sh tests/run.sh

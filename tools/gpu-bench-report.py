@@ -2,7 +2,7 @@
 """gpu-bench-report.py BENCH.JSON OUTDIR [--device NAME] [--driver TEXT]
 [--cold-setup-ms MS]: the tables of tools/gpu-bench.sh.
 
-BENCH.JSON is `segcast bench --backend cpu,opencl --against-cpu --json`:
+BENCH.JSON is `segcast-bench --backend cpu,opencl --against-cpu --json`:
 per scene and method a CPU row and an OpenCL row whose errors are against
 that CPU image.  Writes OUTDIR/gpu-bench.json and OUTDIR/gpu-bench.md and
 prints the markdown.  Exit status 4 when a GPU image is further than

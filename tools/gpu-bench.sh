@@ -6,12 +6,12 @@
 # the ICD loader if none is, checks that `segcast info` lists the GPU, then
 # renders ch2-anterior and ch2better-anterior (docs/scenes.md) with every method
 # of `segcast render --method` (TRC, SRC, fixed SRC, ...) on the GPU and on
-# the CPU in one `segcast bench --against-cpu` run (one process, so the
+# the CPU in one `segcast-bench --against-cpu` run (one process, so the
 # driver compiles the kernels once), and writes to the output directory
 #   gpu-bench.md    the table: GPU fps (median of repeated renders, render
 #                   only), CPU fps, PSNR and max error of each GPU image
 #                   against the CPU's, whether the work counters match
-#   gpu-bench.json  the same figures; bench.json  segcast bench's own JSON
+#   gpu-bench.json  the same figures; bench.json  segcast-bench's own JSON
 #   gpu-bench.log   every command's output (info, clinfo, nvidia-smi, build)
 # within 5 minutes (each step has its own time limit).
 #
@@ -34,7 +34,7 @@
 #   --repeat N           timed renders per row after one warm-up (default 10)
 #   --device STR         OpenCL device index or name substring (default:
 #                        the first device whose name has NVIDIA)
-#   --scenes LIST        scenes of `segcast bench --list` (default
+#   --scenes LIST        scenes of `segcast-bench --list` (default
 #                        ch2-anterior,ch2better-anterior); --size WxH: their
 #                        image size (default each scene's): for trial runs
 #   --download-debs DIR  apt-get download the packages into DIR and exit
@@ -140,7 +140,7 @@ debs)
     CPATH=$ROOT/usr/include${CPATH:+:$CPATH}
     PATH=$ROOT/usr/bin:$PATH
     export LIBRARY_PATH LD_LIBRARY_PATH CPATH PATH
-    # The scenes read their volumes from the system path (tools/segcast/scenes.h).
+    # The scenes read their volumes from the system path (tools/scenes/scenes.h).
     for f in ch2.nii.gz ch2better.nii.gz; do
         [ -r "$TEMPLATES/$f" ] || [ ! -r "$ROOT$TEMPLATES/$f" ] && continue
         mkdir -p "$TEMPLATES" && cp "$ROOT$TEMPLATES/$f" "$TEMPLATES/$f" ||
@@ -153,8 +153,9 @@ for tool in cc make; do
     command -v $tool >/dev/null 2>&1 || fail "no $tool on this machine (a C compiler and make are needed)"
 done
 jobs=$(nproc 2>/dev/null || echo 2)
-step 180 make -j"$jobs" B="$B" all || fail "the build failed"
+step 180 make -j"$jobs" B="$B" all bench-bin || fail "the build failed"
 SEGCAST=$B/segcast
+BENCH=$B/segcast-bench
 
 # --- 3. the driver's OpenCL library and its ICD file -------------------------------
 find_nvidia_opencl() {
@@ -227,7 +228,7 @@ export SEGCAST_OPENCL_DEVICE=$index
 
 # --- 5. renders -------------------------------------------------------------------
 for s in $(echo "$scenes" | tr ',' ' '); do
-    "$SEGCAST" bench --list | grep -q "^$s " || fail "segcast bench does not know the scene $s"
+    "$BENCH" --list | grep -q "^$s " || fail "segcast-bench does not know the scene $s"
     case $s in ch2*) f=$(echo "$s" | sed 's/-.*//').nii.gz
         [ -r "$TEMPLATES/$f" ] || fail "$TEMPLATES/$f is missing (Debian package mricron-data)" ;;
     esac
@@ -249,10 +250,10 @@ if [ -r "$TEMPLATES/ch2.nii.gz" ]; then
 fi
 left=$((300 - ($(date +%s) - START)))
 [ $left -gt 30 ] || fail "no time left for the bench (${left} s of the 5 minutes)"
-say "segcast bench --scene $scenes --method $methods --backend cpu,opencl --isa scalar,auto --repeat $repeat${size:+ --size $size} (limit ${left} s)"
-step "$left" "$SEGCAST" bench --scene "$scenes" --method "$methods" --backend cpu,opencl \
+say "segcast-bench --scene $scenes --method $methods --backend cpu,opencl --isa scalar,auto --repeat $repeat${size:+ --size $size} (limit ${left} s)"
+step "$left" "$BENCH" --scene "$scenes" --method "$methods" --backend cpu,opencl \
     --isa scalar,auto --against-cpu --repeat "$repeat" ${size:+--size "$size"} --json "$out/bench.json" ||
-    fail "segcast bench failed or ran out of time"
+    fail "segcast-bench failed or ran out of time"
 
 # --- 6. tables -----------------------------------------------------------------------
 driver=$(nvidia-smi --query-gpu=name,driver_version --format=csv,noheader 2>/dev/null | head -n 1)

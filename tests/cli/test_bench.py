@@ -1,4 +1,5 @@
-"""`segcast bench` and `segcast demo` on small images (fast).
+"""segcast-bench (tools/bench, `make bench`) and `segcast demo` on small
+images (fast).
 
 The figures themselves are machine-dependent and not tested; what is tested
 is that the table and the JSON hold every key, that the errors against the
@@ -16,11 +17,14 @@ import subprocess
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-SEGCAST = os.environ.get("SEGCAST_CLI", os.path.join(ROOT, "build", "segcast"))
+# $SEGCAST_BIN (a sanitizer build) as in conftest.py; segcast-bench beside it.
+SEGCAST = os.environ.get("SEGCAST_BIN", os.path.join(ROOT, "build", "segcast"))
+BENCH = os.path.join(os.path.dirname(SEGCAST), "segcast-bench")
 SCENE = "marschner-lobb-128"  # a 128^3 phantom: generated in milliseconds
 
-pytestmark = pytest.mark.skipif(not os.access(SEGCAST, os.X_OK),
-                                reason="build/segcast is not built (make cli)")
+pytestmark = pytest.mark.skipif(not os.access(SEGCAST, os.X_OK) or not os.access(BENCH, os.X_OK),
+                                reason="build/segcast or build/segcast-bench is not built "
+                                       "(make cli bench-bin)")
 
 RESULT_KEYS = {
     "scene", "width", "height", "method", "parameters", "backend", "isa", "device", "threads",
@@ -31,7 +35,9 @@ RESULT_KEYS = {
 
 
 def run(*args, cwd=None):
-    return subprocess.run([SEGCAST, *args], capture_output=True, text=True, cwd=cwd, timeout=120)
+    """`segcast-bench ARGS` for "bench", else `segcast ARGS`."""
+    cmd = [BENCH, *args[1:]] if args and args[0] == "bench" else [SEGCAST, *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=120)
 
 
 def bench(tmp_path, *args):
@@ -135,7 +141,9 @@ def usage_fails(*args):
     p = run(*args)
     assert p.returncode == 2, (args, p.returncode, p.stderr)
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("segcast: "), p.stderr
+    program = "segcast-bench" if args[0] == "bench" else "segcast"
+    assert len(lines) == 1 and lines[0].startswith(program + ": "), p.stderr
+    assert "(see %s" % program in lines[0], lines[0]
 
 
 def test_usage_errors():
@@ -147,17 +155,56 @@ def test_usage_errors():
     usage_fails("bench", "--frobnicate")
     usage_fails("bench", "--early-stop", "1.5")
     usage_fails("bench", "--early-stop", "default,")
+    usage_fails("bench", "--threads", "257")
+    usage_fails("bench", "-S", "-1")
+    usage_fails("bench", "--no-skip=1")
+    usage_fails("bench", "--all", "--scene", SCENE)
+    usage_fails("bench", "--backend", "opencl", "--against-cpu")
+    usage_fails("bench", "ch2-anterior")
     usage_fails("demo", "--size", "12")
+    usage_fails("demo", "--scene", "no-such-scene")
+
+
+def test_options_set_the_render(tmp_path):
+    """The table-driven options reach the settings: -S, -M, -n, --step and
+    --no-skip show in the JSON and in the work counters."""
+    _, rows = bench(tmp_path, "--method", "src,src-fixed", "-S", "1.5", "-M", "5", "-n", "4",
+                    "--step", "1", "--no-skip", "--no-reference")
+    src, fixed = rows
+    assert src["parameters"] == {"step": 1, "S": 1.5, "M": 5, "early_stop": 1 - 2 ** -9,
+                                 "empty_space_skipping": False}
+    assert fixed["parameters"]["n"] == 4
+    assert src["skipped_samples"] == 0 and fixed["skipped_samples"] == 0
+    _, (skipping,) = bench(tmp_path, "--method", "src-fixed", "-n", "4", "--step", "1",
+                           "--no-reference")
+    assert skipping["skipped_samples"] > 0
+
+
+def test_the_user_tool_has_no_bench():
+    p = subprocess.run([SEGCAST, "bench", "--help"], capture_output=True, text=True)
+    assert p.returncode == 2 and "unknown command" in p.stderr, p.stderr
+    p = subprocess.run([SEGCAST, "--help"], capture_output=True, text=True)
+    assert "bench" not in p.stdout
 
 
 def test_help_and_list():
-    for cmd in ("bench", "demo"):
-        p = run(cmd, "--help")
-        assert p.returncode == 0 and "usage: segcast " + cmd in p.stdout
+    p = run("bench", "--help")
+    assert p.returncode == 0 and p.stdout.startswith("usage: segcast-bench ")
+    # Every option `segcast bench` had, in the help.
+    for opt in ("--scene", "--all", "--method", "-S", "-M", "-n", "--step", "--early-stop",
+                "--backend", "--isa", "--threads", "--repeat", "--size", "--no-skip", "--json",
+                "--save-images", "--cache-dir", "--no-cache", "--no-reference",
+                "--against-cpu", "--list"):
+        assert "\n  %s " % opt in p.stdout, opt
+    p = run("demo", "--help")
+    assert p.returncode == 0 and "usage: segcast demo" in p.stdout
+    names = ("ch2-anterior", "ch2better-anterior", "shepp-logan-256", "marschner-lobb-128",
+             "noise-256")
+    for name in names:  # demo's help lists the scenes it takes
+        assert "\n  %s " % name in p.stdout, name
     p = run("bench", "--list")
     assert p.returncode == 0
-    for name in ("ch2-anterior", "ch2better-anterior", "shepp-logan-256",
-                 "marschner-lobb-128", "noise-256", "default"):
+    for name in names + ("default",):
         assert name in p.stdout
 
 

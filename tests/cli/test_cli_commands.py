@@ -6,7 +6,7 @@ import pytest
 
 from conftest import files_in, one_error_line, run
 
-COMMANDS = ["render", "info", "phantom", "tf", "bench", "demo"]
+COMMANDS = ["render", "info", "phantom", "tf", "demo"]
 
 
 def test_version(segcast):

@@ -113,3 +113,32 @@ def test_pages_dated_from_the_release():
         th = page.read_text().splitlines()[0].split()
         assert th[0] == ".TH" and th[3] == date, (page.name, th)
         assert " ".join(th[4:6]) == '"segcast %s"' % version, (page.name, th)
+
+
+def test_installs_no_benchmark(prefix):
+    """The benchmark is segcast-bench of the build tree (tools/bench, make
+    bench), not part of what a user installs: no bench program or
+    subcommand, none of its options or scene files' machinery in the tool,
+    and its experimental entry point (segcast_sample_benchmark) in no
+    installed executable or shared library; libsegcast.a alone carries it
+    (segcast.h, experimental section)."""
+    installed = sorted(str(p.relative_to(prefix)) for p in prefix.rglob("*") if p.is_file())
+    assert not [f for f in installed if "bench" in f.lower()], installed
+    assert sorted(p.name for p in (prefix / "bin").iterdir()) == ["segcast"]
+    tool = prefix / "bin" / "segcast"
+    p = subprocess.run([str(tool), "bench", "--help"], capture_output=True, text=True)
+    assert p.returncode == 2 and "unknown command" in p.stderr, p.stderr
+    data = tool.read_bytes()
+    for internal in (b"segcast_sample_benchmark", b"--against-cpu", b"Msamples/s",
+                     b"bench-cache/", b"sampling microbenchmark"):
+        assert internal not in data, internal
+    if not shutil.which("nm"):
+        pytest.fail("nm is not installed (binutils)")
+    dynamic = subprocess.run(["nm", "-D", "--defined-only", str(prefix / "lib" / "libsegcast.so.0")],
+                             capture_output=True, text=True, check=True).stdout
+    assert "segcast_render" in dynamic and "segcast_sample_benchmark" not in dynamic
+    static = subprocess.run(["nm", "--defined-only", str(prefix / "lib" / "libsegcast.a")],
+                            capture_output=True, text=True, check=True).stdout
+    assert " T segcast_sample_benchmark" in static
+    page = (prefix / "share" / "man" / "man1" / "segcast.1").read_text()
+    assert "segcast bench" not in page and "\\-\\-against\\-cpu" not in page

@@ -37,7 +37,7 @@ def test_no_reference_outside_the_project():
 
 def test_scenes_doc_defines_every_scene_of_the_cli():
     text = SCENES.read_text()
-    table = (ROOT / "tools" / "segcast" / "scenes.c").read_text()
+    table = (ROOT / "tools" / "scenes" / "scenes.c").read_text()
     names = re.findall(r'^\s*\{"([a-z0-9-]+)", "', table, re.M)
     assert len(names) >= 5, names
     for name in names:
@@ -48,6 +48,6 @@ def test_scenes_doc_defines_every_scene_of_the_cli():
 
 
 def test_references_name_the_project_copy():
-    for rel in ("README.md", "lib/presets.c", "tools/segcast/scenes.c",
-                "tools/segcast/scenes.h", "tools/bench/bench.mk", "tools/report/measure.py"):
+    for rel in ("README.md", "lib/presets.c", "tools/scenes/scenes.c",
+                "tools/scenes/scenes.h", "tools/bench/bench.mk", "tools/report/measure.py"):
         assert "docs/scenes.md" in (ROOT / rel).read_text(), rel

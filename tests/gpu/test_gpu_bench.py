@@ -2,7 +2,7 @@
 up to the point where it looks for one and says so in one line (exit 3);
 with PoCL standing in for the GPU (--device) it runs end to end on a small
 scene and writes its tables; the report flags a GPU image far from the
-CPU's; `segcast bench --against-cpu` gives the errors it reports."""
+CPU's; `segcast-bench --against-cpu` gives the errors it reports."""
 import json
 import os
 import shutil
@@ -17,6 +17,7 @@ B = os.environ.get("B", "build")
 SCRIPT = ROOT / "tools" / "gpu-bench.sh"
 REPORT = ROOT / "tools" / "gpu-bench-report.py"
 SEGCAST = ROOT / B / "segcast"
+BENCH = ROOT / B / "segcast-bench"
 
 pytestmark = pytest.mark.skipif(not SEGCAST.exists(), reason="%s is not built" % SEGCAST)
 
@@ -127,7 +128,7 @@ def test_report_flags_a_gpu_image_far_from_the_cpu(tmp_path, rmse, rc):
 
 
 def test_bench_against_cpu_needs_the_cpu():
-    p = subprocess.run([str(SEGCAST), "bench", "--backend", "opencl", "--against-cpu"],
+    p = subprocess.run([str(BENCH), "--backend", "opencl", "--against-cpu"],
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60)
     assert p.returncode == 2
     assert "--against-cpu: needs cpu among --backend" in p.stderr.decode()
@@ -135,7 +136,7 @@ def test_bench_against_cpu_needs_the_cpu():
 
 def test_bench_against_cpu_compares_other_isas_with_the_first(tmp_path):
     out = tmp_path / "b.json"
-    p = subprocess.run([str(SEGCAST), "bench", "--scene", "marschner-lobb-128", "--size",
+    p = subprocess.run([str(BENCH), "--scene", "marschner-lobb-128", "--size",
                         "24x20", "--repeat", "1", "--method", "trc,src", "--isa", "scalar,auto",
                         "--against-cpu", "--json", str(out)],
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=120)

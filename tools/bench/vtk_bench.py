@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """vtk_bench.py -- VTK's CPU ray caster on the scene ch2-anterior, side by side
-with segcast (make bench; runs in build/bench-venv: vtk, numpy).
+with segcast (make bench, build/segcast-bench; runs in build/bench-venv: vtk, numpy).
 
 The very scene of docs/scenes.md, set up the VTK way:
 vtkFixedPointVolumeRayCastMapper, the TF mri-soft as a vtkPiecewiseFunction
@@ -11,13 +11,13 @@ parallel scale 96 (view height 192 mm) centred on the volume centre, looking
 along -y with view-up +z; 512 x 512 pixels; SampleDistance 0.5 mm,
 ImageSampleDistance 1 (one ray per pixel), AutoAdjustSampleDistances off.
 
-Timing as segcast bench: one warm-up Render(), then the median and min-max of
---repeat Render() calls.  With --segcast BIN, segcast's TRC on the same
+Timing as segcast-bench: one warm-up Render(), then the median and min-max of
+--repeat Render() calls.  With --bench BIN (segcast-bench), segcast's TRC on the same
 scene is timed right after, in rounds alternating with VTK's (--rounds), so
 that the ratio of the two is not skewed by a load that changes between runs
 (the machine is shared); the paired figures go into the JSON.  The image is read back (vtkWindowToImageFilter) and
 compared with segcast's reference for the scene (TRC at step 1/16, the NRRD
-that `segcast bench` caches), so both renderers' errors are against the same
+that segcast-bench caches), so both renderers' errors are against the same
 image.  Before comparing, the orientation is checked: the image as read back
 (rows flipped to put row 0 at the top) must match the reference better than
 its mirror images, i.e. image right = -x and row 0 = the top, like segcast.
@@ -181,9 +181,9 @@ def read_back(window):
 
 
 def time_segcast(args, step):
-    """One `segcast bench` TRC run on ch2-anterior (same threads and size) at `step`."""
+    """One segcast-bench TRC run on ch2-anterior (same threads and size) at `step`."""
     out = os.path.join(args.out_dir or ".", "vtk-paired-segcast.json")
-    cmd = [args.segcast, "bench", "--scene", "ch2-anterior", "--method", "trc",
+    cmd = [args.bench, "--scene", "ch2-anterior", "--method", "trc",
            "--step", repr(step), "--threads", str(args.threads), "--repeat", str(args.repeat),
            "--size", args.size, "--cache-dir", args.cache_dir, "--json", out]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
@@ -207,16 +207,16 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--volume", default="/usr/share/mricron/templates/ch2.nii.gz")
     ap.add_argument("--reference", help="segcast's reference NRRD of ch2-anterior")
-    ap.add_argument("--segcast-json", help="a segcast bench JSON naming the reference")
+    ap.add_argument("--segcast-json", help="a segcast-bench JSON naming the reference")
     ap.add_argument("--size", default="512x512")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--sample-distance", type=float, default=0.5)
     ap.add_argument("--json", help="write the result here")
     ap.add_argument("--out-dir", help="save the VTK image and the reference as PNG here")
-    ap.add_argument("--segcast", help="build/segcast: time its TRC alternating with VTK")
+    ap.add_argument("--bench", help="build/segcast-bench: time segcast's TRC alternating with VTK")
     ap.add_argument("--cache-dir", default="build/bench-cache", help="segcast's reference cache")
-    ap.add_argument("--rounds", type=int, default=2, help="alternations with --segcast")
+    ap.add_argument("--rounds", type=int, default=2, help="alternations with --bench")
     ap.add_argument("--segcast-steps", default="0.5,1,2,3",
                     help="steps of segcast's TRC in the alternating rounds: the goal compares "
                          "VTK with the fastest of them whose error is no worse than VTK's")
@@ -229,13 +229,13 @@ def main():
     window.Render()  # the warm-up: also builds VTK's tables and context
     steps = [float(v) for v in args.segcast_steps.split(",")]
     times, paired = [], {step: [] for step in steps}
-    for _ in range(max(1, args.rounds) if args.segcast else 1):
+    for _ in range(max(1, args.rounds) if args.bench else 1):
         for _ in range(max(1, args.repeat)):
             renderer.GetActiveCamera().Modified()  # make sure each Render() casts again
             t0 = time.perf_counter()
             window.Render()
             times.append((time.perf_counter() - t0) * 1e3)
-        if args.segcast:
+        if args.bench:
             for step in steps:
                 paired[step].append(time_segcast(args, step))
     image = read_back(window)
@@ -251,7 +251,7 @@ def main():
         "psnr": None, "rmse": None, "max_error": None,
     }
 
-    if args.segcast:
+    if args.bench:
         # All of segcast's frames of the rounds: medians of round medians,
         # one entry per step; "paired_segcast_trc" is the standard step 0.5
         # (or the first step given).

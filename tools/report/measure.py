@@ -1,7 +1,7 @@
 """Scenes, references and the timing protocol of the report.
 
 The scenes are those of docs/scenes.md, defined exactly as
-tools/segcast/scenes.c defines them for `segcast bench`, so a figure here and
+tools/scenes/scenes.c defines them for segcast-bench, so a figure here and
 one of `make bench` name the same images.  The timing protocol is that of
 docs/scenes.md too: one warm-up render, then `repeats` (>= 5) timed ones (interleaved
 with the other configurations of the same comparison); the time is the

@@ -39,7 +39,8 @@ int reference_make_dirs(const char *path)
 }
 
 /* The NRRD header of a cached reference: a float32 4 x W x H image with the
- * key that must match for the cache to be used. */
+ * key that must match for the cache to be used.  Word for word what `segcast
+ * bench` wrote, so that caches made before segcast-bench stay valid. */
 static void reference_header(const scene *sc, char *buf, size_t size)
 {
     const uint16_t probe = 1;
