@@ -34,16 +34,9 @@ static void config_init(const bench_options *o, bench_method method, segcast_bac
     c->settings.early_stop = early_stop;
 }
 
-typedef struct sample_frame {
-    segcast_context *ctx;
-    const scene *sc;
-    const segcast_settings *set;
-    float *rgba;
-} sample_frame;
-
 static segcast_status one_sampling(void *user, segcast_stats *stats)
 {
-    const sample_frame *f = user;
+    const scene_frame *f = user;
     const scene *sc = f->sc;
     return segcast_sample_benchmark(f->ctx, sc->volume, sc->camera, f->set, sc->width,
                                     sc->height, f->rgba, (size_t)4 * sc->width * sc->height,
@@ -61,7 +54,7 @@ static int bench_one(segcast_context *ctx, const scene *sc, const bench_config *
     r->reference = -1;
     segcast_status st;
     if (c->method == BENCH_SAMPLE) {
-        sample_frame f = {ctx, sc, &c->settings, rgba};
+        scene_frame f = {ctx, sc, &c->settings, rgba};
         st = timing_run(one_sampling, &f, repeat, &r->times, &r->stats);
     } else {
         st = timing_render(ctx, sc, &c->settings, repeat, rgba, &r->times, &r->stats);

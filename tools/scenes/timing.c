@@ -45,16 +45,9 @@ segcast_status timing_run(timing_frame_fn frame, void *user, int repeat,
     return SEGCAST_OK;
 }
 
-typedef struct render_frame {
-    segcast_context *ctx;
-    const scene *sc;
-    const segcast_settings *set;
-    float *rgba;
-} render_frame;
-
 static segcast_status one_render(void *user, segcast_stats *stats)
 {
-    const render_frame *f = user;
+    const scene_frame *f = user;
     const scene *sc = f->sc;
     return segcast_render(f->ctx, sc->volume, sc->tf, sc->camera, f->set, sc->width,
                           sc->height, f->rgba, (size_t)4 * sc->width * sc->height, stats);
@@ -64,6 +57,6 @@ segcast_status timing_render(segcast_context *ctx, const scene *sc,
                              const segcast_settings *set, int repeat, float *rgba,
                              frame_times *times, segcast_stats *stats)
 {
-    render_frame f = {ctx, sc, set, rgba};
+    scene_frame f = {ctx, sc, set, rgba};
     return timing_run(one_render, &f, repeat, times, stats);
 }

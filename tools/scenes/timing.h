@@ -28,6 +28,15 @@ typedef segcast_status (*timing_frame_fn)(void *user, segcast_stats *stats);
 segcast_status timing_run(timing_frame_fn frame, void *user, int repeat,
                           frame_times *times, segcast_stats *stats);
 
+/* What a frame of a scene needs: for timing_render's frames, and for other
+ * timing_frame_fns on a scene (the bench's sampling frames). */
+typedef struct scene_frame {
+    segcast_context *ctx;
+    const scene *sc;
+    const segcast_settings *set;
+    float *rgba;         /* 4 * the scene's pixels */
+} scene_frame;
+
 /* The protocol on segcast_render of the scene into rgba (4 * its pixels). */
 segcast_status timing_render(segcast_context *ctx, const scene *sc,
                              const segcast_settings *set, int repeat, float *rgba,
