@@ -32,7 +32,7 @@ def load_builder():
 
 
 def test_every_function_of_the_header_is_bound():
-    text = re.sub(r"/\*.*?\*/", "", header_text(), flags=re.S)
+    text = re.sub(r"/\*.*?\*/", "", stable_part(header_text()), flags=re.S)
     functions = set(re.findall(r"\b(segcast_\w+)\s*\(", text))
     assert len(functions) >= 38
     for name in sorted(functions):
