@@ -38,8 +38,9 @@ def render(scene, w=64, h=48, **kw):
     return segcast.render(vol, tf, cam, w, h, **kw)
 
 
-def test_progress_is_called_in_order_from_this_thread(scene):
-    want, _ = render(scene, threads=3)
+@pytest.mark.parametrize("threads", [1, 3])
+def test_progress_is_called_in_order_from_this_thread(scene, threads):
+    want, _ = render(scene, threads=threads)
     calls = []
 
     def progress(fraction):
@@ -47,10 +48,13 @@ def test_progress_is_called_in_order_from_this_thread(scene):
         if len(calls) == 1:
             time.sleep(4 * lib.SEGCAST_PROGRESS_INTERVAL_MS / 1000.0)
 
-    got, stats = render(scene, threads=3, progress=progress)
+    got, stats = render(scene, threads=threads, progress=progress)
     assert np.array_equal(want, got)
     fractions = [f for f, _ in calls]
-    assert fractions[0] == 0.0 and fractions[-1] == 1.0 and len(fractions) >= 3
+    assert fractions[0] == 0.0 and fractions[-1] == 1.0
+    # One thread renders every tile after the sleep, so the next tile must
+    # report; with workers, they may finish every tile during the sleep.
+    assert len(fractions) >= (3 if threads == 1 else 2)
     assert fractions == sorted(fractions)
     assert {t for _, t in calls} == {threading.get_ident()}
     assert stats["rays"] == 64 * 48
