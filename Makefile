@@ -71,10 +71,14 @@ $(B)/lib/%.o: lib/%.c include/segcast.h $(wildcard lib/*.h lib/simd/*.h)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
 
-# lib/simd/NAME_ISA.c: compiled with that ISA's flags only.
+# lib/simd/NAME_ISA.c: compiled with that ISA's flags only, and with the
+# math flags that let GCC inline floor and sqrt and vectorise branch-free
+# loops (lib/simd/ray_setup.h); neither changes a computed value: the
+# library reads no errno and no floating-point exception flag.
+SIMD_MATH_FLAGS := -fno-math-errno -fno-trapping-math
 $(B)/lib/simd/%.o: lib/simd/%.c include/segcast.h lib/internal.h lib/compose.h $(wildcard lib/simd/*.h)
 	@mkdir -p $(@D)
-	$(CC) $(CPPFLAGS) $(CFLAGS) $(ISA_FLAGS_$(lastword $(subst _, ,$*))) -c $< -o $@
+	$(CC) $(CPPFLAGS) $(CFLAGS) $(ISA_FLAGS_$(lastword $(subst _, ,$*))) $(SIMD_MATH_FLAGS) -c $< -o $@
 
 # The OpenCL kernels are embedded as strings, so an installed library needs
 # no kernel files.

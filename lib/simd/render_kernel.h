@@ -65,6 +65,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "ray_setup.h"
+
 /* The per-sample functions must be inlined into the loops, whatever the
  * compiler thinks of their size (and their little loops are unrolled,
  * SC_UNROLL in simd.h). */
@@ -330,15 +332,50 @@ typedef struct lanes {
     int done[SC_W];
     sc_ray_span span[SC_W];
     uint32_t px[SC_W], py[SC_W];
+    float erun[SC_W];     /* consecutive steps in empty bricks */
     unsigned live;                        /* bit l: lane l has a ray */
     int sums_only;                        /* the sampling benchmark */
+    /* Empty space in the vector loop: a lane whose point lies in an empty
+     * brick composites nothing there (see empty_run_limit); it leaves the
+     * loop for sc_accel_next only after empty_limit such steps in a row.
+     * mask_empty: never (coarse steps), so rays start at k0 unsettled. */
+    int mask_empty;
+    float empty_limit;
     float early_stop;
 } lanes;
 
-/* The pixels of a tile, row by row. */
+/* The pixels of a tile, row by row, and the spans of the next SC_SETUP of
+ * them (rays_setup), handed out in order. */
 typedef struct pixel_queue {
     uint32_t x0, x1, y1, x, y;
+    int count, next;
+    uint32_t px[SC_SETUP], py[SC_SETUP];
+    int hit[SC_SETUP];
+    sc_ray_span span[SC_SETUP];
 } pixel_queue;
+
+/* The spans of the tile's next pixels; 0 when the tile has none left. */
+static int queue_fill(const sc_render_job *job, pixel_queue *q)
+{
+    int n = 0;
+    for (; n < SC_SETUP && q->y < q->y1; n++) {
+        q->px[n] = q->x;
+        q->py[n] = q->y;
+        if (++q->x == q->x1) {
+            q->x = q->x0;
+            q->y++;
+        }
+    }
+    if (n == 0) return 0;
+    for (int i = n; i < SC_SETUP; i++) { /* padding: the last pixel again */
+        q->px[i] = q->px[n - 1];
+        q->py[i] = q->py[n - 1];
+    }
+    rays_setup(job, q->px, q->py, q->span, q->hit);
+    q->count = n;
+    q->next = 0;
+    return 1;
+}
 
 static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 {
@@ -484,7 +521,7 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
 static void lane_idle(lanes *L, int l)
 {
     for (int a = 0; a < 3; a++) L->anchor[a][l] = L->f[a][l] = L->d[a][l] = 0.0f;
-    L->j[l] = L->jstop[l] = L->jend[l] = 0.0f;
+    L->j[l] = L->jstop[l] = L->jend[l] = L->erun[l] = 0.0f;
     L->live &= ~(1u << l);
 }
 
@@ -493,25 +530,23 @@ static void lane_idle(lanes *L, int l)
 static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *q,
                         sc_counters *cnt)
 {
-    while (q->y < q->y1) {
-        uint32_t x = q->x, y = q->y;
-        if (++q->x == q->x1) {
-            q->x = q->x0;
-            q->y++;
-        }
+    while (q->next < q->count || queue_fill(job, q)) {
+        const int i = q->next++;
         cnt->rays++;
         sc_ray_span *span = &L->span[l];
         sc_ray ray;
         sc_ray_start(&ray);
-        L->px[l] = x;
-        L->py[l] = y;
+        L->px[l] = q->px[i];
+        L->py[l] = q->py[i];
+        int on = q->hit[i];
         int64_t k = 0;
-        int on = sc_job_ray(job, x, y, span);
         if (on) {
+            *span = q->span[i];
             k = span->k0;
-            on = L->sums_only || settle(job, span, &ray, &k, 0, cnt);
+            on = L->sums_only || L->mask_empty || settle(job, span, &ray, &k, 0, cnt);
         }
         ray_to_lane(&ray, L, l);
+        L->erun[l] = 0.0f;
         if (on) {
             lane_direction(job, L, l);
             lane_anchor(job, L, l, k);
@@ -523,18 +558,49 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
     lane_idle(L, l);
 }
 
+/* The most steps a lane takes through empty bricks in the vector loop
+ * before the walk (sc_accel_next) crosses the rest of the empty run. */
+#define SC_EMPTY_RUN_MAX 16.0
+
+/* empty_limit of TRC and fixed SRC.  A vector step through an empty brick
+ * costs a lane what a sample costs; leaving the loop for the walk costs
+ * the packet a store, a reload and the walk, which then crosses whole
+ * boxes of empty bricks per lookup.  So short empty runs (a brick's worth
+ * of steps along the finest axis, at most SC_EMPTY_RUN_MAX) are stepped
+ * through, longer ones walked.  At steps of a brick or more the walk
+ * itself looks up each point's brick (accel.c), which is what the vector
+ * loop does: it never walks (*never), and rays start at k0 unsettled. */
+static float empty_run_limit(const sc_render_job *job, int *never)
+{
+    const double *sp = job->volume->spacing;
+    const double max_sp = fmax(sp[0], fmax(sp[1], sp[2]));
+    const double min_sp = fmin(sp[0], fmin(sp[1], sp[2]));
+    sc_accel_bricks b;
+    sc_accel_get_bricks(job, &b);
+    const double brick = (double)(1u << b.log2_size);
+    *never = job->dt / max_sp >= brick;
+    if (*never) return 1e30f;
+    double steps = floor(brick * min_sp / job->dt);
+    return (float)(steps < 1.0 ? 1.0 : steps > SC_EMPTY_RUN_MAX ? SC_EMPTY_RUN_MAX : steps);
+}
+
 static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
                         uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1,
                         int sums_only, sc_counters *cnt)
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
+    L->empty_limit = 1.0f;
+    if (job->accel && job->params.method != SEGCAST_SRC) {
+        L->empty_limit = empty_run_limit(job, &L->mask_empty);
+    }
     L->early_stop = (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
     q->y1 = y1;
     q->x = x0;
     q->y = y0;
+    q->count = q->next = 0;
     for (int l = 0; l < SC_W; l++) lane_refill(job, L, l, q, cnt);
 }
 
@@ -555,6 +621,7 @@ static void lane_event(const sc_render_job *job, lanes *L, int l, pixel_queue *q
             return;
         }
     } else if (lane_settle(job, L, l, 1, cnt)) {
+        L->erun[l] = 0.0f;
         return;
     }
     lane_output(job, L, l, cnt);
@@ -630,28 +697,44 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
-    const vf early_stop = vf_set1(L.early_stop);
+    const vf early_stop = vf_set1(L.early_stop), one = vf_set1(1.0f);
+    const vf empty_limit = vf_set1(L.empty_limit);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
-        const vm live = m_from_bits(L.live);
-        uint64_t steps = 0;
+        const unsigned live_bits = L.live;
+        const vm live = m_from_bits(live_bits);
+        vf erun = vf_load(L.erun);
+        /* Lattice points passed over in empty bricks, per lane (exact in
+         * float: at most 2^24 per loop), and how many lane-steps they
+         * were. */
+        vf skipped = vf_zero();
+        uint64_t steps = 0, empty_steps = 0;
         unsigned events;
         for (;;) {
             vf s[3];
             packet_position(&p, s);
             cells c;
             cells_at(&va, p.anchor, s, &c);
+            vf len = fixed ? vf_min(stride, vf_sub(p.jend, p.j)) : one;
             if (ba) {
-                /* Lanes in empty space leave before they sample. */
-                events = empty_bits(ba, &c) & L.live;
+                /* A point in an empty brick composites nothing (its
+                 * value lies in the brick's transparent range: alpha is 0
+                 * exactly); a lane leaves for the walk after empty_limit
+                 * of them in a row, before it takes the last. */
+                unsigned empty = empty_bits(ba, &c) & live_bits;
+                vm em = m_from_bits(empty);
+                vf erun_next = vf_blend(em, vf_add(erun, one), vf_zero());
+                events = m_bits(m_and(live, vf_ge(erun_next, empty_limit)));
                 if (events) break;
+                erun = erun_next;
+                empty_steps += popcount(empty);
+                skipped = vf_add(skipped, vf_blend(em, len, vf_zero()));
             }
             vf v = sample_cells(&va, &c);
             vf rgb[3];
             vf alpha = classify(&cl, v, rgb);
-            vf sa = fixed ? segment_alpha(alpha, vf_min(stride, vf_sub(p.jend, p.j)), n)
-                          : alpha;
+            vf sa = fixed ? segment_alpha(alpha, len, n) : alpha;
             packet_over(&p, sa, rgb);
             p.j = vf_add(p.j, stride);
             steps++;
@@ -659,10 +742,16 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
             if (events) break;
         }
         packet_store(&p, &L);
-        uint64_t work = steps * popcount(L.live);
+        vf_store(L.erun, erun);
+        uint64_t work = steps * popcount(live_bits) - empty_steps;
         cnt->samples += work;
         cnt->tf_lookups += work;
         cnt->composites += work;
+        if (empty_steps) {
+            float sk[SC_W];
+            vf_store(sk, skipped);
+            for (int l = 0; l < SC_W; l++) cnt->skipped_samples += (uint64_t)sk[l];
+        }
         for (; events; events &= events - 1)
             lane_event(job, &L, __builtin_ctz(events), &q, cnt);
     }
@@ -872,6 +961,13 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
 }
 
 /* --- Exported -------------------------------------------------------------- */
+
+void SC_FN(sc_rays_setup)(const sc_render_job *job, const uint32_t x[SC_SETUP],
+                          const uint32_t y[SC_SETUP], sc_ray_span span[SC_SETUP],
+                          int hit[SC_SETUP])
+{
+    rays_setup(job, x, y, span, hit);
+}
 
 void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k)
