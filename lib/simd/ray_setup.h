@@ -41,45 +41,51 @@ static inline double setup_floor(double x)
 }
 
 /* One face of one axis for the rays of a batch: the first lattice index at
- * which its test (render.c's face_passed: p >= lo on the lower face, p <= hi
- * on a closed upper one, p < hi on a half-open one) gives `want`
- * (render.c's first_k), into first[l], and found[l] = 0 where that is not
- * within one point of the guess. */
+ * which its test gives `want` (render.c's first_k), into first[l], and
+ * found[l] = 0 where that is not within one point of the guess.  The test
+ * is given as sign p >= bound (see setup_face_of), so that the loop has no
+ * branch and one kind of comparison. */
 static inline void setup_face(const double *restrict o, const double *restrict d,
                               const double *restrict guess_in, double dt, double sign,
-                              double c, int64_t or_equal, int64_t negate,
-                              double *restrict first, int64_t *restrict found)
+                              double bound, double *restrict first, double *restrict found)
 {
     for (int l = 0; l < SC_SETUP; l++) {
         double guess = guess_in[l];
         guess = guess > -1.0 ? guess : -1.0; /* also NaN */
         guess = guess > SETUP_MAX_K ? SETUP_MAX_K : guess;
         const double g = setup_floor(guess);
-        const double q_at = sign * (o[l] + (g * dt) * d[l]);
-        const double q_before = sign * (o[l] + ((g - 1.0) * dt) * d[l]);
-        const double q_after = sign * (o[l] + ((g + 1.0) * dt) * d[l]);
-        const int64_t at = ((int64_t)(q_at > c) | (or_equal & (int64_t)(q_at == c))) ^ negate;
-        const int64_t before =
-            ((int64_t)(q_before > c) | (or_equal & (int64_t)(q_before == c))) ^ negate;
-        const int64_t after =
-            ((int64_t)(q_after > c) | (or_equal & (int64_t)(q_after == c))) ^ negate;
-        first[l] = at ? g : g + 1.0;
-        found[l] = (at & ((int64_t)(g <= -1.0) | (before ^ 1))) |
-                   ((at ^ 1) & after & (int64_t)(g < SETUP_MAX_K));
+        /* Outcomes as 0.0 or 1.0: selects of doubles vectorise, mixed
+         * boolean widths do not. */
+        const double at = sign * (o[l] + (g * dt) * d[l]) >= bound ? 1.0 : 0.0;
+        const double before = sign * (o[l] + ((g - 1.0) * dt) * d[l]) >= bound ? 1.0 : 0.0;
+        const double after = sign * (o[l] + ((g + 1.0) * dt) * d[l]) >= bound ? 1.0 : 0.0;
+        const double at_start = g <= -1.0 ? 1.0 : 0.0, below_end = g < SETUP_MAX_K ? 1.0 : 0.0;
+        first[l] = g + (1.0 - at);
+        /* at g and not at g - 1 (or g the first index); else at g + 1. */
+        const double not_before = at_start > 1.0 - before ? at_start : 1.0 - before;
+        found[l] = at * not_before + (1.0 - at) * after * below_end;
     }
 }
 
-/* setup_face for the face with these properties: face_passed, p >= lo,
- * p <= hi or p < hi, as q >= c or q > c with q = sign p, c = sign bound
- * (negation is exact), so that the loop has no branch; "== want" is an
- * exclusive or. */
+/* setup_face for one face of render.c's face_passed (p >= lo on the lower
+ * face, p <= hi on a closed upper one, p < hi on a half-open one) and the
+ * outcome wanted, rewritten as sign p >= bound: x > y is x >= the next
+ * double above y, negation is exact, and positions are never NaN (finite
+ * eye, direction and step), so each rewriting keeps every outcome. */
 static inline void setup_face_of(const double *o, const double *d, const double *guess,
-                                 double dt, int upper, int want, double bound, int closed,
-                                 double *first, int64_t *found)
+                                 double dt, int upper, int want, double face, int closed,
+                                 double *first, double *found)
 {
-    const double sign = upper ? -1.0 : 1.0;
-    setup_face(o, d, guess, dt, sign, sign * bound, !(upper && !closed), !want,
-               first, found);
+    double sign = 1.0, bound = face; /* p >= lo */
+    if (upper) { /* p <= hi: -p >= -hi;  p < hi: -p > -hi */
+        sign = -1.0;
+        bound = closed ? -face : nextafter(-face, INFINITY);
+    }
+    if (!want) { /* not (q >= b): -q > -b */
+        sign = -sign;
+        bound = nextafter(-bound, INFINITY);
+    }
+    setup_face(o, d, guess, dt, sign, bound, first, found);
 }
 
 /* The spans of pixels (x[l], y[l]), l < SC_SETUP, into span[l]; hit[l] is
@@ -96,8 +102,8 @@ static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
     double px[SC_SETUP], py[SC_SETUP];
     double o[3][SC_SETUP], d[3][SC_SETUP], inv[3][SC_SETUP];
     double t_enter[SC_SETUP], t_exit[SC_SETUP], k0[SC_SETUP], k1[SC_SETUP];
-    double guess[2][SC_SETUP], first[2][SC_SETUP];
-    int64_t miss[SC_SETUP], found[2][SC_SETUP], lost[SC_SETUP];
+    double guess[2][SC_SETUP], first[2][SC_SETUP], found[2][SC_SETUP];
+    int64_t miss[SC_SETUP], lost[SC_SETUP];
 
     /* The pixel centre on the image plane (segcast.h, "Rays"). */
     for (int l = 0; l < SC_SETUP; l++) {
@@ -186,7 +192,7 @@ static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
                           first[1], found[1]);
             for (int l = 0; l < SC_SETUP; l++) {
                 const int64_t used = dir ? d[a][l] < 0 : d[a][l] > 0;
-                lost[l] |= used & ((found[0][l] & found[1][l]) ^ 1);
+                lost[l] |= used & (int64_t)(found[0][l] * found[1][l] == 0.0);
                 k0[l] = used && first[0][l] > k0[l] ? first[0][l] : k0[l];
                 k1[l] = used && first[1][l] - 1.0 < k1[l] ? first[1][l] - 1.0 : k1[l];
             }
