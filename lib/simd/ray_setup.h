@@ -88,12 +88,19 @@ static inline void setup_face_of(const double *o, const double *d, const double 
     setup_face(o, d, guess, dt, sign, bound, first, found);
 }
 
-/* The spans of pixels (x[l], y[l]), l < SC_SETUP, into span[l]; hit[l] is
- * what sc_job_ray(job, x[l], y[l], &span[l]) returns.  Unused slots may
- * repeat a pixel. */
+/* The spans of a batch once more, one array per quantity, for the loops
+ * that start the rays' lanes. */
+typedef struct ray_batch {
+    double origin[3][SC_SETUP], dir[3][SC_SETUP];
+    double k0[SC_SETUP], k1[SC_SETUP];
+} ray_batch;
+
+/* The spans of pixels (x[l], y[l]), l < SC_SETUP, into span[l] (and
+ * *batch); hit[l] is what sc_job_ray(job, x[l], y[l], &span[l]) returns.
+ * Unused slots may repeat a pixel. */
 static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
                        const uint32_t y[SC_SETUP], sc_ray_span span[SC_SETUP],
-                       int hit[SC_SETUP])
+                       int hit[SC_SETUP], ray_batch *batch)
 {
     const segcast_camera *cam = job->camera;
     const double *spacing = job->volume->spacing;
@@ -213,5 +220,13 @@ static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
         hit[l] = !miss[l] && k1[l] >= k0[l];
         s->k0 = hit[l] ? (int64_t)k0[l] : 0;
         s->k1 = hit[l] ? (int64_t)k1[l] : -1;
+    }
+    for (int l = 0; l < SC_SETUP; l++) {
+        for (int a = 0; a < 3; a++) {
+            batch->origin[a][l] = o[a][l];
+            batch->dir[a][l] = d[a][l];
+        }
+        batch->k0[l] = (double)span[l].k0;
+        batch->k1[l] = (double)span[l].k1;
     }
 }

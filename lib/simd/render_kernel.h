@@ -352,7 +352,46 @@ typedef struct pixel_queue {
     uint32_t px[SC_SETUP], py[SC_SETUP];
     int hit[SC_SETUP];
     sc_ray_span span[SC_SETUP];
+    /* What lane_direction and lane_anchor give each ray at k0. */
+    float anchor[3][SC_SETUP], f[3][SC_SETUP], d[3][SC_SETUP], jstop[SC_SETUP],
+        jend[SC_SETUP];
+    double reach[SC_SETUP];
 } pixel_queue;
+
+/* lane_direction and lane_anchor at k0 for the rays of a batch, in loops
+ * that vectorise: the same expressions (see those) with the integers as
+ * doubles (exact, below 2^53). */
+static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixel_queue *q)
+{
+    const double dt = job->dt, reach_max = (double)((int64_t)1 << 22);
+    float d_max[SC_SETUP];
+    for (int l = 0; l < SC_SETUP; l++) d_max[l] = 0.0f;
+    for (int a = 0; a < 3; a++)
+        for (int l = 0; l < SC_SETUP; l++) {
+            float d = (float)(dt * b->dir[a][l]);
+            q->d[a][l] = d;
+            d = d < 0.0f ? -d : d;
+            d_max[l] = d > d_max[l] ? d : d_max[l];
+        }
+    for (int l = 0; l < SC_SETUP; l++) {
+        double r = (double)d_max[l] * reach_max > SC_ANCHOR_REACH
+                       ? setup_floor(SC_ANCHOR_REACH / (double)d_max[l]) : reach_max;
+        r = r < 1.0 ? 1.0 : r;
+        q->reach[l] = r;
+        const double k0 = b->k0[l], k1 = b->k1[l];
+        const double last = k1 < k0 + r - 1.0 ? k1 : k0 + r - 1.0;
+        const double end = k1 + 1.0 - k0 < 0x1p24 ? k1 + 1.0 - k0 : 0x1p24;
+        q->jstop[l] = (float)(last - k0);
+        q->jend[l] = (float)end;
+    }
+    for (int a = 0; a < 3; a++)
+        for (int l = 0; l < SC_SETUP; l++) {
+            const double p = b->origin[a][l] + (b->k0[l] * dt) * b->dir[a][l];
+            const double cell = floor(p);
+            q->anchor[a][l] = (float)cell;
+            q->f[a][l] = (float)(p - cell);
+        }
+}
 
 /* The spans of the tile's next pixels; 0 when the tile has none left. */
 static int queue_fill(const sc_render_job *job, pixel_queue *q)
@@ -371,7 +410,9 @@ static int queue_fill(const sc_render_job *job, pixel_queue *q)
         q->px[i] = q->px[n - 1];
         q->py[i] = q->py[n - 1];
     }
-    rays_setup(job, q->px, q->py, q->span, q->hit);
+    ray_batch batch;
+    rays_setup(job, q->px, q->py, q->span, q->hit, &batch);
+    queue_start_lanes(job, &batch, q);
     q->count = n;
     q->next = 0;
     return 1;
@@ -548,8 +589,21 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
         ray_to_lane(&ray, L, l);
         L->erun[l] = 0.0f;
         if (on) {
-            lane_direction(job, L, l);
-            lane_anchor(job, L, l, k);
+            if (k == span->k0) { /* as computed for the batch */
+                for (int a = 0; a < 3; a++) {
+                    L->d[a][l] = q->d[a][i];
+                    L->anchor[a][l] = q->anchor[a][i];
+                    L->f[a][l] = q->f[a][i];
+                }
+                L->reach[l] = (int64_t)q->reach[i];
+                L->k_anchor[l] = k;
+                L->j[l] = 0.0f;
+                L->jstop[l] = q->jstop[i];
+                L->jend[l] = q->jend[i];
+            } else {
+                lane_direction(job, L, l);
+                lane_anchor(job, L, l, k);
+            }
             L->live |= 1u << l;
             return;
         }
@@ -966,7 +1020,8 @@ void SC_FN(sc_rays_setup)(const sc_render_job *job, const uint32_t x[SC_SETUP],
                           const uint32_t y[SC_SETUP], sc_ray_span span[SC_SETUP],
                           int hit[SC_SETUP])
 {
-    rays_setup(job, x, y, span, hit);
+    ray_batch batch;
+    rays_setup(job, x, y, span, hit, &batch);
 }
 
 void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
