@@ -131,11 +131,24 @@ static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
             for (int a = 0; a < 3; a++) d[a][l] /= len;
         }
     }
+    /* Index coordinates, and the reciprocals of the directions (0 where
+     * parallel): divisions are most of the setup, and an orthographic
+     * camera's rays share one direction. */
     for (int a = 0; a < 3; a++) {
         const double s = spacing[a];
-        for (int l = 0; l < SC_SETUP; l++) {
-            o[a][l] /= s;
-            d[a][l] /= s;
+        const double d_ortho = cam->dir[a] / s;
+        const double r_ortho = d_ortho == 0.0 ? 0.0 : 1.0 / d_ortho;
+        for (int l = 0; l < SC_SETUP; l++) o[a][l] /= s;
+        if (ortho) {
+            for (int l = 0; l < SC_SETUP; l++) {
+                d[a][l] = d_ortho;
+                inv[a][l] = r_ortho;
+            }
+        } else {
+            for (int l = 0; l < SC_SETUP; l++) {
+                d[a][l] /= s;
+                inv[a][l] = d[a][l] == 0.0 ? 0.0 : 1.0 / d[a][l];
+            }
         }
     }
 
@@ -159,8 +172,7 @@ static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
             const double p = o_a + (0.0 * dt) * d_a;
             const int64_t inside = (p >= lo) & (closed ? p <= hi : p < hi);
             miss[l] |= flat | (parallel & (inside ^ 1));
-            const double r = parallel ? 0.0 : 1.0 / d_a;
-            inv[a][l] = r;
+            const double r = inv[a][l];
             const double t1 = (lo - o_a) * r, t2 = (hi - o_a) * r;
             const double near = t1 > t2 ? t2 : t1, far = t1 > t2 ? t1 : t2;
             t_enter[l] = !parallel && near > t_enter[l] ? near : t_enter[l];
