@@ -37,24 +37,17 @@
  *
  * Packets of rays.  A packet holds SC_W rays, one per lane, each at its own
  * lattice step j: lanes gather their voxels independently, so they need
- * not advance in lockstep.  Rays are set up SC_SETUP (16) at a time in
- * vectorised double loops (ray_setup.h: sc_job_ray's spans bit for bit,
- * then their lanes' direction and first anchor), so that a ray costs a few
- * nanoseconds before its first sample.  The inner loop runs while no lane
- * has an event (the ray terminates, ends, reaches its anchor's reach or
- * the end of its visible run); then, in scalar code, the lanes with an
+ * not advance in lockstep.  The inner loop runs while no lane has an event
+ * (the ray ends, terminates early, reaches its anchor's reach, or its next
+ * sample lies in an empty brick); then, in scalar code, the lanes with an
  * event are continued (re-anchored, or empty space crossed by
  * sc_accel_next) or finished, and a finished lane takes the tile's next
- * ray at once.  So lanes stay busy until the tile runs out of rays.
- * Empty space: as in the scalar renderer, a lane crosses it with
- * sc_accel_next and then takes its visible run up to sc_accel_run_end
- * with no test per sample, so the points taken and skipped (and TRC's
- * statistics) are the scalar renderer's.  At steps of a brick or more
- * (uses_brick_test) runs are a point or two long and the walk would look
- * up each point's brick anyway: there the loop gathers each point's brick
- * from accel.c's table instead and masks the empty ones, which composite
- * nothing; the float brick test and accel.c's double walk may disagree on
- * a sample within rounding of a brick face, so stats.samples and
+ * pixel at once.  So lanes stay busy until the tile runs out of rays.
+ * Empty bricks are found with one gather per step from accel.c's brick
+ * table.  The float brick test and accel.c's double walk may disagree on a
+ * sample within rounding of a brick face: such a sample is skipped (its
+ * value is within the position bound of the empty brick's range, so its
+ * opacity is 0 to within that bound), so stats.samples and
  * stats.skipped_samples can differ from the scalar renderer's by such
  * samples; their sum does not (without early termination).
  *
@@ -205,8 +198,9 @@ SC_INLINE vf sample(const vol_access *va, const vf anchor[3], const vf s[3])
 
 /* --- Empty bricks ---------------------------------------------------------- */
 
-/* accel.c's brick table (sc_accel_get_bricks), tested per sample at
- * coarse steps (uses_brick_test). */
+/* accel.c's brick table (sc_accel_get_bricks), tested per sample: a lane
+ * whose sample lies in an empty brick leaves the inner loop before it is
+ * taken, and settle() skips the run with sc_accel_next. */
 typedef struct brick_access {
     const uint8_t *empty;
     int shift;       /* log2 of the brick size in cells */
@@ -498,8 +492,11 @@ static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
 
 /* Brings a ray at lattice index *k to a point it samples, the way the
  * scalar loops of render_scalar.c treat empty space (sc_accel_next's
- * contract per method, the same counting).  Returns 0 when the ray has
- * ended (past k1, or terminated by closing its segment). */
+ * contract per method, the same counting).  With `empty`, the vector brick
+ * test found point *k in an empty brick: it is skipped even where
+ * accel.c's double arithmetic puts it, within rounding, in the visible
+ * neighbour brick (see the top).  Returns 0 when the ray has ended (past
+ * k1, or terminated by closing its segment). */
 static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
                   int64_t *k, sc_counters *cnt)
 {
@@ -662,10 +659,10 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
     for (int l = 0; l < SC_W; l++) lane_refill(job, L, l, q, cnt);
 }
 
-/* Lane l had an event in the inner loop: it terminated, or passed its stop
- * step (k1, its anchor's reach, or the end of its visible run).  Continue
- * it (a new anchor, or across empty space), or finish it and give the lane
- * the next ray. */
+/* Lane l had an event in the inner loop: it terminated, passed its stop
+ * step (k1, or its anchor's reach), or its next sample lies in an empty
+ * brick.  Continue it (a new anchor, or across empty space), or finish it
+ * and give the lane the next ray. */
 static void lane_event(const sc_render_job *job, lanes *L, int l, pixel_queue *q,
                        sc_counters *cnt)
 {
