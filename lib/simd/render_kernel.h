@@ -332,16 +332,15 @@ typedef struct lanes {
     int done[SC_W];
     sc_ray_span span[SC_W];
     uint32_t px[SC_W], py[SC_W];
-    /* The end of the lane's visible run (sc_accel_run_end: its first
-     * index in a skippable brick, k1 + 1 when none), where it leaves the
-     * vector loop for the walk; k1 + 1 without skipping or with
-     * mask_empty. */
-    int64_t run_end[SC_W];
+    float erun[SC_W];     /* consecutive steps in empty bricks */
     unsigned live;                        /* bit l: lane l has a ray */
     int sums_only;                        /* the sampling benchmark */
-    /* Coarse steps (see uses_brick_test): empty space is found by each
-     * point's brick in the vector loop, and rays start at k0 unsettled. */
+    /* Empty space in the vector loop: a lane whose point lies in an empty
+     * brick composites nothing there (see empty_run_limit); it leaves the
+     * loop for sc_accel_next only after empty_limit such steps in a row.
+     * mask_empty: never (coarse steps), so rays start at k0 unsettled. */
     int mask_empty;
+    float empty_limit;
     float early_stop;
 } lanes;
 
@@ -483,7 +482,6 @@ static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
         L->k_anchor[l] = ka;
     }
     int64_t last = span->k1 < ka + reach - 1 ? span->k1 : ka + reach - 1;
-    if (L->run_end[l] - 1 < last) last = L->run_end[l] - 1;
     int64_t end = span->k1 + 1 - ka < ((int64_t)1 << 24) ? span->k1 + 1 - ka : (int64_t)1 << 24;
     L->j[l] = (float)(k - ka);
     L->jstop[l] = (float)(last - ka);
@@ -498,12 +496,13 @@ static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
  * neighbour brick (see the top).  Returns 0 when the ray has ended (past
  * k1, or terminated by closing its segment). */
 static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                  int64_t *k, sc_counters *cnt)
+                  int64_t *k, int empty, sc_counters *cnt)
 {
     int64_t at = *k;
     if (at > span->k1) return 0;
     if (!job->accel) return 1;
     int64_t next = sc_accel_next(job, span, at);
+    if (next == at && empty) next = sc_accel_next(job, span, at + 1);
     if (job->params.method == SEGCAST_SRC_FIXED) {
         /* Jump to the first segment start at or after next, which may be
          * empty too. */
@@ -530,27 +529,18 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
     return at <= span->k1;
 }
 
-/* The end of lane l's visible run from its visible point k. */
-static int64_t lane_run_end(const sc_render_job *job, const lanes *L, int l, int64_t k)
-{
-    if (!job->accel || L->mask_empty) return L->span[l].k1 + 1;
-    return sc_accel_run_end(job, &L->span[l], k);
-}
-
 /* settle() on lane l, and a new anchor where the ray goes on. */
-static int lane_settle(const sc_render_job *job, lanes *L, int l, sc_counters *cnt)
+static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
+                       sc_counters *cnt)
 {
     sc_ray ray;
     /* Only adaptive SRC's open segment can change in settle(). */
     const int src = job->params.method == SEGCAST_SRC;
     if (src) lane_to_ray(L, l, &ray);
     int64_t k = lane_k(L, l);
-    int on = settle(job, &L->span[l], &ray, &k, cnt);
+    int on = settle(job, &L->span[l], &ray, &k, empty, cnt);
     if (src) ray_to_lane(&ray, L, l);
-    if (on) {
-        L->run_end[l] = lane_run_end(job, L, l, k);
-        lane_anchor(job, L, l, k);
-    }
+    if (on) lane_anchor(job, L, l, k);
     return on;
 }
 
@@ -572,7 +562,7 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
 static void lane_idle(lanes *L, int l)
 {
     for (int a = 0; a < 3; a++) L->anchor[a][l] = L->f[a][l] = L->d[a][l] = 0.0f;
-    L->j[l] = L->jstop[l] = L->jend[l] = 0.0f;
+    L->j[l] = L->jstop[l] = L->jend[l] = L->erun[l] = 0.0f;
     L->live &= ~(1u << l);
 }
 
@@ -594,11 +584,11 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
         if (on) {
             *span = q->span[i];
             k = span->k0;
-            on = L->sums_only || L->mask_empty || settle(job, span, &ray, &k, cnt);
+            on = L->sums_only || L->mask_empty || settle(job, span, &ray, &k, 0, cnt);
         }
         ray_to_lane(&ray, L, l);
+        L->erun[l] = 0.0f;
         if (on) {
-            L->run_end[l] = lane_run_end(job, L, l, k);
             if (k == span->k0) { /* as computed for the batch */
                 for (int a = 0; a < 3; a++) {
                     L->d[a][l] = q->d[a][i];
@@ -608,8 +598,7 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
                 L->reach[l] = (int64_t)q->reach[i];
                 L->k_anchor[l] = k;
                 L->j[l] = 0.0f;
-                L->jstop[l] = L->run_end[l] - 1 - k < (int64_t)q->jstop[i]
-                                  ? (float)(L->run_end[l] - 1 - k) : q->jstop[i];
+                L->jstop[l] = q->jstop[i];
                 L->jend[l] = q->jend[i];
             } else {
                 lane_direction(job, L, l);
@@ -623,23 +612,30 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
     lane_idle(L, l);
 }
 
-/* Whether TRC and fixed SRC find empty space by each point's brick in the
- * vector loop instead of by the walk.  The walk (sc_accel_next, then
- * sc_accel_run_end) crosses whole boxes of empty bricks per lookup and
- * then lets a lane take its visible run with no test per sample, like the
- * scalar renderer; at steps of a brick or more it would look up each
- * point's brick itself (accel.c), which a gather in the loop does at a
- * fraction of the cost, without leaving it: there a point in an empty
- * brick is taken, and composites nothing (its value lies in the brick's
- * transparent range: alpha is 0 exactly), and counted as skipped. */
-static int uses_brick_test(const sc_render_job *job)
+/* The most steps a lane takes through empty bricks in the vector loop
+ * before the walk (sc_accel_next) crosses the rest of the empty run. */
+#define SC_EMPTY_RUN_MAX 16.0
+
+/* empty_limit of TRC and fixed SRC.  A vector step through an empty brick
+ * costs a lane what a sample costs; leaving the loop for the walk costs
+ * the packet a store, a reload and the walk, which then crosses whole
+ * boxes of empty bricks per lookup.  So short empty runs (a brick's worth
+ * of steps along the finest axis, at most SC_EMPTY_RUN_MAX) are stepped
+ * through, longer ones walked.  At steps of a brick or more the walk
+ * itself looks up each point's brick (accel.c), which is what the vector
+ * loop does: it never walks (*never), and rays start at k0 unsettled. */
+static float empty_run_limit(const sc_render_job *job, int *never)
 {
-    if (!job->accel || job->params.method == SEGCAST_SRC) return 0;
     const double *sp = job->volume->spacing;
     const double max_sp = fmax(sp[0], fmax(sp[1], sp[2]));
+    const double min_sp = fmin(sp[0], fmin(sp[1], sp[2]));
     sc_accel_bricks b;
     sc_accel_get_bricks(job, &b);
-    return job->dt / max_sp >= (double)(1u << b.log2_size);
+    const double brick = (double)(1u << b.log2_size);
+    *never = job->dt / max_sp >= brick;
+    if (*never) return 1e30f;
+    double steps = floor(brick * min_sp / job->dt);
+    return (float)(steps < 1.0 ? 1.0 : steps > SC_EMPTY_RUN_MAX ? SC_EMPTY_RUN_MAX : steps);
 }
 
 static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
@@ -648,7 +644,10 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
-    L->mask_empty = !sums_only && uses_brick_test(job);
+    L->empty_limit = 1.0f;
+    if (job->accel && job->params.method != SEGCAST_SRC) {
+        L->empty_limit = empty_run_limit(job, &L->mask_empty);
+    }
     L->early_stop = (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
@@ -669,15 +668,15 @@ static void lane_event(const sc_render_job *job, lanes *L, int l, pixel_queue *q
     if (!L->sums_only && L->a[l] >= L->early_stop) {
         L->done[l] = 1;
         cnt->terminated_rays++;
-    } else {
+    } else if (L->j[l] > L->jstop[l]) {
         int64_t k = lane_k(L, l);
         if (k <= L->span[l].k1) {
-            if (k < L->run_end[l]) {
-                lane_anchor(job, L, l, k);
-                return;
-            }
-            if (lane_settle(job, L, l, cnt)) return;
+            lane_anchor(job, L, l, k);
+            return;
         }
+    } else if (lane_settle(job, L, l, 1, cnt)) {
+        L->erun[l] = 0.0f;
+        return;
     }
     lane_output(job, L, l, cnt);
     lane_refill(job, L, l, q, cnt);
@@ -752,16 +751,17 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
-    if (!L.mask_empty) ba = NULL; /* the walk bounds the lanes' runs */
     const vf early_stop = vf_set1(L.early_stop), one = vf_set1(1.0f);
+    const vf empty_limit = vf_set1(L.empty_limit);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
         const unsigned live_bits = L.live;
         const vm live = m_from_bits(live_bits);
-        /* Lattice points passed over in empty bricks (uses_brick_test),
-         * per lane (exact in float: at most 2^24 per loop), and how many
-         * lane-steps they were. */
+        vf erun = vf_load(L.erun);
+        /* Lattice points passed over in empty bricks, per lane (exact in
+         * float: at most 2^24 per loop), and how many lane-steps they
+         * were. */
         vf skipped = vf_zero();
         uint64_t steps = 0, empty_steps = 0;
         unsigned events;
@@ -772,9 +772,18 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
             cells_at(&va, p.anchor, s, &c);
             vf len = fixed ? vf_min(stride, vf_sub(p.jend, p.j)) : one;
             if (ba) {
+                /* A point in an empty brick composites nothing (its
+                 * value lies in the brick's transparent range: alpha is 0
+                 * exactly); a lane leaves for the walk after empty_limit
+                 * of them in a row, before it takes the last. */
                 unsigned empty = empty_bits(ba, &c) & live_bits;
+                vm em = m_from_bits(empty);
+                vf erun_next = vf_blend(em, vf_add(erun, one), vf_zero());
+                events = m_bits(m_and(live, vf_ge(erun_next, empty_limit)));
+                if (events) break;
+                erun = erun_next;
                 empty_steps += popcount(empty);
-                skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
+                skipped = vf_add(skipped, vf_blend(em, len, vf_zero()));
             }
             vf v = sample_cells(&va, &c);
             vf rgb[3];
@@ -787,6 +796,7 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
             if (events) break;
         }
         packet_store(&p, &L);
+        vf_store(L.erun, erun);
         uint64_t work = steps * popcount(live_bits) - empty_steps;
         cnt->samples += work;
         cnt->tf_lookups += work;
@@ -874,6 +884,8 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
     float ramp_l[SC_W];
     for (int l = 0; l < SC_W; l++) ramp_l[l] = (float)l;
     const vf ramp = vf_load(ramp_l);
+    brick_access bricks;
+    const brick_access *ba = brick_access_init(&bricks, job);
     float values[SRC_BLOCK][SC_W], grads[SRC_BLOCK][SC_W];
     unsigned closes[SRC_BLOCK];  /* bit l: lane l closed a segment at step j */
     segment_slots slots;
@@ -898,7 +910,14 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
             while (steps < SRC_BLOCK) {
                 vf s[3];
                 packet_position(&p, s);
-                vf_store(values[steps], sample(&va, p.anchor, s));
+                cells c;
+                cells_at(&va, p.anchor, s, &c);
+                if (ba) {
+                    /* Lanes in empty space leave before they sample. */
+                    events = empty_bits(ba, &c) & live_bits;
+                    if (events) break;
+                }
+                vf_store(values[steps], sample_cells(&va, &c));
                 if (use_g) vf_store(grads[steps], gradient(&va, p.anchor, s));
                 p.j = vf_add(p.j, one);
                 steps++;
