@@ -332,15 +332,11 @@ typedef struct lanes {
     int done[SC_W];
     sc_ray_span span[SC_W];
     uint32_t px[SC_W], py[SC_W];
-    float erun[SC_W];     /* consecutive steps in empty bricks */
     unsigned live;                        /* bit l: lane l has a ray */
     int sums_only;                        /* the sampling benchmark */
-    /* Empty space in the vector loop: a lane whose point lies in an empty
-     * brick composites nothing there (see empty_run_limit); it leaves the
-     * loop for sc_accel_next only after empty_limit such steps in a row.
-     * mask_empty: never (coarse steps), so rays start at k0 unsettled. */
+    /* Coarse steps (uses_brick_mask): a point in an empty brick stays in
+     * the vector loop, masked, and rays start at k0 unsettled. */
     int mask_empty;
-    float empty_limit;
     float early_stop;
 } lanes;
 
@@ -562,7 +558,7 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
 static void lane_idle(lanes *L, int l)
 {
     for (int a = 0; a < 3; a++) L->anchor[a][l] = L->f[a][l] = L->d[a][l] = 0.0f;
-    L->j[l] = L->jstop[l] = L->jend[l] = L->erun[l] = 0.0f;
+    L->j[l] = L->jstop[l] = L->jend[l] = 0.0f;
     L->live &= ~(1u << l);
 }
 
@@ -587,7 +583,6 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             on = L->sums_only || L->mask_empty || settle(job, span, &ray, &k, 0, cnt);
         }
         ray_to_lane(&ray, L, l);
-        L->erun[l] = 0.0f;
         if (on) {
             if (k == span->k0) { /* as computed for the batch */
                 for (int a = 0; a < 3; a++) {
@@ -612,30 +607,23 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
     lane_idle(L, l);
 }
 
-/* The most steps a lane takes through empty bricks in the vector loop
- * before the walk (sc_accel_next) crosses the rest of the empty run. */
-#define SC_EMPTY_RUN_MAX 16.0
-
-/* empty_limit of TRC and fixed SRC.  A vector step through an empty brick
- * costs a lane what a sample costs; leaving the loop for the walk costs
- * the packet a store, a reload and the walk, which then crosses whole
- * boxes of empty bricks per lookup.  So short empty runs (a brick's worth
- * of steps along the finest axis, at most SC_EMPTY_RUN_MAX) are stepped
- * through, longer ones walked.  At steps of a brick or more the walk
- * itself looks up each point's brick (accel.c), which is what the vector
- * loop does: it never walks (*never), and rays start at k0 unsettled. */
-static float empty_run_limit(const sc_render_job *job, int *never)
+/* Whether TRC and fixed SRC keep lanes in empty bricks in the vector loop.
+ * At fine steps a lane whose next point lies in an empty brick leaves the
+ * loop, and sc_accel_next crosses the empty run, whole boxes of bricks per
+ * lookup.  At steps of a brick or more a ray's points lie in different
+ * bricks and the walk would look up each point's brick (accel.c), which
+ * the loop's gather has already done: there a point in an empty brick is
+ * taken, composites nothing (its value lies in the brick's transparent
+ * range: alpha is 0 exactly) and is counted as skipped, and no ray leaves
+ * the loop for empty space. */
+static int uses_brick_mask(const sc_render_job *job)
 {
+    if (!job->accel || job->params.method == SEGCAST_SRC) return 0;
     const double *sp = job->volume->spacing;
     const double max_sp = fmax(sp[0], fmax(sp[1], sp[2]));
-    const double min_sp = fmin(sp[0], fmin(sp[1], sp[2]));
     sc_accel_bricks b;
     sc_accel_get_bricks(job, &b);
-    const double brick = (double)(1u << b.log2_size);
-    *never = job->dt / max_sp >= brick;
-    if (*never) return 1e30f;
-    double steps = floor(brick * min_sp / job->dt);
-    return (float)(steps < 1.0 ? 1.0 : steps > SC_EMPTY_RUN_MAX ? SC_EMPTY_RUN_MAX : steps);
+    return job->dt / max_sp >= (double)(1u << b.log2_size);
 }
 
 static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
@@ -644,10 +632,7 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
-    L->empty_limit = 1.0f;
-    if (job->accel && job->params.method != SEGCAST_SRC) {
-        L->empty_limit = empty_run_limit(job, &L->mask_empty);
-    }
+    L->mask_empty = !sums_only && uses_brick_mask(job);
     L->early_stop = (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
@@ -675,7 +660,6 @@ static void lane_event(const sc_render_job *job, lanes *L, int l, pixel_queue *q
             return;
         }
     } else if (lane_settle(job, L, l, 1, cnt)) {
-        L->erun[l] = 0.0f;
         return;
     }
     lane_output(job, L, l, cnt);
@@ -734,6 +718,62 @@ SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
 
 /* --- TRC and fixed SRC ------------------------------------------------------ */
 
+/* The inner loop of render_trc_fixed: steps the packet until a lane has
+ * an event; returns the events and adds the work to *cnt.  `mask`
+ * (uses_brick_mask, a constant where it is inlined): empty points are
+ * masked instead of events. */
+SC_INLINE unsigned trc_fixed_steps(packet *p, const lanes *L, const vol_access *va,
+                                   const classifier *cl, const brick_access *ba,
+                                   int fixed, uint32_t n, int mask, sc_counters *cnt)
+{
+    const vf stride = vf_set1((float)n), one = vf_set1(1.0f);
+    const vf early_stop = vf_set1(L->early_stop);
+    const unsigned live_bits = L->live;
+    const vm live = m_from_bits(live_bits);
+    /* Masked points, per lane (exact in float: at most 2^24 per loop), and
+     * how many lane-steps they were. */
+    vf skipped = vf_zero();
+    uint64_t steps = 0, empty_steps = 0;
+    unsigned events;
+    for (;;) {
+        vf s[3];
+        packet_position(p, s);
+        cells c;
+        cells_at(va, p->anchor, s, &c);
+        vf len = fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : one;
+        if (ba) {
+            unsigned empty = empty_bits(ba, &c) & live_bits;
+            if (mask) {
+                empty_steps += popcount(empty);
+                skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
+            } else if (empty) {
+                /* Lanes in empty space leave before they sample. */
+                events = empty;
+                break;
+            }
+        }
+        vf v = sample_cells(va, &c);
+        vf rgb[3];
+        vf alpha = classify(cl, v, rgb);
+        vf sa = fixed ? segment_alpha(alpha, len, n) : alpha;
+        packet_over(p, sa, rgb);
+        p->j = vf_add(p->j, stride);
+        steps++;
+        events = m_bits(m_and(live, m_or(vf_ge(p->a, early_stop), vf_gt(p->j, p->jstop))));
+        if (events) break;
+    }
+    uint64_t work = steps * popcount(live_bits) - empty_steps;
+    cnt->samples += work;
+    cnt->tf_lookups += work;
+    cnt->composites += work;
+    if (empty_steps) {
+        float sk[SC_W];
+        vf_store(sk, skipped);
+        for (int l = 0; l < SC_W; l++) cnt->skipped_samples += (uint64_t)sk[l];
+    }
+    return events;
+}
+
 /* TRC (eq. 2) and fixed SRC (eq. 7-9 with W(alpha, len), one sample per
  * segment of n, at lattice stride n): the same loop with a stride. */
 static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
@@ -745,67 +785,18 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     vol_access_init(&va, job->volume);
     classifier cl;
     classifier_init(&cl, &job->table, job->volume);
-    const vf stride = vf_set1((float)n);
     brick_access bricks;
     const brick_access *ba = brick_access_init(&bricks, job);
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
-    const vf early_stop = vf_set1(L.early_stop), one = vf_set1(1.0f);
-    const vf empty_limit = vf_set1(L.empty_limit);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
-        const unsigned live_bits = L.live;
-        const vm live = m_from_bits(live_bits);
-        vf erun = vf_load(L.erun);
-        /* Lattice points passed over in empty bricks, per lane (exact in
-         * float: at most 2^24 per loop), and how many lane-steps they
-         * were. */
-        vf skipped = vf_zero();
-        uint64_t steps = 0, empty_steps = 0;
-        unsigned events;
-        for (;;) {
-            vf s[3];
-            packet_position(&p, s);
-            cells c;
-            cells_at(&va, p.anchor, s, &c);
-            vf len = fixed ? vf_min(stride, vf_sub(p.jend, p.j)) : one;
-            if (ba) {
-                /* A point in an empty brick composites nothing (its
-                 * value lies in the brick's transparent range: alpha is 0
-                 * exactly); a lane leaves for the walk after empty_limit
-                 * of them in a row, before it takes the last. */
-                unsigned empty = empty_bits(ba, &c) & live_bits;
-                vm em = m_from_bits(empty);
-                vf erun_next = vf_blend(em, vf_add(erun, one), vf_zero());
-                events = m_bits(m_and(live, vf_ge(erun_next, empty_limit)));
-                if (events) break;
-                erun = erun_next;
-                empty_steps += popcount(empty);
-                skipped = vf_add(skipped, vf_blend(em, len, vf_zero()));
-            }
-            vf v = sample_cells(&va, &c);
-            vf rgb[3];
-            vf alpha = classify(&cl, v, rgb);
-            vf sa = fixed ? segment_alpha(alpha, len, n) : alpha;
-            packet_over(&p, sa, rgb);
-            p.j = vf_add(p.j, stride);
-            steps++;
-            events = m_bits(m_and(live, m_or(vf_ge(p.a, early_stop), vf_gt(p.j, p.jstop))));
-            if (events) break;
-        }
+        unsigned events = L.mask_empty
+                              ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, cnt)
+                              : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, cnt);
         packet_store(&p, &L);
-        vf_store(L.erun, erun);
-        uint64_t work = steps * popcount(live_bits) - empty_steps;
-        cnt->samples += work;
-        cnt->tf_lookups += work;
-        cnt->composites += work;
-        if (empty_steps) {
-            float sk[SC_W];
-            vf_store(sk, skipped);
-            for (int l = 0; l < SC_W; l++) cnt->skipped_samples += (uint64_t)sk[l];
-        }
         for (; events; events &= events - 1)
             lane_event(job, &L, __builtin_ctz(events), &q, cnt);
     }
