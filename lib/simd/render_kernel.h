@@ -549,10 +549,18 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         out[1] = out[2] = out[3] = 0.0f;
         return;
     }
-    sc_ray ray;
-    lane_to_ray(L, l, &ray);
-    sc_ray_finish(&ray, &job->params, cnt);
-    sc_ray_output(&ray, &job->params, out);
+    if (job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) {
+        sc_ray ray; /* an open segment to composite first */
+        lane_to_ray(L, l, &ray);
+        sc_ray_finish(&ray, &job->params, cnt);
+        sc_ray_output(&ray, &job->params, out);
+        return;
+    }
+    /* sc_ray_output of the lane's ray (its doubles are the lane's floats). */
+    const double a = (double)L->a[l], t = 1.0 - a;
+    const float *bg = job->params.background;
+    for (int c = 0; c < 3; c++) out[c] = (float)((double)L->c[c][l] + t * (double)bg[c]);
+    out[3] = (float)(a + t * (double)bg[3]);
 }
 
 static void lane_idle(lanes *L, int l)
@@ -570,19 +578,23 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
     while (q->next < q->count || queue_fill(job, q)) {
         const int i = q->next++;
         cnt->rays++;
-        sc_ray_span *span = &L->span[l];
-        sc_ray ray;
-        sc_ray_start(&ray);
         L->px[l] = q->px[i];
         L->py[l] = q->py[i];
-        int on = q->hit[i];
-        int64_t k = 0;
-        if (on) {
-            *span = q->span[i];
-            k = span->k0;
-            on = L->sums_only || L->mask_empty || settle(job, span, &ray, &k, 0, cnt);
+        if (!q->hit[i]) { /* sc_ray_output of an empty ray */
+            float *out = job->rgba + 4 * ((size_t)q->py[i] * job->width + q->px[i]);
+            for (int c = 0; c < 4; c++) out[c] = L->sums_only ? 0.0f : job->params.background[c];
+            continue;
         }
-        ray_to_lane(&ray, L, l);
+        sc_ray_span *span = &L->span[l];
+        *span = q->span[i];
+        int64_t k = span->k0;
+        sc_ray ray; /* a fresh ray: settle() can close no segment of it */
+        sc_ray_start(&ray);
+        int on = L->sums_only || L->mask_empty || settle(job, span, &ray, &k, 0, cnt);
+        for (int c = 0; c < 3; c++) L->c[c][l] = 0.0f; /* ray_to_lane of a fresh ray */
+        L->a[l] = L->len[l] = L->sum[l] = 0.0f;
+        L->first[l] = L->last[l] = L->first_g[l] = 0.0f;
+        L->done[l] = 0;
         if (on) {
             if (k == span->k0) { /* as computed for the batch */
                 for (int a = 0; a < 3; a++) {
