@@ -1,5 +1,5 @@
 /*
- * ray_setup.h -- sc_job_ray (render.c) for SC_SETUP rays at once.
+ * ray_setup.h -- sc_job_ray (kernel/ray.h, sc_kjob_ray) for SC_SETUP rays at once.
  *
  * Included by render_kernel.h, so compiled with each ISA's flags: the
  * loops below run over the rays of a batch with no branch in their bodies
@@ -26,10 +26,9 @@
  * stay in registers or L1. */
 #define SC_SETUP SC_SETUP_RAYS
 
-/* Lattice indices as render.c bounds them (SC_MAX_LATTICE, SC_MAX_K):
- * beyond 2^52 a double no longer holds every integer. */
-#define SETUP_MAX_LATTICE 4503599627370496.0
-#define SETUP_MAX_K 4503599627370496.0
+/* Lattice indices as kernel/ray.h bounds them (as a double: exact). */
+#define SETUP_MAX_LATTICE SC_MAX_LATTICE
+#define SETUP_MAX_K ((double)SC_MAX_K)
 
 /* floor(x) for -1 <= x <= 2^52 (the clamped guesses), without a libm call
  * so that the loops vectorise: x + 2^52 rounds x to the nearest integer
@@ -41,7 +40,7 @@ static inline double setup_floor(double x)
 }
 
 /* One face of one axis for the rays of a batch: the first lattice index at
- * which its test gives `want` (render.c's first_k), into first[l], and
+ * which its test gives `want` (kernel/ray.h's sc_first_k), into first[l], and
  * found[l] = 0 where that is not within one point of the guess.  The test
  * is given as sign p >= bound (see setup_face_of), so that the loop has no
  * branch and one kind of comparison. */
@@ -67,7 +66,7 @@ static inline void setup_face(const double *restrict o, const double *restrict d
     }
 }
 
-/* setup_face for one face of render.c's face_passed (p >= lo on the lower
+/* setup_face for one face of kernel/ray.h's sc_face_passed (p >= lo on the lower
  * face, p <= hi on a closed upper one, p < hi on a half-open one) and the
  * outcome wanted, rewritten as sign p >= bound: x > y is x >= the next
  * double above y, negation is exact, and positions are never NaN (finite
@@ -185,7 +184,7 @@ static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
     }
 
     /* The lattice ends: per axis, the first point in and the first point
-     * out (render.c's first_k).  Moving up the axis the lower face starts
+     * out (kernel/ray.h's sc_first_k).  Moving up the axis the lower face starts
      * passing and the upper one stops; moving down, the other way round. */
     for (int a = 0; a < 3; a++) {
         const double lo = job->box_lo[a], hi = job->box_hi[a];

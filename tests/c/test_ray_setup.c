@@ -1,6 +1,6 @@
 /* test_ray_setup.c -- the SIMD renderers' batched ray setup (rays_setup,
  * lib/simd/ray_setup.h) gives every ray exactly the span sc_job_ray
- * (render.c) gives it: the same hit or miss, the same lattice ends k0 and
+ * (kernel/ray.h) gives it: the same hit or miss, the same lattice ends k0 and
  * k1, and the same origin, dir and inv_dir bits.  Random cameras
  * (orthographic and perspective, far away, close, inside the box), random
  * anisotropic spacings, steps from 0.01 to 60 voxels, region boxes with
