@@ -168,6 +168,13 @@ static const config configs[] = {
     {"fixed region", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 1, 1, 0, 0},
     {"fixed region perspective no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5,
      0, 1, 1, 0},
+    /* Steps of a brick or more: empty points masked in the vector loop. */
+    {"trc step 12", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0},
+    {"trc step 12 early-stop perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 12.0,
+     1, 0, 1, 1},
+    {"trc step 12 region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 1, 0, 0},
+    {"fixed n=2 step 12", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 2, -1, 1.0, 12.0, 1, 0, 0, 0},
+    {"src step 12", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0},
 };
 
 static void settings_for(const config *c, const scene *sc, segcast_isa isa,
@@ -288,8 +295,8 @@ static void compare_one(const config *c, const scene *sc, segcast_isa isa,
     snprintf(what, sizeof what, "%s %s %s", sc->name, c->name, segcast_isa_name(isa));
     check_stats(what, c, &sa, &sb);
     /* The scene must exercise what the config names. */
-    CHECK(sa.samples > 1000, "%s %s: only %llu samples", sc->name, c->name,
-          (unsigned long long)sa.samples);
+    CHECK(sa.samples > (c->step < 8.0 ? 1000u : 200u), "%s %s: only %llu samples", sc->name,
+          c->name, (unsigned long long)sa.samples);
     if (c->skip)
         CHECK(sa.skipped_samples > 0, "%s %s: nothing skipped", sc->name, c->name);
     if (c->early_stop < 1.0)
