@@ -22,8 +22,9 @@
  * returns (tests/c/test_ray_setup.c checks it on random rays, orthographic
  * and perspective, with and without region boxes). */
 
-/* Rays per setup batch: a few vectors' worth of doubles, so that the loops
- * stay in registers or L1. */
+/* Rays per setup batch (simd.h): a row of a default tile (32 pixels), the
+ * loops' arrays in L1; at step 50 on ch2-anterior 32 rays per batch set up
+ * about 15 % faster than 16 (the per-batch work: bounds, loop overheads). */
 #define SC_SETUP SC_SETUP_RAYS
 
 /* Lattice indices as kernel/ray.h bounds them (as a double: exact). */

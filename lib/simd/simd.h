@@ -34,8 +34,8 @@ void sc_sample_tile_avx512(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k);
 
 /* rays_setup (lib/simd/ray_setup.h) of each ISA, for the test that holds
- * it to sc_job_ray: the spans of SC_SETUP pixels (16) at once. */
-#define SC_SETUP_RAYS 16
+ * it to sc_job_ray: the spans of SC_SETUP pixels (32) at once. */
+#define SC_SETUP_RAYS 32
 void sc_rays_setup_sse2(const sc_render_job *job, const uint32_t x[SC_SETUP_RAYS],
                         const uint32_t y[SC_SETUP_RAYS], sc_ray_span span[SC_SETUP_RAYS],
                         int hit[SC_SETUP_RAYS]);
