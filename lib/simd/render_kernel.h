@@ -43,13 +43,22 @@
  * event are continued (re-anchored, or empty space crossed by
  * sc_accel_next) or finished, and a finished lane takes the tile's next
  * pixel at once.  So lanes stay busy until the tile runs out of rays.
+ * Rays cost little before their first sample: they are set up SC_SETUP
+ * (32) at a time in vectorised double loops (ray_setup.h: sc_job_ray's
+ * spans bit for bit, then each lane's direction, reach and first anchor,
+ * queue_start_lanes), pixels that take no sample get the background at
+ * once, and a finished ray's output comes from its lane's floats.
  * Empty bricks are found with one gather per step from accel.c's brick
- * table.  The float brick test and accel.c's double walk may disagree on a
- * sample within rounding of a brick face: such a sample is skipped (its
- * value is within the position bound of the empty brick's range, so its
- * opacity is 0 to within that bound), so stats.samples and
- * stats.skipped_samples can differ from the scalar renderer's by such
- * samples; their sum does not (without early termination).
+ * table.  At fine steps a lane whose next point lies in one leaves the
+ * loop and sc_accel_next crosses the run, whole boxes of bricks per
+ * lookup; at steps of a brick or more (uses_brick_mask) it stays: the
+ * point composites nothing and counts as skipped.  The float brick test
+ * and accel.c's double walk may disagree on a sample within rounding of a
+ * brick face: such a sample is skipped (its value is within the position
+ * bound of the empty brick's range, so its opacity is 0 to within that
+ * bound), so stats.samples and stats.skipped_samples can differ from the
+ * scalar renderer's by such samples; their sum does not (without early
+ * termination).
  *
  * Adaptive SRC runs in packets with the sampling, the segment scan and the
  * composition decoupled (render_src_blocks): in packets that composite as
