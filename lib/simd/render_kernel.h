@@ -43,13 +43,22 @@
  * event are continued (re-anchored, or empty space crossed by
  * sc_accel_next) or finished, and a finished lane takes the tile's next
  * pixel at once.  So lanes stay busy until the tile runs out of rays.
+ * Rays cost little before their first sample: they are set up SC_SETUP
+ * (32) at a time in vectorised double loops (ray_setup.h: sc_job_ray's
+ * spans bit for bit, then each lane's direction, reach and first anchor,
+ * queue_start_lanes), pixels that take no sample get the background at
+ * once, and a finished ray's output comes from its lane's floats.
  * Empty bricks are found with one gather per step from accel.c's brick
- * table.  The float brick test and accel.c's double walk may disagree on a
- * sample within rounding of a brick face: such a sample is skipped (its
- * value is within the position bound of the empty brick's range, so its
- * opacity is 0 to within that bound), so stats.samples and
- * stats.skipped_samples can differ from the scalar renderer's by such
- * samples; their sum does not (without early termination).
+ * table.  At fine steps a lane whose next point lies in one leaves the
+ * loop and sc_accel_next crosses the run, whole boxes of bricks per
+ * lookup; at steps of a brick or more (uses_brick_mask) it stays: the
+ * point composites nothing and counts as skipped.  The float brick test
+ * and accel.c's double walk may disagree on a sample within rounding of a
+ * brick face: such a sample is skipped (its value is within the position
+ * bound of the empty brick's range, so its opacity is 0 to within that
+ * bound), so stats.samples and stats.skipped_samples can differ from the
+ * scalar renderer's by such samples; their sum does not (without early
+ * termination).
  *
  * Adaptive SRC runs in packets with the sampling, the segment scan and the
  * composition decoupled (render_src_blocks): in packets that composite as
@@ -65,6 +74,8 @@
 
 #include <math.h>
 #include <string.h>
+
+#include "ray_setup.h"
 
 /* The per-sample functions must be inlined into the loops, whatever the
  * compiler thinks of their size (and their little loops are unrolled,
@@ -333,13 +344,85 @@ typedef struct lanes {
     uint32_t px[SC_W], py[SC_W];
     unsigned live;                        /* bit l: lane l has a ray */
     int sums_only;                        /* the sampling benchmark */
+    /* Coarse steps (uses_brick_mask): a point in an empty brick stays in
+     * the vector loop, masked, and rays start at k0 unsettled. */
+    int mask_empty;
     float early_stop;
 } lanes;
 
-/* The pixels of a tile, row by row. */
+/* The pixels of a tile, row by row, and the spans of the next SC_SETUP of
+ * them (rays_setup), handed out in order. */
 typedef struct pixel_queue {
     uint32_t x0, x1, y1, x, y;
+    int count, next;
+    uint32_t px[SC_SETUP], py[SC_SETUP];
+    int hit[SC_SETUP];
+    sc_ray_span span[SC_SETUP];
+    /* What lane_direction and lane_anchor give each ray at k0. */
+    float anchor[3][SC_SETUP], f[3][SC_SETUP], d[3][SC_SETUP], jstop[SC_SETUP],
+        jend[SC_SETUP];
+    double reach[SC_SETUP];
 } pixel_queue;
+
+/* lane_direction and lane_anchor at k0 for the rays of a batch, in loops
+ * that vectorise: the same expressions (see those) with the integers as
+ * doubles (exact, below 2^53). */
+static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixel_queue *q)
+{
+    const double dt = job->dt, reach_max = (double)((int64_t)1 << 22);
+    float d_max[SC_SETUP];
+    for (int l = 0; l < SC_SETUP; l++) d_max[l] = 0.0f;
+    for (int a = 0; a < 3; a++)
+        for (int l = 0; l < SC_SETUP; l++) {
+            float d = (float)(dt * b->dir[a][l]);
+            q->d[a][l] = d;
+            d = d < 0.0f ? -d : d;
+            d_max[l] = d > d_max[l] ? d : d_max[l];
+        }
+    for (int l = 0; l < SC_SETUP; l++) {
+        double r = (double)d_max[l] * reach_max > SC_ANCHOR_REACH
+                       ? setup_floor(SC_ANCHOR_REACH / (double)d_max[l]) : reach_max;
+        r = r < 1.0 ? 1.0 : r;
+        q->reach[l] = r;
+        const double k0 = b->k0[l], k1 = b->k1[l];
+        const double last = k1 < k0 + r - 1.0 ? k1 : k0 + r - 1.0;
+        const double end = k1 + 1.0 - k0 < 0x1p24 ? k1 + 1.0 - k0 : 0x1p24;
+        q->jstop[l] = (float)(last - k0);
+        q->jend[l] = (float)end;
+    }
+    for (int a = 0; a < 3; a++)
+        for (int l = 0; l < SC_SETUP; l++) {
+            const double p = b->origin[a][l] + (b->k0[l] * dt) * b->dir[a][l];
+            const double cell = floor(p);
+            q->anchor[a][l] = (float)cell;
+            q->f[a][l] = (float)(p - cell);
+        }
+}
+
+/* The spans of the tile's next pixels; 0 when the tile has none left. */
+static int queue_fill(const sc_render_job *job, pixel_queue *q)
+{
+    int n = 0;
+    for (; n < SC_SETUP && q->y < q->y1; n++) {
+        q->px[n] = q->x;
+        q->py[n] = q->y;
+        if (++q->x == q->x1) {
+            q->x = q->x0;
+            q->y++;
+        }
+    }
+    if (n == 0) return 0;
+    for (int i = n; i < SC_SETUP; i++) { /* padding: the last pixel again */
+        q->px[i] = q->px[n - 1];
+        q->py[i] = q->py[n - 1];
+    }
+    ray_batch batch;
+    rays_setup(job, q->px, q->py, q->span, q->hit, &batch);
+    queue_start_lanes(job, &batch, q);
+    q->count = n;
+    q->next = 0;
+    return 1;
+}
 
 static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 {
@@ -476,10 +559,18 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         out[1] = out[2] = out[3] = 0.0f;
         return;
     }
-    sc_ray ray;
-    lane_to_ray(L, l, &ray);
-    sc_ray_finish(&ray, &job->params, cnt);
-    sc_ray_output(&ray, &job->params, out);
+    if (job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) {
+        sc_ray ray; /* an open segment to composite first */
+        lane_to_ray(L, l, &ray);
+        sc_ray_finish(&ray, &job->params, cnt);
+        sc_ray_output(&ray, &job->params, out);
+        return;
+    }
+    /* sc_ray_output of the lane's ray (its doubles are the lane's floats). */
+    const double a = (double)L->a[l], t = 1.0 - a;
+    const float *bg = job->params.background;
+    for (int c = 0; c < 3; c++) out[c] = (float)((double)L->c[c][l] + t * (double)bg[c]);
+    out[3] = (float)(a + t * (double)bg[3]);
 }
 
 static void lane_idle(lanes *L, int l)
@@ -494,33 +585,45 @@ static void lane_idle(lanes *L, int l)
 static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *q,
                         sc_counters *cnt)
 {
-    while (q->y < q->y1) {
-        uint32_t x = q->x, y = q->y;
-        if (++q->x == q->x1) {
-            q->x = q->x0;
-            q->y++;
-        }
+    while (q->next < q->count || queue_fill(job, q)) {
+        const int i = q->next++;
         cnt->rays++;
-        sc_ray_span *span = &L->span[l];
-        sc_ray ray;
-        sc_ray_start(&ray);
-        L->px[l] = x;
-        L->py[l] = y;
-        int64_t k = 0;
-        int on = sc_job_ray(job, x, y, span);
-        if (on) {
-            k = span->k0;
-            /* Fixed SRC's first segment may start before k0 or take kv
-             * (fixed_lattice.h): composited here, in double; the lane then
-             * steps the lattice starts j n. */
-            if (!L->sums_only && job->params.method == SEGCAST_SRC_FIXED)
-                k = sc_fixed_first_segment(job, span, &ray, cnt);
-            on = L->sums_only || settle(job, span, &ray, &k, 0, cnt);
+        L->px[l] = q->px[i];
+        L->py[l] = q->py[i];
+        if (!q->hit[i]) { /* sc_ray_output of an empty ray */
+            float *out = job->rgba + 4 * ((size_t)q->py[i] * job->width + q->px[i]);
+            for (int c = 0; c < 4; c++) out[c] = L->sums_only ? 0.0f : job->params.background[c];
+            continue;
         }
+        sc_ray_span *span = &L->span[l];
+        *span = q->span[i];
+        int64_t k = span->k0;
+        sc_ray ray; /* settle() can close no segment of a fresh ray */
+        sc_ray_start(&ray);
+        /* Fixed SRC's first segment may start before k0 or take kv
+         * (fixed_lattice.h): composited here, in double; the lane then
+         * steps the lattice starts j n. */
+        if (!L->sums_only && job->params.method == SEGCAST_SRC_FIXED)
+            k = sc_fixed_first_segment(job, span, &ray, cnt);
+        int on = L->sums_only ||
+                 (L->mask_empty ? k <= span->k1 : settle(job, span, &ray, &k, 0, cnt));
         ray_to_lane(&ray, L, l);
         if (on) {
-            lane_direction(job, L, l);
-            lane_anchor(job, L, l, k);
+            if (k == span->k0) { /* as computed for the batch */
+                for (int a = 0; a < 3; a++) {
+                    L->d[a][l] = q->d[a][i];
+                    L->anchor[a][l] = q->anchor[a][i];
+                    L->f[a][l] = q->f[a][i];
+                }
+                L->reach[l] = (int64_t)q->reach[i];
+                L->k_anchor[l] = k;
+                L->j[l] = 0.0f;
+                L->jstop[l] = q->jstop[i];
+                L->jend[l] = q->jend[i];
+            } else {
+                lane_direction(job, L, l);
+                lane_anchor(job, L, l, k);
+            }
             L->live |= 1u << l;
             return;
         }
@@ -529,18 +632,39 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
     lane_idle(L, l);
 }
 
+/* Whether TRC and fixed SRC keep lanes in empty bricks in the vector loop.
+ * At fine steps a lane whose next point lies in an empty brick leaves the
+ * loop, and sc_accel_next crosses the empty run, whole boxes of bricks per
+ * lookup.  At steps of a brick or more a ray's points lie in different
+ * bricks and the walk would look up each point's brick (accel.c), which
+ * the loop's gather has already done: there a point in an empty brick is
+ * taken, composites nothing (its value lies in the brick's transparent
+ * range: alpha is 0 exactly) and is counted as skipped, and no ray leaves
+ * the loop for empty space. */
+static int uses_brick_mask(const sc_render_job *job)
+{
+    if (!job->accel || job->params.method == SEGCAST_SRC) return 0;
+    const double *sp = job->volume->spacing;
+    const double max_sp = fmax(sp[0], fmax(sp[1], sp[2]));
+    sc_accel_bricks b;
+    sc_accel_get_bricks(job, &b);
+    return job->dt / max_sp >= (double)(1u << b.log2_size);
+}
+
 static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
                         uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1,
                         int sums_only, sc_counters *cnt)
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
+    L->mask_empty = !sums_only && uses_brick_mask(job);
     L->early_stop = (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
     q->y1 = y1;
     q->x = x0;
     q->y = y0;
+    q->count = q->next = 0;
     for (int l = 0; l < SC_W; l++) lane_refill(job, L, l, q, cnt);
 }
 
@@ -619,6 +743,62 @@ SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
 
 /* --- TRC and fixed SRC ------------------------------------------------------ */
 
+/* The inner loop of render_trc_fixed: steps the packet until a lane has
+ * an event; returns the events and adds the work to *cnt.  `mask`
+ * (uses_brick_mask, a constant where it is inlined): empty points are
+ * masked instead of events. */
+SC_INLINE unsigned trc_fixed_steps(packet *p, const lanes *L, const vol_access *va,
+                                   const classifier *cl, const brick_access *ba,
+                                   int fixed, uint32_t n, int mask, sc_counters *cnt)
+{
+    const vf stride = vf_set1((float)n), one = vf_set1(1.0f);
+    const vf early_stop = vf_set1(L->early_stop);
+    const unsigned live_bits = L->live;
+    const vm live = m_from_bits(live_bits);
+    /* Masked points, per lane (exact in float: at most 2^24 per loop), and
+     * how many lane-steps they were. */
+    vf skipped = vf_zero();
+    uint64_t steps = 0, empty_steps = 0;
+    unsigned events;
+    for (;;) {
+        vf s[3];
+        packet_position(p, s);
+        cells c;
+        cells_at(va, p->anchor, s, &c);
+        vf len = fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : one;
+        if (ba) {
+            unsigned empty = empty_bits(ba, &c) & live_bits;
+            if (mask) {
+                empty_steps += popcount(empty);
+                skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
+            } else if (empty) {
+                /* Lanes in empty space leave before they sample. */
+                events = empty;
+                break;
+            }
+        }
+        vf v = sample_cells(va, &c);
+        vf rgb[3];
+        vf alpha = classify(cl, v, rgb);
+        vf sa = fixed ? segment_alpha(alpha, len, n) : alpha;
+        packet_over(p, sa, rgb);
+        p->j = vf_add(p->j, stride);
+        steps++;
+        events = m_bits(m_and(live, m_or(vf_ge(p->a, early_stop), vf_gt(p->j, p->jstop))));
+        if (events) break;
+    }
+    uint64_t work = steps * popcount(live_bits) - empty_steps;
+    cnt->samples += work;
+    cnt->tf_lookups += work;
+    cnt->composites += work;
+    if (empty_steps) {
+        float sk[SC_W];
+        vf_store(sk, skipped);
+        for (int l = 0; l < SC_W; l++) cnt->skipped_samples += (uint64_t)sk[l];
+    }
+    return events;
+}
+
 /* TRC (eq. 2) and fixed SRC (eq. 7-9 with W(alpha, len), one sample per
  * segment of n, at the lattice starts j n after the first segment, which
  * lane_refill composites): the same loop with a stride. */
@@ -631,45 +811,18 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     vol_access_init(&va, job->volume);
     classifier cl;
     classifier_init(&cl, &job->table, job->volume);
-    const vf stride = vf_set1((float)n);
     brick_access bricks;
     const brick_access *ba = brick_access_init(&bricks, job);
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
-    const vf early_stop = vf_set1(L.early_stop);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
-        const vm live = m_from_bits(L.live);
-        uint64_t steps = 0;
-        unsigned events;
-        for (;;) {
-            vf s[3];
-            packet_position(&p, s);
-            cells c;
-            cells_at(&va, p.anchor, s, &c);
-            if (ba) {
-                /* Lanes in empty space leave before they sample. */
-                events = empty_bits(ba, &c) & L.live;
-                if (events) break;
-            }
-            vf v = sample_cells(&va, &c);
-            vf rgb[3];
-            vf alpha = classify(&cl, v, rgb);
-            vf sa = fixed ? segment_alpha(alpha, vf_min(stride, vf_sub(p.jend, p.j)), n)
-                          : alpha;
-            packet_over(&p, sa, rgb);
-            p.j = vf_add(p.j, stride);
-            steps++;
-            events = m_bits(m_and(live, m_or(vf_ge(p.a, early_stop), vf_gt(p.j, p.jstop))));
-            if (events) break;
-        }
+        unsigned events = L.mask_empty
+                              ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, cnt)
+                              : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, cnt);
         packet_store(&p, &L);
-        uint64_t work = steps * popcount(L.live);
-        cnt->samples += work;
-        cnt->tf_lookups += work;
-        cnt->composites += work;
         for (; events; events &= events - 1)
             lane_event(job, &L, __builtin_ctz(events), &q, cnt);
     }
@@ -879,6 +1032,14 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
 }
 
 /* --- Exported -------------------------------------------------------------- */
+
+void SC_FN(sc_rays_setup)(const sc_render_job *job, const uint32_t x[SC_SETUP],
+                          const uint32_t y[SC_SETUP], sc_ray_span span[SC_SETUP],
+                          int hit[SC_SETUP])
+{
+    ray_batch batch;
+    rays_setup(job, x, y, span, hit, &batch);
+}
 
 void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k)
