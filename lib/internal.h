@@ -339,13 +339,9 @@ void sc_sample_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
 segcast_status sc_dispatch_sample_fn(segcast_context *ctx, segcast_isa requested,
                                      sc_sample_fn *fn, segcast_isa *used);
 
-/* --- OpenCL (opencl.c) ---------------------------------------------------- */
+/* --- OpenCL (opencl_*.c) ---------------------------------------------------- */
 
-/* Renders the whole job on the context's OpenCL device and fills stats'
- * counters, backend and device.  Called by segcast_render after
- * validation. */
-segcast_status sc_opencl_render(segcast_context *ctx, const sc_render_job *job,
-                                segcast_stats *stats);
+/* The OpenCL backend is sc_backend_opencl (backend.h, opencl.h). */
 /* Frees the context's OpenCL state (called by segcast_context_destroy). */
 void sc_opencl_context_free(struct segcast_opencl *cl);
 /* What the backend compiles, for the nvptx check (tests/gpu): option set

@@ -1,7 +1,8 @@
 /*
- * render.c -- segcast_render: validation, the render job, the CPU tile
- * scheduler, and the geometry of one ray (sc_job_ray).
+ * render.c -- segcast_render: validation, the render job (and its kernel
+ * job, kernel/job.h), then the backend (backend.h).
  */
+#include "backend.h"
 #include "internal.h"
 
 #include <math.h>
@@ -85,132 +86,6 @@ int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y, sc_ray_span *sp
     sc_kjob scratch;
     sc_job_kernel_fill(job, &scratch);
     return sc_kjob_ray(&scratch, x, y, span);
-}
-
-/* --- CPU tile scheduler ------------------------------------------------- */
-
-typedef struct sc_tile_work {
-    const sc_render_job *job;
-    sc_tile_fn fn;
-    uint32_t tiles_x;
-    size_t tile_count;
-    size_t next;             /* atomic: the next tile to hand out */
-    size_t done;             /* atomic: tiles finished */
-    int stop;                /* atomic: a thread failed to start */
-    sc_counters *counters;   /* one per tile, summed in tile order */
-} sc_tile_work;
-
-static void tile_rect(const sc_tile_work *w, size_t t, uint32_t r[4])
-{
-    const sc_render_job *job = w->job;
-    const uint32_t ts = job->tile_size;
-    r[0] = (uint32_t)(t % w->tiles_x) * ts;
-    r[1] = (uint32_t)(t / w->tiles_x) * ts;
-    r[2] = job->width - r[0] > ts ? r[0] + ts : job->width;
-    r[3] = job->height - r[1] > ts ? r[1] + ts : job->height;
-}
-
-/* Takes tiles until none is left or the render stops.  A tile once taken
- * is always finished, so after the join the tiles [0, next) are rendered
- * and the others untouched.  Only the calling thread (caller != 0) reports
- * progress. */
-static void run_tiles(sc_tile_work *w, int caller)
-{
-    const sc_render_job *job = w->job;
-    for (;;) {
-        if (__atomic_load_n(&w->stop, __ATOMIC_RELAXED) ||
-            sc_progress_cancelled(job->progress))
-            return;
-        size_t t = __atomic_fetch_add(&w->next, 1, __ATOMIC_RELAXED);
-        if (t >= w->tile_count) return;
-        uint32_t r[4];
-        tile_rect(w, t, r);
-        w->fn(job, r[0], r[1], r[2], r[3], &w->counters[t]);
-        size_t done = __atomic_add_fetch(&w->done, 1, __ATOMIC_RELAXED);
-        if (caller) sc_progress_step(job->progress, done, w->tile_count);
-    }
-}
-
-/* The calling thread has no tile left to take: it keeps reporting (and so
- * may still cancel) while the workers finish theirs, which with few large
- * tiles, or a caller that got none, may take a while. */
-static void report_until_done(sc_tile_work *w)
-{
-    const struct timespec pause = {0, 1000000L};
-    for (;;) {
-        size_t taken = __atomic_load_n(&w->next, __ATOMIC_RELAXED);
-        if (taken > w->tile_count) taken = w->tile_count;
-        size_t done = __atomic_load_n(&w->done, __ATOMIC_RELAXED);
-        if (done >= taken) return;
-        sc_progress_step(w->job->progress, done, w->tile_count);
-        nanosleep(&pause, NULL);
-    }
-}
-
-static void *tile_thread(void *arg)
-{
-    run_tiles(arg, 0);
-    return NULL;
-}
-
-/* Renders every tile with job->threads threads (the caller being one of
- * them) and sums the work counters into *total. */
-static segcast_status render_tiles(segcast_context *ctx, const sc_render_job *job,
-                                   sc_tile_fn fn, sc_counters *total)
-{
-    static const char fn_name[] = "segcast_render";
-    sc_tile_work w;
-    memset(&w, 0, sizeof w);
-    w.job = job;
-    w.fn = fn;
-    w.tiles_x = (job->width + job->tile_size - 1) / job->tile_size;
-    uint32_t tiles_y = (job->height + job->tile_size - 1) / job->tile_size;
-    uint64_t count = (uint64_t)w.tiles_x * tiles_y;
-    if (count > SIZE_MAX)
-        return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "%s: %llu tiles: too many for size_t",
-                       fn_name, (unsigned long long)count);
-    w.tile_count = (size_t)count;
-    w.counters = sc_calloc(w.tile_count, sizeof *w.counters);
-    if (!w.counters)
-        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "%s: counters of %zu tiles: out of "
-                       "memory", fn_name, w.tile_count);
-
-    pthread_t threads[SEGCAST_MAX_THREADS];
-    uint32_t started = 0;
-    int create_error = 0;
-    for (uint32_t i = 1; i < job->threads; i++) {
-        create_error = pthread_create(&threads[started], NULL, tile_thread, &w);
-        if (create_error != 0) {
-            __atomic_store_n(&w.stop, 1, __ATOMIC_RELAXED);
-            break;
-        }
-        started++;
-    }
-    if (create_error == 0) {
-        run_tiles(&w, 1);
-        if (job->progress->fn && started > 0) report_until_done(&w);
-    }
-    for (uint32_t i = 0; i < started; i++) pthread_join(threads[i], NULL);
-    if (create_error == 0 && sc_progress_cancelled(job->progress)) {
-        /* The tiles never taken get the background (segcast.h). */
-        size_t rendered = w.next < w.tile_count ? w.next : w.tile_count;
-        for (size_t t = rendered; t < w.tile_count; t++) {
-            uint32_t r[4];
-            tile_rect(&w, t, r);
-            sc_job_fill_background(job, r[0], r[1], r[2], r[3]);
-        }
-    }
-    if (create_error != 0) {
-        sc_free(w.counters);
-        return sc_fail(ctx, SEGCAST_ERROR_THREAD, "%s: thread %u of %u: pthread_create "
-                       "failed (error %d)", fn_name, started + 1, (unsigned)job->threads,
-                       create_error);
-    }
-    /* Integer sums in a fixed order: the same whoever rendered which tile. */
-    memset(total, 0, sizeof *total);
-    for (size_t t = 0; t < w.tile_count; t++) sc_counters_add(total, &w.counters[t]);
-    sc_free(w.counters);
-    return SEGCAST_OK;
 }
 
 void sc_job_fill_background(const sc_render_job *job, uint32_t x0, uint32_t y0,
@@ -308,10 +183,11 @@ segcast_status segcast_render(segcast_context *ctx,
     st = set_box(ctx, volume, settings, &job);
     if (st != SEGCAST_OK) return st;
 
-    sc_tile_fn tile_fn = NULL;
-    segcast_isa isa = SEGCAST_ISA_SCALAR;
+    /* The CPU's tile renderer first: an ISA this machine cannot run is an
+     * error before any work. */
+    sc_backend_run run = {NULL, SEGCAST_ISA_SCALAR};
     if (settings->backend == SEGCAST_BACKEND_CPU) {
-        st = sc_dispatch_tile_fn(ctx, settings->isa, volume, &tile_fn, &isa);
+        st = sc_dispatch_tile_fn(ctx, settings->isa, volume, &run.tile, &run.isa);
         if (st != SEGCAST_OK) return st;
     }
 
@@ -384,24 +260,13 @@ segcast_status segcast_render(segcast_context *ctx,
     sc_progress_begin(&progress, settings);
     if (sc_progress_cancelled(&progress)) {
         sc_job_fill_background(&job, 0, 0, width, height);
-    } else if (settings->backend == SEGCAST_BACKEND_OPENCL) {
-        result.backend = SEGCAST_BACKEND_OPENCL;
-        result.isa = SEGCAST_ISA_SCALAR;
-        double start = sc_now_ms();
-        st = sc_opencl_render(ctx, &job, &result);
-        /* The backend may time the kernels itself; else the wall time. */
-        if (result.render_ms == 0.0) result.render_ms = sc_now_ms() - start;
     } else {
-        sc_counters total;
-        double start = sc_now_ms();
-        st = render_tiles(ctx, &job, tile_fn, &total);
-        result.render_ms = sc_now_ms() - start;
+        const sc_backend *backend = settings->backend == SEGCAST_BACKEND_OPENCL
+                                        ? &sc_backend_opencl : &sc_backend_cpu;
+        st = backend->prepare ? backend->prepare(ctx, &job, &run, &result) : SEGCAST_OK;
         if (st == SEGCAST_OK) {
-            sc_counters_to_stats(&total, &result);
-            result.backend = SEGCAST_BACKEND_CPU;
-            result.isa = isa;
-            result.threads = job.threads;
-            strcpy(result.device, "cpu");
+            st = backend->render_tiles(ctx, &job, &run, &result);
+            if (backend->release) backend->release(ctx, &run);
         }
     }
     sc_table_free(&job.table);
