@@ -777,9 +777,21 @@ SEGCAST_API segcast_status segcast_opencl_device_name(segcast_context *ctx,
  *   SEGCAST_CL_DIR         a folder of .cl files that replace the embedded
  *                          kernels (development; they include the shared
  *                          headers from ../lib/kernel beside it);
- *   SEGCAST_OPENCL_FP32    non-empty: float accumulators even where
- *                          cl_khr_fp64 exists (then images are close, not
- *                          bit-equal).
+ *   SEGCAST_OPENCL_FP64    non-empty: the double kernel where the device
+ *                          has cl_khr_fp64: images and work counters are
+ *                          the scalar renderer's bit for bit.  Without it
+ *                          OpenCL renders in float (positions, weights and
+ *                          accumulators; the default, since GPUs run
+ *                          doubles at a fraction of the float rate): the
+ *                          same operations, images within PSNR 60 dB of
+ *                          the scalar renderer's (test_opencl; measured
+ *                          106-111 dB) and 1e-3 per channel
+ *                          (test_orientation), counters equal up to the
+ *                          lattice points a float position moves across a
+ *                          box face; regions still partition exactly
+ *                          (test_region_faces);
+ *   SEGCAST_OPENCL_FP32    non-empty: float even with SEGCAST_OPENCL_FP64.
+ * Both are read when a context first opens its OpenCL device.
  * ======================================================================== */
 #if defined(SEGCAST_EXPERIMENTAL) && !defined(SEGCAST_H_EXPERIMENTAL)
 #define SEGCAST_H_EXPERIMENTAL

@@ -48,9 +48,10 @@
  * 8.7 s, sampling only), which in addition is not exact (its weights are
  * the driver's).
  *
+ * Precision: float by default; $SEGCAST_OPENCL_FP64 (non-empty) takes
+ * the double kernel on devices with cl_khr_fp64, the exact one.
  * Environment, for development and tests: $SEGCAST_CL_DIR (kernel files),
- * $SEGCAST_OPENCL_FP32 (non-empty: the float kernel of devices without
- * doubles, on any device).
+ * $SEGCAST_OPENCL_FP32 (non-empty: float even with $SEGCAST_OPENCL_FP64).
  */
 #ifndef SEGCAST_OPENCL_H
 #define SEGCAST_OPENCL_H

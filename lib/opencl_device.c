@@ -287,15 +287,18 @@ segcast_status sc_cl_open_device(segcast_context *ctx, struct segcast_opencl *cl
     memcpy(cl->device_name, list[chosen].name, sizeof cl->device_name);
     sc_free(list);
 
-    /* $SEGCAST_OPENCL_FP32 (non-empty) takes the float kernel even where
-     * the device has doubles: the path of devices without cl_khr_fp64,
-     * tested on PoCL. */
+    /* Float by default: GPUs run doubles at a fraction of the float rate,
+     * and PoCL's float kernel is about 2.5x faster than its double one.
+     * $SEGCAST_OPENCL_FP64 (non-empty) takes the double kernel where the
+     * device has cl_khr_fp64: the scalar oracle bit for bit.
+     * $SEGCAST_OPENCL_FP32 (non-empty) forces float even then. */
+    const char *fp64_env = getenv("SEGCAST_OPENCL_FP64");
     const char *fp32 = getenv("SEGCAST_OPENCL_FP32");
     int fp64 = has_extension(f, cl->device, "cl_khr_fp64");
     if (fp64 < 0)
         return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: the OpenCL "
                        "device's extension list: out of memory");
-    cl->fp64 = fp64 && !(fp32 && fp32[0]);
+    cl->fp64 = fp64 && fp64_env && fp64_env[0] && !(fp32 && fp32[0]);
     cl->max_alloc = 0;
     f->clGetDeviceInfo(cl->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof cl->max_alloc,
                        &cl->max_alloc, NULL);

@@ -255,9 +255,12 @@ static void test_recipe_fixed_simd(void)
     }
 }
 
-/* OpenCL (PoCL here): the lattice of kernel/march.h in cl/render.cl. */
+/* OpenCL (PoCL here): the lattice of kernel/march.h in cl/render.cl, with
+ * the double kernels ($SEGCAST_OPENCL_FP64, read when this context first
+ * opens its device). */
 static void test_recipe_fixed_opencl(void)
 {
+    setenv("SEGCAST_OPENCL_FP64", "1", 1);
     segcast_settings s = recipe_settings(SEGCAST_SRC_FIXED, SEGCAST_BACKEND_OPENCL,
                                          SEGCAST_ISA_AUTO);
     recipe_cameras(&s, &s, 1e-6, "fixed SRC n 4 OpenCL");

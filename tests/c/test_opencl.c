@@ -475,14 +475,15 @@ static void test_skip_closes_and_stops(void)
     free_scene(&sc);
 }
 
-/* The float kernel, for devices without cl_khr_fp64, forced on this one by
- * $SEGCAST_OPENCL_FP32: still within 60 dB of the CPU. */
+/* The float kernel, the default (without $SEGCAST_OPENCL_FP64), and all
+ * that devices without cl_khr_fp64 have: within 60 dB of the CPU
+ * (segcast.h states that bound). */
 static void test_float_kernel(void)
 {
     segcast_context *outer = ctx, *inner = NULL;
     OK(segcast_context_create(&inner));
     if (!inner) return;
-    setenv("SEGCAST_OPENCL_FP32", "1", 1);
+    unsetenv("SEGCAST_OPENCL_FP64");
     ctx = inner;
     exact_counters = 0;
     scene sc;
@@ -501,7 +502,7 @@ static void test_float_kernel(void)
     free_scene(&sc);
     exact_counters = 1;
     ctx = outer;
-    unsetenv("SEGCAST_OPENCL_FP32");
+    setenv("SEGCAST_OPENCL_FP64", "1", 1);
     segcast_context_destroy(inner);
 }
 
@@ -800,6 +801,9 @@ static void no_opencl_in_ci(void)
 int main(int argc, char **argv)
 {
     if (argc > 1 && strcmp(argv[1], "--no-platform-child") == 0) return no_platform_child();
+    /* The double kernels, the scalar path's bits (PoCL has cl_khr_fp64);
+     * test_float_kernel renders in the default float. */
+    setenv("SEGCAST_OPENCL_FP64", "1", 1);
     if (segcast_context_create(&ctx) != SEGCAST_OK) {
         printf("cannot create a context\n");
         return 1;

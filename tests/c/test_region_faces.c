@@ -11,9 +11,10 @@
  * volume's own faces and edges at the same time, and perspective rays
  * through the face's edges and corners.  Every backend this machine has
  * runs them: the scalar renderer, each SIMD ISA the CPU supports, and
- * OpenCL (PoCL in CI; skipped with the reason where there is no platform,
- * unless $CI is set).  Each backend's counts must also be the scalar
- * renderer's, since the lattice ends are one definition (lib/kernel/ray.h).
+ * OpenCL in float (the default) and in double (PoCL in CI; skipped with
+ * the reason where there is no platform, unless $CI is set).  Each exact
+ * backend's counts must also be the scalar renderer's, since the lattice
+ * ends are one definition (lib/kernel/ray.h).
  *
  * The case of issue 14: 8 x 32 x 8 uint8 of value 120, box A [0, 4) and
  * box B [4, 7] along x, orthographic eye (4, -10, 3.5) looking +y, 1 x 1,
@@ -42,13 +43,20 @@ static segcast_context *ctx;
 
 /* --- Backends ---------------------------------------------------------------- */
 
+/* exact: images and counts are the scalar renderer's (the CPU paths'
+ * lattice ends, OpenCL's double kernels); OpenCL's default float kernels
+ * only partition, with float positions of their own. */
 typedef struct backend {
     const char *name;
     segcast_backend backend;
     segcast_isa isa;
+    int exact;
 } backend;
 
-static backend backends[5];
+static backend backends[6];
+/* The context of the double OpenCL kernels ($SEGCAST_OPENCL_FP64 is read
+ * when a context first opens its device). */
+static segcast_context *ctx64;
 static int backend_count;
 
 static void find_backends(void)
@@ -61,13 +69,15 @@ static void find_backends(void)
             continue;
         }
         backends[backend_count++] = (backend){segcast_isa_name(isas[i]),
-                                              SEGCAST_BACKEND_CPU, isas[i]};
+                                              SEGCAST_BACKEND_CPU, isas[i], 1};
     }
     size_t devices = 0;
     segcast_status st = segcast_opencl_device_count(ctx, &devices);
     if (st == SEGCAST_OK && devices > 0) {
-        backends[backend_count++] = (backend){"opencl", SEGCAST_BACKEND_OPENCL,
-                                              SEGCAST_ISA_AUTO};
+        backends[backend_count++] = (backend){"opencl float", SEGCAST_BACKEND_OPENCL,
+                                              SEGCAST_ISA_AUTO, 0};
+        backends[backend_count++] = (backend){"opencl fp64", SEGCAST_BACKEND_OPENCL,
+                                              SEGCAST_ISA_AUTO, 1};
     } else {
         const char *ci = getenv("CI");
         CHECK(!(ci && ci[0]), "no OpenCL device in CI: %s", segcast_last_error(ctx));
@@ -169,12 +179,20 @@ static int render(const backend *be, segcast_volume *vol, const view *v, int ski
     segcast_stats init = SEGCAST_STATS_INIT;
     out->stats = init;
     if (!out->rgba) return 0;
-    segcast_status st = segcast_render(ctx, vol, tf, v->camera, &s, v->width, v->height,
+    const int fp64 = be->backend == SEGCAST_BACKEND_OPENCL && be->exact;
+    segcast_context *c = fp64 ? ctx64 : ctx;
+    if (fp64) setenv("SEGCAST_OPENCL_FP64", "1", 1);
+    segcast_status st = segcast_render(c, vol, tf, v->camera, &s, v->width, v->height,
                                        out->rgba, n, &out->stats);
+    if (fp64) unsetenv("SEGCAST_OPENCL_FP64");
     CHECK(st == SEGCAST_OK, "%s: %s: %s", be->name, segcast_status_name(st),
-          segcast_last_error(ctx));
+          segcast_last_error(c));
     return st == SEGCAST_OK;
 }
+
+/* The largest A-over-B difference seen, of float [0] and exact [1]
+ * backends. */
+static double worst_seen[2];
 
 /* Samples a ray looked at: taken, or passed over as empty space. */
 static uint64_t visited(const segcast_stats *s) { return s->samples + s->skipped_samples; }
@@ -213,7 +231,7 @@ static uint64_t check_face(segcast_volume *vol, const view *v, int axis, size_t 
                   v->what, be->name, (unsigned long long)nb, want_b);
             const uint64_t counts[3] = {w, na, nb};
             if (b == 0) memcpy(scalar_counts, counts, sizeof counts);
-            for (int i = 0; i < 3; i++)
+            for (int i = 0; i < 3 && be->exact; i++)
                 CHECK(counts[i] == scalar_counts[i],
                       "%s, %s: %s %llu samples, scalar %llu", v->what, be->name,
                       i == 0 ? "whole" : i == 1 ? "A" : "B", (unsigned long long)counts[i],
@@ -235,11 +253,12 @@ static uint64_t check_face(segcast_volume *vol, const view *v, int axis, size_t 
                     double d = fabs((double)sum[i] - (double)whole.rgba[i]);
                     if (d > worst) worst = d;
                 }
-                /* Each image is the double composition rounded to float
-                 * once (OpenCL: float throughout), the over a few float
-                 * operations more. */
+                /* Each image is the composition rounded to float once, the
+                 * over a few float operations more (OpenCL's float kernels
+                 * too: these rays are short). */
                 CHECK(worst <= 2e-6, "%s, %s: A over B differs from the whole by %.3g",
                       v->what, be->name, worst);
+                if (worst > worst_seen[be->exact]) worst_seen[be->exact] = worst;
             }
             free(sum);
         }
@@ -383,7 +402,8 @@ static void test_perspective_edges(void)
 int main(void)
 {
     OK(segcast_context_create(&ctx));
-    if (!ctx) return 1;
+    OK(segcast_context_create(&ctx64));
+    if (!ctx || !ctx64) return 1;
     find_backends();
     constant_volume = make_volume(0);
     varying_volume = make_volume(1);
@@ -405,6 +425,9 @@ int main(void)
     segcast_volume_release(constant_volume);
     segcast_volume_release(varying_volume);
     segcast_tf_release(tf);
+    printf("     largest A over B - whole: %.3g exact backends, %.3g float OpenCL\n",
+           worst_seen[1], worst_seen[0]);
+    segcast_context_destroy(ctx64);
     segcast_context_destroy(ctx);
     return TEST_SUMMARY();
 }

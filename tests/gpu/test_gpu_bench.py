@@ -72,7 +72,8 @@ def pocl_device():
 
 @pytest.mark.parametrize("fp32", [False, True])
 def test_end_to_end_with_pocl_standing_in(tmp_path, fp32):
-    env = {"SEGCAST_OPENCL_FP32": "1"} if fp32 else {"SEGCAST_OPENCL_FP32": ""}
+    env = ({"SEGCAST_OPENCL_FP32": "1", "SEGCAST_OPENCL_FP64": ""} if fp32
+           else {"SEGCAST_OPENCL_FP32": "", "SEGCAST_OPENCL_FP64": "1"})
     p = gpu_bench(tmp_path, "--device", pocl_device(), "--scenes", "marschner-lobb-128",
                   "--size", "40x32", "--repeat", "1", env=env)
     out = p.stdout.decode()
