@@ -138,6 +138,13 @@ typedef struct sc_cl_program {
 enum { RAY_SAMPLES, RAY_GRADIENT_SAMPLES, RAY_TF_LOOKUPS, RAY_COMPOSITES,
        RAY_TERMINATED, RAY_SKIPPED, RAY_COUNTERS };
 
+/* A buffer whose host copy tells whether new content differs. */
+typedef struct sc_cl_cached {
+    cl_mem mem;
+    void *copy;
+    size_t bytes;
+} sc_cl_cached;
+
 /* What prepare leaves for render_tiles (opencl_launch.c): one render's
  * kernel, its arguments set but the band's row offset, and the bands. */
 typedef struct sc_cl_launch {
@@ -168,14 +175,10 @@ struct segcast_opencl {
     /* Uploads, reused while the volume and the table stay the same. */
     uint64_t volume_id;
     cl_mem volume;
-    cl_mem table;
-    float *table_copy;        /* what `table` holds, to compare content */
-    uint32_t table_entries;
-    /* The empty-brick table (a 4-byte dummy when the job skips nothing),
-     * and its host copy, compared by content like the table. */
-    cl_mem empty;
-    uint8_t *empty_copy;
-    size_t empty_bytes;
+    /* The corrected TF table and the empty-brick table (a 4-byte dummy
+     * when the job skips nothing), uploaded when their content changes. */
+    sc_cl_cached table;
+    sc_cl_cached empty;
     /* Per-frame buffers, grown as needed. */
     cl_mem image;             /* 4 floats per pixel */
     cl_mem counters;          /* RAY_COUNTERS ulongs per pixel */
@@ -240,7 +243,8 @@ segcast_status sc_cl_upload_volume(segcast_context *ctx, struct segcast_opencl *
 segcast_status sc_cl_upload_table(segcast_context *ctx, struct segcast_opencl *cl,
                                   const sc_table *t);
 segcast_status sc_cl_upload_empty(segcast_context *ctx, struct segcast_opencl *cl,
-                                  const sc_render_job *job, sc_accel_bricks *bricks);
+                                  const sc_render_job *job);
+void sc_cl_release_cached(struct segcast_opencl *cl, sc_cl_cached *c);
 segcast_status sc_cl_frame_buffers(segcast_context *ctx, struct segcast_opencl *cl,
                                    size_t pixels);
 segcast_status sc_cl_host_counters(segcast_context *ctx, struct segcast_opencl *cl,

@@ -189,19 +189,13 @@ static void release_device(struct segcast_opencl *cl)
     for (size_t t = 0; t < sizeof cl->programs / sizeof cl->programs[0]; t++)
         sc_cl_release_program(cl, &cl->programs[t]);
     sc_cl_release_mem(cl, &cl->volume);
-    sc_cl_release_mem(cl, &cl->table);
-    sc_cl_release_mem(cl, &cl->empty);
-    sc_free(cl->empty_copy);
-    cl->empty_copy = NULL;
-    cl->empty_bytes = 0;
+    sc_cl_release_cached(cl, &cl->table);
+    sc_cl_release_cached(cl, &cl->empty);
     sc_cl_release_mem(cl, &cl->image);
     sc_cl_release_mem(cl, &cl->counters);
     sc_free(cl->host_counters);
     cl->host_counters = NULL;
     cl->host_counter_pixels = 0;
-    sc_free(cl->table_copy);
-    cl->table_copy = NULL;
-    cl->table_entries = 0;
     cl->volume_id = 0;
     cl->pixels = 0;
     if (cl->queue) cl->api.clReleaseCommandQueue(cl->queue);

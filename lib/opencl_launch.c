@@ -59,8 +59,8 @@ static void set_job_args(sc_args *a, const sc_render_job *job)
         arg(a, sizeof narrow, &narrow);
     }
     arg(a, sizeof(cl_mem), &cl->volume);
-    arg(a, sizeof(cl_mem), &cl->table);
-    arg(a, sizeof(cl_mem), &cl->empty);
+    arg(a, sizeof(cl_mem), &cl->table.mem);
+    arg(a, sizeof(cl_mem), &cl->empty.mem);
 }
 
 /* Pixels per launch at most: bounds the frame buffers (48 bytes of
@@ -107,8 +107,7 @@ static segcast_status opencl_prepare(segcast_context *ctx, const sc_render_job *
     st = sc_cl_get_program(ctx, cl, job->volume->type, &program);
     if (st == SEGCAST_OK) st = sc_cl_upload_volume(ctx, cl, job->volume);
     if (st == SEGCAST_OK) st = sc_cl_upload_table(ctx, cl, &job->table);
-    sc_accel_bricks bricks;
-    if (st == SEGCAST_OK) st = sc_cl_upload_empty(ctx, cl, job, &bricks);
+    if (st == SEGCAST_OK) st = sc_cl_upload_empty(ctx, cl, job);
 
     const int method = (int)job->params.method;
     const size_t gx = st == SEGCAST_OK ? program->group[method][0] : 1;

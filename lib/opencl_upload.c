@@ -61,78 +61,68 @@ segcast_status sc_cl_upload_volume(segcast_context *ctx, struct segcast_opencl *
     return SEGCAST_OK;
 }
 
-/* The job's corrected table whenever its content differs from the last
- * upload (a new TF or a new step): comparing K entries costs nothing next
- * to a frame. */
-segcast_status sc_cl_upload_table(segcast_context *ctx, struct segcast_opencl *cl,
-                                   const sc_table *t)
+void sc_cl_release_cached(struct segcast_opencl *cl, sc_cl_cached *c)
 {
-    size_t bytes = (size_t)t->entries * 4 * sizeof(float);
-    if (cl->table && cl->table_entries == t->entries &&
-        memcmp(cl->table_copy, t->rgba, bytes) == 0)
-        return SEGCAST_OK;
-    sc_cl_release_mem(cl, &cl->table);
-    sc_free(cl->table_copy);
-    cl->table_copy = NULL;
-    cl->table_entries = 0;
-    float *copy = sc_malloc(bytes);
+    sc_cl_release_mem(cl, &c->mem);
+    sc_free(c->copy);
+    c->copy = NULL;
+    c->bytes = 0;
+}
+
+/* `bytes` of data into *c unless it holds them already: comparing a table
+ * costs nothing next to a frame. */
+static segcast_status upload_by_content(segcast_context *ctx, struct segcast_opencl *cl,
+                                        sc_cl_cached *c, const void *data, size_t bytes,
+                                        const char *what)
+{
+    if (c->mem && c->bytes == bytes && memcmp(c->copy, data, bytes) == 0) return SEGCAST_OK;
+    sc_cl_release_cached(cl, c);
+    void *copy = sc_malloc(bytes);
     if (!copy)
-        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: opencl: table "
-                       "copy of %u entries: out of memory", (unsigned)t->entries);
-    memcpy(copy, t->rgba, bytes);
-    segcast_status st = sc_cl_make_buffer(ctx, cl, CL_MEM_READ_ONLY, bytes, "table", &cl->table);
-    if (st == SEGCAST_OK) st = write_buffer(ctx, cl, cl->table, bytes, copy, "table");
+        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: opencl: %s copy "
+                       "of %zu bytes: out of memory", what, bytes);
+    memcpy(copy, data, bytes);
+    segcast_status st = sc_cl_make_buffer(ctx, cl, CL_MEM_READ_ONLY, bytes, what, &c->mem);
+    if (st == SEGCAST_OK) st = write_buffer(ctx, cl, c->mem, bytes, copy, what);
     if (st != SEGCAST_OK) {
-        sc_cl_release_mem(cl, &cl->table);
+        sc_cl_release_mem(cl, &c->mem);
         sc_free(copy);
         return st;
     }
-    cl->table_copy = copy;
-    cl->table_entries = t->entries;
+    c->copy = copy;
+    c->bytes = bytes;
     return SEGCAST_OK;
+}
+
+/* The job's corrected table whenever its content differs from the last
+ * upload (a new TF or a new step). */
+segcast_status sc_cl_upload_table(segcast_context *ctx, struct segcast_opencl *cl,
+                                  const sc_table *t)
+{
+    return upload_by_content(ctx, cl, &cl->table, t->rgba,
+                             (size_t)t->entries * 4 * sizeof(float), "table");
 }
 
 /* The job's empty-brick table, when it has one (else 4 zero bytes that the
  * kernels do not read), uploaded when its content changes: a new TF or step
- * gives a new table for the same volume. */
+ * gives a new table for the same volume.  The grid's sizes travel in the
+ * job (sc_kjob.bricks). */
 segcast_status sc_cl_upload_empty(segcast_context *ctx, struct segcast_opencl *cl,
-                                   const sc_render_job *job, sc_accel_bricks *bricks)
+                                  const sc_render_job *job)
 {
     static const uint8_t none[4] = {0, 0, 0, 0};
-    memset(bricks, 0, sizeof *bricks);
     const uint8_t *data = none;
     size_t bytes = sizeof none;
     if (job->accel) {
-        sc_accel_get_bricks(job, bricks);
-        if (bricks->bricks[0] > UINT32_MAX || bricks->bricks[1] > UINT32_MAX)
+        sc_accel_bricks bricks;
+        sc_accel_get_bricks(job, &bricks);
+        if (bricks.bricks[0] > UINT32_MAX || bricks.bricks[1] > UINT32_MAX)
             return sc_fail(ctx, SEGCAST_ERROR_LIMIT, "segcast_render: opencl: brick grid: "
                            "must fit 32 bits");
-        data = bricks->empty;
-        bytes = bricks->bricks[0] * bricks->bricks[1] * bricks->bricks[2];
+        data = bricks.empty;
+        bytes = bricks.bricks[0] * bricks.bricks[1] * bricks.bricks[2];
     }
-    if (cl->empty && cl->empty_bytes == bytes && memcmp(cl->empty_copy, data, bytes) == 0)
-        return SEGCAST_OK;
-    sc_cl_release_mem(cl, &cl->empty);
-    sc_free(cl->empty_copy);
-    cl->empty_copy = NULL;
-    cl->empty_bytes = 0;
-    uint8_t *copy = sc_malloc(bytes);
-    if (!copy)
-        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: opencl: "
-                       "empty-brick table of %zu bricks: out of memory", bytes);
-    memcpy(copy, data, bytes);
-    segcast_status st = sc_cl_make_buffer(ctx, cl, CL_MEM_READ_ONLY, bytes, "empty-brick table",
-                                    &cl->empty);
-    if (st == SEGCAST_OK)
-        st = write_buffer(ctx, cl, cl->empty, bytes, copy, "empty-brick table");
-    if (st != SEGCAST_OK) {
-        sc_cl_release_mem(cl, &cl->empty);
-        sc_free(copy);
-        return st;
-    }
-    cl->empty_copy = copy;
-    cl->empty_bytes = bytes;
-    return SEGCAST_OK;
+    return upload_by_content(ctx, cl, &cl->empty, data, bytes, "empty-brick table");
 }
 
 /* The image and counter buffers, grown to the frame. */
