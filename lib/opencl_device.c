@@ -317,14 +317,18 @@ segcast_status sc_cl_open_device(segcast_context *ctx, struct segcast_opencl *cl
 /* A context for the queries when the caller gave none: the state lives
  * only for the call. */
 static segcast_status with_devices(segcast_context *ctx, const char *caller,
-                                   sc_cl_device **list, size_t *count,
-                                   segcast_context *scratch)
+                                   sc_cl_device **list, size_t *count)
 {
-    segcast_context *use = ctx ? ctx : scratch;
+    *list = NULL;
+    *count = 0;
+    segcast_context scratch;
+    memset(&scratch, 0, sizeof scratch);
+    segcast_context *use = ctx ? ctx : &scratch;
     struct segcast_opencl *cl;
     segcast_status st = sc_cl_state_get(use, caller, &cl);
-    if (st != SEGCAST_OK) return st;
-    return sc_cl_list_devices(use, cl, caller, list, count);
+    if (st == SEGCAST_OK) st = sc_cl_list_devices(use, cl, caller, list, count);
+    sc_context_release(&scratch);
+    return st;
 }
 
 segcast_status segcast_opencl_device_count(segcast_context *ctx, size_t *count)
@@ -332,12 +336,9 @@ segcast_status segcast_opencl_device_count(segcast_context *ctx, size_t *count)
     static const char fn[] = "segcast_opencl_device_count";
     if (!count) return sc_fail(ctx, SEGCAST_ERROR_NULL_ARGUMENT, "%s: count: is NULL", fn);
     *count = 0;
-    segcast_context scratch;
-    memset(&scratch, 0, sizeof scratch);
-    sc_cl_device *list = NULL;
-    size_t n = 0;
-    segcast_status st = with_devices(ctx, fn, &list, &n, &scratch);
-    sc_context_release(&scratch);
+    sc_cl_device *list;
+    size_t n;
+    segcast_status st = with_devices(ctx, fn, &list, &n);
     sc_free(list);
     if (st != SEGCAST_OK) return st;
     *count = n;
@@ -354,12 +355,9 @@ segcast_status segcast_opencl_device_name(segcast_context *ctx, size_t index,
         return sc_fail(ctx, SEGCAST_ERROR_INVALID_ARGUMENT, "%s: size 0: must be >= 1 "
                        "(room for the terminating NUL)", fn);
     name[0] = '\0';
-    segcast_context scratch;
-    memset(&scratch, 0, sizeof scratch);
-    sc_cl_device *list = NULL;
-    size_t n = 0;
-    segcast_status st = with_devices(ctx, fn, &list, &n, &scratch);
-    sc_context_release(&scratch);
+    sc_cl_device *list;
+    size_t n;
+    segcast_status st = with_devices(ctx, fn, &list, &n);
     if (st == SEGCAST_OK && index >= n)
         st = sc_fail(ctx, SEGCAST_ERROR_NOT_FOUND, "%s: index %zu: there are %zu OpenCL "
                      "devices", fn, index, n);
