@@ -21,9 +21,22 @@ Why this is the whole image, and where it is not:
   own volume and stays half-open (a face at a volume's last index is
   closed; that voxel is never sampled).  With the gradient criterion G the
   central differences reach one voxel further on both sides: one voxel below
-  the lower faces too.  A chunk whose only voxel is the last (c0 = n - 1)
-  has no samples of its own (its face belongs to the brick below) and is
-  skipped.
+  the lower faces too.  Fixed SRC ("src-fixed", segments of n) reads
+  further: its segments lie on the camera's lattice (segment j holds the
+  lattice points k with floor(k / n) == j, segcast.h "Composition"), a
+  brick composites its part of each, and the brick's first segment on a
+  ray takes the whole render's representative, lattice point j n (or the
+  ray's entry into the whole volume), which lies up to e_a = (n - 1) dt
+  |d_a| / spacing_a voxels before the brick's face on axis a (d the unit
+  ray direction in the volume's frame: the view direction for
+  orthographic, at most 1 for perspective).  So the task reads ceil(e_a)
+  voxels more on each side of the chunk (one more where e_a is a whole
+  number, against rounding), clamped to the volume; the representative's
+  trilinear neighbours are then in the brick, and so is the ray's entry
+  into the whole volume where that is the representative, so the brick's
+  own volume box gives the same kv (segcast.h).  A chunk whose only voxel
+  is the last (c0 = n - 1) has no samples of its own (its face belongs to
+  the brick below) and is skipped.
 * Where its samples fall.  The brick is a volume of its own whose origin is
   the whole volume's origin moved by D diag(spacing) (its first voxel's
   indices), so its voxels sit at their world positions and the camera's
@@ -39,11 +52,13 @@ Why this is the whole image, and where it is not:
   exactly on a shared face could in principle land in both bricks or neither
   after such a rounding, which needs the lattice to hit the face to within
   1e-13: never observed.
-* TRC is exact in that sense.  Adaptive SRC ("src") ends a segment at every
-  brick face (each brick composites its own segments), and fixed SRC
-  ("src-fixed") starts its segments of n samples at each brick's first
-  sample instead of the ray's: both are close to, not equal to, the render
-  of the whole volume (docs/dask.md gives the measured differences).
+* TRC and fixed SRC are exact in that sense (fixed SRC on the scalar ISA;
+  the SIMD ISAs place each brick's samples relative to anchors of its own
+  spans, within their position bound of the oracle, so bricks and whole
+  then differ by up to twice SIMD's bound).  Adaptive SRC ("src") ends a
+  segment at every brick face (each brick composites its own segments): it
+  is close to, not equal to, the render of the whole volume (docs/dask.md
+  gives the measured differences).
   early_stop < 1 would stop rays per brick (a brick cannot see the opacity
   in front of it), so the bricks render with early_stop 1: compare with
   segcast.render(..., early_stop=1), not its default 1 - 2^-9.
@@ -206,14 +221,25 @@ def _tf_spec(tf):
 
 # --- One brick ------------------------------------------------------------------------
 
-def _render_brick(block, tf_spec, camera_spec, width, height, spacing, origin, direction,
+def _slab(chunk, slices):
+    """The part of a neighbour's chunk that a brick reads, cut where that
+    chunk lies, so that only the slab moves."""
+    return np.ascontiguousarray(chunk[slices])
+
+
+def _render_brick(pieces, tf_spec, camera_spec, width, height, spacing, origin, direction,
                   region, footprint, options):
     """The task of one chunk: its voxels (z, y, x, with the overlap) as a
-    brick placed at `origin`, rendered with `region` and cropped."""
+    brick placed at `origin`, rendered with `region` and cropped.  pieces:
+    (shape, [(destination slices, array, slices of it), ...]), the brick's
+    voxels gathered from its own chunk and its neighbours' slabs."""
     table, domain, unit = tf_spec
     tf = TransferFunction(table, domain, unit)
     camera = _camera_from(camera_spec)
-    block = np.ascontiguousarray(block)  # a view of a larger array is copied once
+    shape, parts = pieces
+    block = np.empty(shape, parts[0][1].dtype)
+    for destination, part, cut in parts:
+        block[destination] = part[cut]
     volume = Volume(block, spacing=spacing, origin=origin, direction=direction,
                     copy=block.dtype not in (np.uint8, np.uint16, np.int16, np.float32))
     image, stats = _render_volume(volume, tf, camera, width, height, region=region, **options)
@@ -221,11 +247,29 @@ def _render_brick(block, tf_spec, camera_spec, width, height, spacing, origin, d
     return Partial(x0, y0, np.ascontiguousarray(image[y0:y1, x0:x1]), stats)
 
 
+def _fixed_reach(spacing, direction, camera, options):
+    """Fixed SRC: the voxels a brick reads beyond each face per axis (x, y,
+    z) for the representatives of its first segments (module docstring):
+    ceil(e_a), or e_a + 1 where e_a is a whole number; 0 for other methods."""
+    if options.get("method", "src") != "src-fixed":
+        return (0, 0, 0)
+    n = int(options.get("n", 3))
+    dt = float(options.get("step", 0.5)) * min(spacing)
+    if camera.projection == "perspective":
+        d = np.ones(3)
+    else:
+        _, view, _, _ = _camera_basis(camera)
+        d = np.abs(direction.T @ view)
+    e = (n - 1) * dt * d / np.asarray(spacing, float)
+    return tuple(int(np.floor(v)) + 1 if v > 0 else 0 for v in e)
+
+
 def _plan(shape_zyx, chunks_zyx, spacing, origin, direction, camera, width, height,
-          gradient):
+          gradient, reach=(0, 0, 0)):
     """The bricks of a chunk grid: for each, the slices (z, y, x) it reads,
     its volume's origin, its region, its pixel footprint and its sort key;
-    the list in visibility order."""
+    the list in visibility order.  reach: voxels more to read on each side
+    per axis (x, y, z), for fixed SRC's representatives."""
     dims = shape_zyx[::-1]
     cuts = [_boundaries(c) for c in chunks_zyx[::-1]]  # x, y, z
     step = np.asarray(spacing, float)
@@ -251,9 +295,10 @@ def _plan(shape_zyx, chunks_zyx, spacing, origin, direction, camera, width, heig
                         break
                     # Module docstring: the voxel past the face for the
                     # trilinear samples below it, one more to keep the face
-                    # half-open, and one more on each side for gradients.
-                    lo = max(c0 - 1, 0) if gradient else c0
-                    hi = min(c1 + (2 if gradient else 1), n - 1)
+                    # half-open, one more on each side for gradients, and
+                    # fixed SRC's reach on each side.
+                    lo = max(c0 - (1 if gradient else 0) - reach[a], 0)
+                    hi = min(c1 + (2 if gradient else 1) + reach[a], n - 1)
                     lo_v.append(lo), hi_v.append(hi)
                     region_lo.append(c0 - lo), region_hi.append(top - lo)
                     key += _rank(b[a], cuts[a], eye_index[a], dir_index[a], perspective)
@@ -270,12 +315,46 @@ def _plan(shape_zyx, chunks_zyx, spacing, origin, direction, camera, width, heig
                 bricks.append({
                     "key": key, "index": b,
                     "slices": tuple(slice(lo_v[a], hi_v[a] + 1) for a in (2, 1, 0)),
+                    "own": tuple(slice(int(cuts[a][b[a]]), int(cuts[a][b[a] + 1]))
+                                 for a in (2, 1, 0)),
                     "origin": tuple(origin + direction @ (np.array(lo_v, float) * step)),
                     "region": (tuple(region_lo), tuple(region_hi)),
                     "footprint": footprint,
                 })
     bricks.sort(key=lambda brick: (brick["key"], brick["index"][::-1]))
     return bricks
+
+
+def _pieces(brick, chunk_sizes, chunks, slab):
+    """What a brick task reads: its own chunk (whole, from where it lies)
+    and, from each neighbour, a slab task's output.  A graph of whole-chunk
+    reads, not of slices of the array: dask fuses a slice into the read of
+    its chunk, and a compressed store decompresses the whole chunk for
+    every slab, up to 27 times per chunk with fixed SRC's overlap."""
+    per_axis = []
+    for a, want in enumerate(brick["slices"]):  # z, y, x
+        bounds = _boundaries(chunk_sizes[a])
+        spans = []
+        for c in range(len(chunk_sizes[a])):
+            g0, g1 = max(want.start, bounds[c]), min(want.stop, bounds[c + 1])
+            if g0 < g1:
+                spans.append((c, slice(g0 - want.start, g1 - want.start),
+                              slice(g0 - bounds[c], g1 - bounds[c])))
+        per_axis.append(spans)
+    own = brick["index"][::-1]  # z, y, x
+    parts = []
+    for z, y, x in np.ndindex(*(len(s) for s in per_axis)):
+        (cz, dz, sz), (cy, dy, sy), (cx, dx, sx) = per_axis[0][z], per_axis[1][y], per_axis[2][x]
+        chunk, cut = chunks[cz, cy, cx], (sz, sy, sx)
+        if (cz, cy, cx) != own:
+            chunk, cut = slab(chunk, cut), (slice(None),) * 3
+        parts.append(((dz, dy, dx), chunk, cut))
+    shape = tuple(s.stop - s.start for s in brick["slices"])
+    return shape, parts
+
+
+def _voxels(slices):
+    return int(np.prod([s.stop - s.start for s in slices]))
 
 
 # --- The renderer ----------------------------------------------------------------------
@@ -326,16 +405,17 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     scheduler (a client made current, else dask's local one).
     split_every: partials composited per reduction task.
 
-    The image equals segcast.render of the whole volume for TRC up to
-    float rounding (module docstring; docs/dask.md); adaptive SRC ends its
-    segments at chunk faces and fixed SRC starts them at each chunk's first
-    sample, so those differ slightly.
+    The image equals segcast.render of the whole volume for TRC and fixed
+    SRC up to float rounding (module docstring; docs/dask.md: fixed SRC
+    reads (n - 1) step voxels more around each chunk); adaptive SRC ends
+    its segments at chunk faces, so it differs slightly.
 
     Returns (image, stats): image (height, width, 4) float32 premultiplied;
     stats the summed C statistics of the bricks plus "bricks" (rendered),
-    "chunks" and "partial_bytes" (the bytes of the cropped partial images
-    sent to the reduction: what moves per frame, besides the one- or
-    two-voxel overlap slabs)."""
+    "chunks", "partial_bytes" (the bytes of the cropped partial images
+    sent to the reduction: what moves per frame, besides the overlap) and
+    "overlap_bytes" (the voxels the bricks read beyond their own chunks:
+    the slabs of neighbouring chunks that move to them)."""
     if not isinstance(array, da.Array):
         raise TypeError("segcast.dask.render: array must be a dask array, got %s (wrap it "
                         "with dask.array.from_array or from_zarr)" % type(array).__name__)
@@ -370,12 +450,14 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     options = dict(options, threads=threads, early_stop=1.0)
     gradient = options.get("method", "src") == "src" and options.get("G") is not None
     bricks = _plan(array.shape, array.chunks, spacing, origin, direction, camera, width,
-                   height, gradient)
+                   height, gradient, _fixed_reach(spacing, direction, camera, options))
     tf_spec, camera_spec = _tf_spec(tf), _camera_spec(camera)
     render_brick = dask.delayed(_render_brick, pure=True)
-    partials = [render_brick(array[brick["slices"]], tf_spec, camera_spec, width, height,
-                             spacing, brick["origin"], direction, brick["region"],
-                             brick["footprint"], options)
+    chunks = array.to_delayed()
+    slab = dask.delayed(_slab, pure=True)
+    partials = [render_brick(_pieces(brick, array.chunks, chunks, slab), tf_spec, camera_spec,
+                             width, height, spacing, brick["origin"], direction,
+                             brick["region"], brick["footprint"], options)
                 for brick in bricks]
     reduce = dask.delayed(composite_over, pure=True)
     # A tree that keeps the order: consecutive runs of split_every.
@@ -397,4 +479,6 @@ def render(array, tf, camera, width, height, spacing=None, origin=None, directio
     stats["chunks"] = int(np.prod([len(c) for c in array.chunks]))
     stats["partial_bytes"] = int(sum(4 * 4 * (b["footprint"][2] - b["footprint"][0]) *
                                      (b["footprint"][3] - b["footprint"][1]) for b in bricks))
+    stats["overlap_bytes"] = int(array.dtype.itemsize * sum(
+        _voxels(b["slices"]) - _voxels(b["own"]) for b in bricks))
     return image.astype(np.float32, copy=False), stats
