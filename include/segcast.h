@@ -709,8 +709,9 @@ typedef struct segcast_settings {
  *
  * Backends.  The scalar CPU renderer and the OpenCL kernels run the same
  * code for all of the above (lib/kernel/shade.h, blend.h, clip.h through
- * kernel/march.h): with cl_khr_fp64 bit for bit, in float within 5e-5
- * (the float normal's rounding, raised to the specular power).  OpenCL
+ * kernel/march.h): the double kernels bit for bit, the float ones (the
+ * default) within 5e-5 (the float normal's rounding, raised to the
+ * specular power).  OpenCL
  * takes every lattice point of a MIP or MinIP (the brick-range skipping is
  * the CPU's), so its stats.skipped_samples are 0 there; the image is the
  * same.  The SIMD renderers do not implement these settings yet: with

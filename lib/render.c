@@ -215,8 +215,8 @@ segcast_status segcast_render(segcast_context *ctx,
         /* What the SIMD renderers do not implement yet is rendered by the
          * scalar one, and stats.isa says so (segcast.h, "Backends"). */
         if (sc_settings_need_scalar(settings)) {
-            tile_fn = sc_render_tile_scalar;
-            isa = SEGCAST_ISA_SCALAR;
+            run.tile = sc_render_tile_scalar;
+            run.isa = SEGCAST_ISA_SCALAR;
         }
     }
 

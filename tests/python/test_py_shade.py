@@ -170,18 +170,22 @@ def test_adaptive_src_shades_each_segment_once():
     assert off["gradient_samples"] == 0
 
 
-@pytest.mark.parametrize("fp32", [False, True])
-def test_opencl_runs_the_same_code_as_the_scalar_renderer(fp32, monkeypatch):
+@pytest.mark.parametrize("fp64", [True, False])
+def test_opencl_runs_the_same_code_as_the_scalar_renderer(fp64, monkeypatch):
     # cl/render.cl includes lib/kernel/shade.h, blend.h and clip.h through
     # kernel/march.h: with fp64 (PoCL) the very bits of the scalar oracle,
     # else float within the tolerance of the unshaded OpenCL path.
     if not segcast.opencl_devices():
         pytest.skip("no OpenCL device")
-    if fp32:
-        # Float accumulators and positions (segcast.h, experimental):
-        # 2.2e-5 measured on these scenes, against 1e-5 unshaded; the
-        # specular power amplifies the float normal's rounding.
-        monkeypatch.setenv("SEGCAST_OPENCL_FP32", "1")
+    # The double kernels ($SEGCAST_OPENCL_FP64, segcast.h experimental):
+    # the oracle's bits.  The float default: 2.2e-5 measured on these
+    # scenes; the specular power amplifies the float normal's rounding.
+    monkeypatch.delenv("SEGCAST_OPENCL_FP32", raising=False)
+    if fp64:
+        monkeypatch.setenv("SEGCAST_OPENCL_FP64", "1")
+    else:
+        monkeypatch.delenv("SEGCAST_OPENCL_FP64", raising=False)
+    fp32 = not fp64
     vol = segcast.Volume(segcast.phantom("shepp-logan", 32), spacing=(1.0, 1.1, 0.9))
     tf = segcast.TransferFunction.preset("shepp-logan")
     c = np.array(vol.center)
