@@ -2,6 +2,10 @@
 reference, the ambient-only identity, the headlight's cosine law on a
 sphere, the gradients taken only where something is seen, and the paths
 that do not shade yet saying so."""
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -170,22 +174,8 @@ def test_adaptive_src_shades_each_segment_once():
     assert off["gradient_samples"] == 0
 
 
-@pytest.mark.parametrize("fp64", [True, False])
-def test_opencl_runs_the_same_code_as_the_scalar_renderer(fp64, monkeypatch):
-    # cl/render.cl includes lib/kernel/shade.h, blend.h and clip.h through
-    # kernel/march.h: with fp64 (PoCL) the very bits of the scalar oracle,
-    # else float within the tolerance of the unshaded OpenCL path.
-    if not segcast.opencl_devices():
-        pytest.skip("no OpenCL device")
-    # The double kernels ($SEGCAST_OPENCL_FP64, segcast.h experimental):
-    # the oracle's bits.  The float default: 2.2e-5 measured on these
-    # scenes; the specular power amplifies the float normal's rounding.
-    monkeypatch.delenv("SEGCAST_OPENCL_FP32", raising=False)
-    if fp64:
-        monkeypatch.setenv("SEGCAST_OPENCL_FP64", "1")
-    else:
-        monkeypatch.delenv("SEGCAST_OPENCL_FP64", raising=False)
-    fp32 = not fp64
+def compare_opencl(tolerance, counters):
+    """OpenCL against the scalar oracle on every method and new setting."""
     vol = segcast.Volume(segcast.phantom("shepp-logan", 32), spacing=(1.0, 1.1, 0.9))
     tf = segcast.TransferFunction.preset("shepp-logan")
     c = np.array(vol.center)
@@ -202,10 +192,27 @@ def test_opencl_runs_the_same_code_as_the_scalar_renderer(fp64, monkeypatch):
                                         skip=False, **kw)
                 gpu, b = segcast.render(vol, tf, cam, 20, 16, method=method, skip=False,
                                         backend="opencl", **kw)
-                assert np.abs(gpu - cpu).max() <= (5e-5 if fp32 else 1e-6), (method, kw)
-                if not fp32:
+                assert np.abs(gpu - cpu).max() <= tolerance, (method, kw)
+                if counters:
                     for key in ("samples", "gradient_samples", "tf_lookups", "composites"):
                         assert a[key] == b[key], (method, kw, key)
+
+
+def test_opencl_runs_the_same_code_as_the_scalar_renderer():
+    # cl/render.cl includes lib/kernel/shade.h, blend.h and clip.h through
+    # kernel/march.h.  The double kernels ($SEGCAST_OPENCL_FP64, read when a
+    # context opens its device: so in a process of their own) give the
+    # oracle's bits and counters; the float default is within 5e-5 (2.2e-5
+    # measured: the specular power amplifies the float normal's rounding).
+    if not segcast.opencl_devices():
+        pytest.skip("no OpenCL device")
+    env = dict(os.environ, SEGCAST_OPENCL_FP64="1")
+    env.pop("SEGCAST_OPENCL_FP32", None)
+    p = subprocess.run([sys.executable, "-c", "import test_py_shade as t; "
+                        "t.compare_opencl(1e-6, True)"], cwd=os.path.dirname(__file__),
+                       env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    compare_opencl(5e-5, False)
 
 
 @pytest.mark.parametrize("kw, match", [
