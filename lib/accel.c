@@ -305,7 +305,7 @@ segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
         struct sc_accel_cache *fresh = sc_calloc(1, sizeof *fresh);
         /* 3 bytes more, zero: vector renderers read 32 bits per brick. */
         uint8_t *empty = fresh ? sc_calloc(g->count + 3, 1) : NULL;
-        uint8_t *reach = empty ? sc_malloc(g->count) : NULL;
+        uint8_t *reach = empty ? sc_calloc(g->count + 3, 1) : NULL;
         if (!reach) {
             sc_free(empty);
             sc_free(fresh);
@@ -471,6 +471,7 @@ void sc_accel_get_bricks(const sc_render_job *job, sc_accel_bricks *out)
 {
     const struct sc_accel_cache *c = job->accel;
     out->empty = c->empty;
+    out->reach = c->reach;
     for (int a = 0; a < 3; a++) out->bricks[a] = c->bricks[a];
     out->log2_size = SC_BRICK_LOG2;
 }

@@ -323,10 +323,13 @@ void sc_accel_cache_free(struct sc_accel_cache *cache);
  * that test each sample's brick themselves: the sample whose cell (the
  * lower voxel of sample.c's axis_cell) is (i, j, k) lies in brick
  * (i >> log2_size, j >> log2_size, k >> log2_size), skippable when
- * empty[bx + bricks[0] * (by + bricks[1] * bz)] != 0.  Three bytes past the
- * table's end are readable (32-bit gathers), and zero. */
+ * empty[bx + bricks[0] * (by + bricks[1] * bz)] != 0.  reach[] at the same
+ * index: every brick at chessboard distance below it (in bricks) is of the
+ * same kind (empty or not).  Three bytes past each table's end are readable
+ * (32-bit gathers), and zero. */
 typedef struct sc_accel_bricks {
     const uint8_t *empty;
+    const uint8_t *reach;
     size_t bricks[3];
     unsigned log2_size;
 } sc_accel_bricks;

@@ -48,8 +48,9 @@
  * spans bit for bit, then each lane's direction, reach and first anchor,
  * queue_start_lanes), pixels that take no sample get the background at
  * once, and a finished ray's output comes from its lane's floats.
- * Empty bricks are found with one gather per step from accel.c's brick
- * table.  At fine steps a lane whose next point lies in one leaves the
+ * Empty bricks are found in accel.c's brick table, read only when a lane's
+ * cell leaves the box of visible bricks around the last one it looked up
+ * (brick_box; on ch2-anterior at step 0.5, 17 % of the steps).  At fine steps a lane whose next point lies in one leaves the
  * loop and sc_accel_next crosses the run, whole boxes of bricks per
  * lookup; at steps of a brick or more (uses_brick_mask) it stays: the
  * point composites nothing and counts as skipped.  The float brick test
@@ -116,7 +117,7 @@ static void vol_access_init(vol_access *va, const segcast_volume *v)
  * (exact: integers below 2^24) and the weight s - floor(s) (exact); below
  * the volume cell 0 with weight 0, at or past the last voxel the last cell
  * with weight 1, as the scalar clamp of x into [0, n - 1] gives. */
-SC_INLINE void axis_cell(vf anchor, vf s, vf cell_max, vi *c, vf *w)
+SC_INLINE void axis_cell(vf anchor, vf s, vf cell_max, vf *cf, vi *c, vf *w)
 {
     const vf zero = vf_zero();
     vf fl = vf_floor(s);
@@ -124,7 +125,8 @@ SC_INLINE void axis_cell(vf anchor, vf s, vf cell_max, vi *c, vf *w)
     vf frac = vf_sub(s, fl);
     frac = vf_blend(vf_gt(cell, cell_max), vf_set1(1.0f), frac);
     frac = vf_blend(vf_lt(cell, zero), zero, frac);
-    *c = vf_to_vi(vf_min(vf_max(cell, zero), cell_max));
+    *cf = vf_min(vf_max(cell, zero), cell_max);
+    *c = vf_to_vi(*cf);
     *w = frac;
 }
 
@@ -142,6 +144,7 @@ SC_INLINE vf trilinear(vf c000, vf c100, vf c010, vf c110, vf c001, vf c101, vf 
 
 /* The cells (lower voxels) of SC_W points and their weights. */
 typedef struct cells {
+    vf cf[3];  /* the cells as floats (exact) */
     vi c[3];
     vf w[3];
 } cells;
@@ -149,7 +152,7 @@ typedef struct cells {
 SC_INLINE void cells_at(const vol_access *va, const vf anchor[3], const vf s[3], cells *c)
 {
     SC_UNROLL
-    for (int a = 0; a < 3; a++) axis_cell(anchor[a], s[a], va->cell_max[a], &c->c[a], &c->w[a]);
+    for (int a = 0; a < 3; a++) axis_cell(anchor[a], s[a], va->cell_max[a], &c->cf[a], &c->c[a], &c->w[a]);
 }
 
 /* sc_sample_trilinear of the points of c. */
@@ -212,9 +215,10 @@ SC_INLINE vf sample(const vol_access *va, const vf anchor[3], const vf s[3])
  * whose sample lies in an empty brick leaves the inner loop before it is
  * taken, and settle() skips the run with sc_accel_next. */
 typedef struct brick_access {
-    const uint8_t *empty;
+    const uint8_t *empty, *reach;
     int shift;       /* log2 of the brick size in cells */
     vi stride_y, stride_z;
+    vf size, inv_size; /* the brick size in cells, and its inverse (exact) */
 } brick_access;
 
 /* NULL when the job skips nothing. */
@@ -224,19 +228,64 @@ static const brick_access *brick_access_init(brick_access *ba, const sc_render_j
     sc_accel_bricks b;
     sc_accel_get_bricks(job, &b);
     ba->empty = b.empty;
+    ba->reach = b.reach;
     ba->shift = (int)b.log2_size;
     ba->stride_y = vi_set1((int32_t)b.bricks[0]);
     ba->stride_z = vi_set1((int32_t)(b.bricks[0] * b.bricks[1]));
+    ba->size = vf_set1((float)(1u << b.log2_size));
+    ba->inv_size = vf_set1(1.0f / (float)(1u << b.log2_size));
     return ba;
+}
+
+/* Per lane a box of cells [lo, hi) per axis around the visible brick it
+ * last looked up: the bricks closer than that brick's reach (accel.c's
+ * chessboard distance to the nearest empty brick), all visible.  While no
+ * lane's cell leaves its box the brick table need not be read.  The cells
+ * are exact float integers and the box's faces brick faces, so the test
+ * decides exactly as the table lookup per step would: images and
+ * statistics do not change, only the number of gathers.  A box holds only
+ * visible bricks whatever ray the lane carries, so it stays valid across
+ * events; lanes start with lo = hi = 0, a box no cell lies in. */
+typedef struct brick_box {
+    vf lo[3], hi[3];
+} brick_box;
+
+/* Bit l: lane l's cell lies outside its box. */
+SC_INLINE unsigned brick_box_left(const brick_box *b, const cells *c)
+{
+    vm out = m_or(vf_lt(c->cf[0], b->lo[0]), vf_ge(c->cf[0], b->hi[0]));
+    SC_UNROLL
+    for (int a = 1; a < 3; a++)
+        out = m_or(out, m_or(vf_lt(c->cf[a], b->lo[a]), vf_ge(c->cf[a], b->hi[a])));
+    return m_bits(out);
+}
+
+/* Every lane's box becomes the one around the (visible) brick its cell
+ * lies in, whose table index is `index`. */
+SC_INLINE void brick_box_set(brick_box *b, const brick_access *ba, const cells *c, vi index)
+{
+    const vf reach = vi_to_vf(gather_bytes(ba->reach, index));
+    const vf below = vf_sub(reach, vf_set1(1.0f));
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        vf brick = vf_floor(vf_mul(c->cf[a], ba->inv_size));
+        b->lo[a] = vf_mul(vf_sub(brick, below), ba->size);
+        b->hi[a] = vf_mul(vf_add(brick, reach), ba->size);
+    }
+}
+
+/* The table index of each lane's brick. */
+SC_INLINE vi brick_index(const brick_access *ba, const cells *c)
+{
+    vi bx = vi_srl(c->c[0], ba->shift), by = vi_srl(c->c[1], ba->shift);
+    vi bz = vi_srl(c->c[2], ba->shift);
+    return vi_add(bx, vi_add(vi_mullo(by, ba->stride_y), vi_mullo(bz, ba->stride_z)));
 }
 
 /* Bit l: lane l's point lies in an empty brick. */
 SC_INLINE unsigned empty_bits(const brick_access *ba, const cells *c)
 {
-    vi bx = vi_srl(c->c[0], ba->shift), by = vi_srl(c->c[1], ba->shift);
-    vi bz = vi_srl(c->c[2], ba->shift);
-    vi index = vi_add(bx, vi_add(vi_mullo(by, ba->stride_y), vi_mullo(bz, ba->stride_z)));
-    return vi_nonzero_bits(gather_bytes(ba->empty, index));
+    return vi_nonzero_bits(gather_bytes(ba->empty, brick_index(ba, c)));
 }
 
 /* sc_gradient_magnitude: central differences one voxel apart. */
@@ -337,6 +386,7 @@ typedef struct lanes {
     float c[3][SC_W], a[SC_W];
     float len[SC_W], sum[SC_W];           /* adaptive SRC's open segment */
     float first[SC_W], last[SC_W], first_g[SC_W];
+    float box_lo[3][SC_W], box_hi[3][SC_W]; /* brick_box */
     int64_t k_anchor[SC_W];
     int64_t reach[SC_W];  /* R: lattice steps from one anchor to the next */
     int done[SC_W];
@@ -747,7 +797,7 @@ SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
  * an event; returns the events and adds the work to *cnt.  `mask`
  * (uses_brick_mask, a constant where it is inlined): empty points are
  * masked instead of events. */
-SC_INLINE unsigned trc_fixed_steps(packet *p, const lanes *L, const vol_access *va,
+SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                                    const classifier *cl, const brick_access *ba,
                                    int fixed, uint32_t n, int mask, sc_counters *cnt)
 {
@@ -760,6 +810,12 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, const lanes *L, const vol_access *
     vf skipped = vf_zero();
     uint64_t steps = 0, empty_steps = 0;
     unsigned events;
+    brick_box box;
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        box.lo[a] = vf_load(L->box_lo[a]);
+        box.hi[a] = vf_load(L->box_hi[a]);
+    }
     for (;;) {
         vf s[3];
         packet_position(p, s);
@@ -767,14 +823,19 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, const lanes *L, const vol_access *
         cells_at(va, p->anchor, s, &c);
         vf len = fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : one;
         if (ba) {
-            unsigned empty = empty_bits(ba, &c) & live_bits;
             if (mask) {
+                unsigned empty = empty_bits(ba, &c) & live_bits;
                 empty_steps += popcount(empty);
                 skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
-            } else if (empty) {
-                /* Lanes in empty space leave before they sample. */
-                events = empty;
-                break;
+            } else if (brick_box_left(&box, &c) & live_bits) {
+                vi index = brick_index(ba, &c);
+                unsigned empty = vi_nonzero_bits(gather_bytes(ba->empty, index)) & live_bits;
+                if (empty) {
+                    /* Lanes in empty space leave before they sample. */
+                    events = empty;
+                    break;
+                }
+                brick_box_set(&box, ba, &c, index);
             }
         }
         vf v = sample_cells(va, &c);
@@ -786,6 +847,11 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, const lanes *L, const vol_access *
         steps++;
         events = m_bits(m_and(live, m_or(vf_ge(p->a, early_stop), vf_gt(p->j, p->jstop))));
         if (events) break;
+    }
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        vf_store(L->box_lo[a], box.lo[a]);
+        vf_store(L->box_hi[a], box.hi[a]);
     }
     uint64_t work = steps * popcount(live_bits) - empty_steps;
     cnt->samples += work;
