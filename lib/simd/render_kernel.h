@@ -827,7 +827,10 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                 unsigned empty = empty_bits(ba, &c) & live_bits;
                 empty_steps += popcount(empty);
                 skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
-            } else if (brick_box_left(&box, &c) & live_bits) {
+            } else if (fixed || (brick_box_left(&box, &c) & live_bits)) {
+                /* Fixed SRC steps n points at a time, out of its box
+                 * too often for the box to pay (measured at n = 3):
+                 * it reads the table at every step. */
                 vi index = brick_index(ba, &c);
                 unsigned empty = vi_nonzero_bits(gather_bytes(ba->empty, index)) & live_bits;
                 if (empty) {
@@ -835,7 +838,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                     events = empty;
                     break;
                 }
-                brick_box_set(&box, ba, &c, index);
+                if (!fixed) brick_box_set(&box, ba, &c, index);
             }
         }
         vf v = sample_cells(va, &c);
