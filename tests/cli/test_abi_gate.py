@@ -63,7 +63,11 @@ def gate(library):
 
 def objects(without=()):
     objs = sorted(BUILD.glob("lib/*.o")) + sorted(BUILD.glob("lib/simd/*.o"))
-    objs = [o for o in objs if o.name not in without]
+    # Only the objects of sources that exist (and the embedded kernels): a
+    # build tree keeps the objects of files since removed or renamed.
+    objs = [o for o in objs if o.name not in without and
+            (o.name == "cl_embedded.o" or
+             (ROOT / o.relative_to(BUILD)).with_suffix(".c").exists())]
     assert any(o.name == "render.o" for o in objs), "no library objects in %s/lib" % BUILD
     return [str(o) for o in objs]
 
