@@ -161,6 +161,12 @@ def test_usage_errors():
     usage_fails("bench", "--all", "--scene", SCENE)
     usage_fails("bench", "--backend", "opencl", "--against-cpu")
     usage_fails("bench", "ch2-anterior")
+    usage_fails("bench", "--blend", "sum")
+    usage_fails("bench", "--ambient", "-0.1")
+    usage_fails("bench", "--specular-power", "x")
+    usage_fails("bench", "--shade=1")
+    usage_fails("bench", "--shade", "--blend", "mip")
+    usage_fails("bench", "--back-to-front", "--blend", "average")
     usage_fails("demo", "--size", "12")
     usage_fails("demo", "--scene", "no-such-scene")
 
@@ -172,7 +178,8 @@ def test_options_set_the_render(tmp_path):
                     "--step", "1", "--no-skip", "--no-reference")
     src, fixed = rows
     assert src["parameters"] == {"step": 1, "S": 1.5, "M": 5, "early_stop": 1 - 2 ** -9,
-                                 "empty_space_skipping": False}
+                                 "empty_space_skipping": False, "shade": False,
+                                 "blend": "composite", "back_to_front": False}
     assert fixed["parameters"]["n"] == 4
     assert src["skipped_samples"] == 0 and fixed["skipped_samples"] == 0
     _, (skipping,) = bench(tmp_path, "--method", "src-fixed", "-n", "4", "--step", "1",
@@ -194,7 +201,8 @@ def test_help_and_list():
     for opt in ("--scene", "--all", "--method", "-S", "-M", "-n", "--step", "--early-stop",
                 "--backend", "--isa", "--threads", "--repeat", "--size", "--no-skip", "--json",
                 "--save-images", "--cache-dir", "--no-cache", "--no-reference",
-                "--against-cpu", "--list"):
+                "--against-cpu", "--list", "--shade", "--ambient", "--diffuse", "--specular",
+                "--specular-power", "--blend", "--back-to-front"):
         assert "\n  %s " % opt in p.stdout, opt
     p = run("demo", "--help")
     assert p.returncode == 0 and "usage: segcast demo" in p.stdout
@@ -280,3 +288,66 @@ def test_sampling_takes_trcs_lattice_on_an_oriented_volume(tmp_path):
         trc, sample = json.load(f)["results"]
     assert trc["terminated_rays"] == 0
     assert sample["samples"] == trc["samples"] + trc["skipped_samples"]
+
+
+def bench_image(tmp_path, name, *args):
+    """One TRC row of segcast-bench with ARGS, its JSON result and its image
+    (the PNG it saves)."""
+    d = tmp_path / name
+    _, (row,) = bench(d, "--method", "trc", "--save-images", str(d), "--no-cache", *args)
+    return row, png_pixels(next(d.glob(f"{SCENE}-trc-*.png")))
+
+
+def render_image(tmp_path, name, *args):
+    """`segcast render` of the bench scene (see test_scene_is_the_cli_render) with ARGS."""
+    out = tmp_path / f"{name}.png"
+    p = run("render", "--phantom", "marschner-lobb", "--phantom-size", "128", "--method", "trc",
+            "--step", "0.5", "--look", "-y", "--up", "+z", "--view-height", repr(1.1 * 127),
+            "--size", "48x40", "--background", "0,0,0,1", "--threads", "2", "-o", str(out),
+            *args)
+    assert p.returncode == 0, p.stderr
+    return png_pixels(out)
+
+
+SHADE_ARGS = ("--shade", "--ambient", "0.25", "--diffuse", "0.5", "--specular", "0.4",
+              "--specular-power", "20")
+
+
+def test_shading_options_reach_the_render(tmp_path):
+    """--shade and its coefficients are segcast render's: the same image as
+    `segcast render` with the same flags, in the JSON and the table, with
+    gradient samples counted, and no error columns (the reference is unshaded)."""
+    plain, plain_img = bench_image(tmp_path, "plain")
+    shaded, shaded_img = bench_image(tmp_path, "shaded", *SHADE_ARGS)
+    assert shaded_img == render_image(tmp_path, "shaded", *SHADE_ARGS)
+    assert shaded_img != plain_img
+    p = shaded["parameters"]
+    assert p["shade"] is True and plain["parameters"]["shade"] is False
+    assert (p["ambient"], p["diffuse"], p["specular"], p["specular_power"]) == (0.25, 0.5, 0.4, 20)
+    assert "ambient" not in plain["parameters"]
+    assert shaded["gradient_samples"] > 0 and plain["gradient_samples"] == 0
+    assert shaded["psnr"] is None and shaded["reference"] is None
+    assert plain["psnr"] is not None
+    proc, _ = bench(tmp_path, "--method", "trc", "--no-cache", *SHADE_ARGS)
+    assert " shaded 0.25/0.5/0.4/20 |" in proc.stdout, proc.stdout
+    # Ambient 1, no diffuse or specular: the unshaded image.
+    _, flat_img = bench_image(tmp_path, "flat", "--shade", "--ambient", "1", "--diffuse", "0",
+                              "--specular", "0")
+    assert flat_img == plain_img
+
+
+def test_blend_and_back_to_front_reach_the_render(tmp_path):
+    mip, mip_img = bench_image(tmp_path, "mip", "--blend", "mip")
+    assert mip["parameters"]["blend"] == "mip" and mip["psnr"] is None
+    assert mip_img == render_image(tmp_path, "mip", "--blend", "mip")
+    noskip, noskip_img = bench_image(tmp_path, "mip-noskip", "--blend", "mip", "--no-skip")
+    assert noskip_img == mip_img and noskip["skipped_samples"] == 0
+    minip, minip_img = bench_image(tmp_path, "minip", "--blend", "minip")
+    assert minip["parameters"]["blend"] == "minip" and minip_img != mip_img
+    btf, btf_img = bench_image(tmp_path, "btf", "--back-to-front", "--early-stop", "1")
+    assert btf["parameters"]["back_to_front"] is True and btf["terminated_rays"] == 0
+    assert btf_img == render_image(tmp_path, "btf", "--back-to-front", "--early-stop", "1")
+    # Back to front keeps the reference (the same image within float rounding).
+    ftb, _ = bench_image(tmp_path, "ftb", "--early-stop", "1")
+    assert btf["psnr"] is not None and ftb["psnr"] is not None
+    assert abs(btf["psnr"] - ftb["psnr"]) < 0.01 and abs(btf["max_error"] - ftb["max_error"]) < 1e-4

@@ -69,6 +69,9 @@ typedef struct bench_options {
  * usage error (printed). */
 int bench_parse(int argc, char **argv, bench_options *o);
 
+/* options.c: "composite", "mip", "minip", "average" (--blend's names). */
+const char *bench_blend_name(segcast_blend blend);
+
 /* output.c */
 void bench_table_header(void);
 void bench_table_row(const bench_result *r);

@@ -61,6 +61,13 @@ def params_text(r):
         text += f" n={p['n']}"
     if "early_stop" in p:
         text += " ERT exact" if p["early_stop"] >= 1.0 else f" ERT {p['early_stop']:.9g}"
+    if p.get("shade"):
+        text += (f" shaded {p.get('ambient'):g}/{p.get('diffuse'):g}/{p.get('specular'):g}/"
+                 f"{p.get('specular_power'):g}")
+    if p.get("blend", "composite") != "composite":
+        text += f" {p['blend']}"
+    if p.get("back_to_front"):
+        text += " back-to-front"
     if p.get("empty_space_skipping") is False:
         text += " no-skip"
     if r.get("build"):
@@ -103,14 +110,56 @@ def pick(results, **want):
     return out
 
 
+def is_plain(r):
+    """A row with the default modes: unshaded front-to-back composite."""
+    p = r.get("parameters") or {}
+    return (not p.get("shade") and p.get("blend", "composite") == "composite"
+            and not p.get("back_to_front"))
+
+
+def modes(results):
+    """Shading, MIP skipping and back to front, each against its pair of the
+    same run (tools/bench/bench.mk runs them one after the other)."""
+    ch2 = [r for r in results if r["scene"] == HEADLINE and r.get("width") == 512
+           and (r.get("parameters") or {}).get("step") == 0.5 and r.get("backend") == "cpu"
+           and not r.get("build")]
+
+    def row(source, method):
+        return next((r for r in ch2 if r.get("source") == source and r["method"] == method), None)
+
+    lines = []
+    for method in ("trc", "src"):
+        on, off = row("ch2-shade-on.json", method), row("ch2-shade-off.json", method)
+        if on and off:
+            lines.append(f"- shading costs {on['median_ms'] / off['median_ms']:.2f} x unshaded "
+                         f"({method.upper()}: shaded {fmt(on['median_ms'])} ms on {on['isa']}, "
+                         f"unshaded {fmt(off['median_ms'])} ms on {off['isa']}; "
+                         f"{on.get('gradient_samples')} gradient samples of {on.get('samples')})")
+    skip, noskip = row("ch2-mip.json", "trc"), row("ch2-mip-noskip.json", "trc")
+    if skip and noskip:
+        lines.append(f"- MIP: skipping {fmt(skip['median_ms'])} ms vs --no-skip "
+                     f"{fmt(noskip['median_ms'])} ms ({noskip['median_ms'] / skip['median_ms']:.2f}x, "
+                     f"{skip.get('skipped_samples')} samples skipped; {skip['isa']})")
+    for method in ("trc", "src"):
+        btf, ftb = row("ch2-btf.json", method), row("ch2-ftb.json", method)
+        if btf and ftb:
+            lines.append(f"- back to front costs {btf['median_ms'] / ftb['median_ms']:.2f} x front "
+                         f"to back, both early_stop 1 ({method.upper()}: {fmt(btf['median_ms'])} ms "
+                         f"on {btf['isa']} vs {fmt(ftb['median_ms'])} ms on {ftb['isa']}; PSNR "
+                         f"{fmt(btf.get('psnr'))} vs {fmt(ftb.get('psnr'))} dB)")
+    return lines
+
+
 def goals(results):
     """The goals of the issue, from this run's figures; None where a figure is missing."""
     lines = []
     def early_stop(r):
         return (r.get("parameters") or {}).get("early_stop", DEFAULT_EARLY_STOP)
 
+    # The goals are about the default modes; shaded, MIP and back-to-front
+    # rows have their own lines (modes()).
     at_512 = [r for r in results if r["scene"] == HEADLINE and r.get("width") == 512
-              and not r.get("build")]
+              and not r.get("build") and is_plain(r)]
     ch2 = [r for r in at_512 if (r.get("parameters") or {}).get("step") == 0.5]
 
     def one(method, isa=None, backend="cpu", exact=False, rows_from=None):
@@ -312,7 +361,11 @@ def main():
     for r in results:
         if r.get("load_ms") is not None:
             loads.setdefault(r["scene"], r["load_ms"])
-    md += ["", "## Goals", ""] + goals(results) + ["", "## All figures", ""] + table(results)
+    md += ["", "## Goals", ""] + goals(results)
+    mode_lines = modes(results)
+    if mode_lines:
+        md += ["", "## Shading, MIP, back to front (ch2-anterior 512x512, step 0.5)", ""] + mode_lines
+    md += ["", "## All figures", ""] + table(results)
     md += ["", "Scene load (reading or generating the volume, TF, camera), not in any frame "
            "time: " + ", ".join(f"{k} {v:.0f} ms" for k, v in loads.items()) + "."]
     with open(args.md + ".tmp", "w") as f:

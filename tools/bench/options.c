@@ -255,6 +255,25 @@ static int set_u32(bench_options *o, const bench_option *opt, const char *v)
     return parse_u32(v, (uint32_t)opt->lo, (uint32_t)opt->hi, SETTING(o, opt, uint32_t));
 }
 
+/* --blend: the blend mode of segcast render's --blend. */
+static const char *const blend_names[] = {"composite", "mip", "minip", "average"};
+
+static int set_blend(bench_options *o, const bench_option *opt, const char *v)
+{
+    (void)opt;
+    for (int i = 0; i < 4; i++)
+        if (strcmp(v, blend_names[i]) == 0) {
+            o->base.blend = (segcast_blend)i;
+            return 0;
+        }
+    return -1;
+}
+
+const char *bench_blend_name(segcast_blend blend)
+{
+    return (unsigned)blend < 4 ? blend_names[blend] : "unknown";
+}
+
 /* A flag setting an int setting to lo. */
 static int set_int(bench_options *o, const bench_option *opt, const char *v)
 {
@@ -294,6 +313,22 @@ static const bench_option options[] = {
      "override the scene's image size (same view)", 0, 0, 0},
     {"--no-skip", NULL, set_int, NULL, "disable empty-space skipping",
      FIELD(empty_space_skipping), 0, 0},
+    /* Shading, blend and composition order: segcast render's names and ranges. */
+    {"--shade", NULL, set_int, NULL, "Blinn-Phong gradient shading (no error columns:\n"
+     "the reference is unshaded)", FIELD(shade), 1, 0},
+    {"--ambient", "K", set_double, "a number in 0..1e6", "ambient coefficient (default 0.1)",
+     FIELD(ambient), 0.0, 1e6},
+    {"--diffuse", "K", set_double, "a number in 0..1e6", "diffuse coefficient (default 0.7)",
+     FIELD(diffuse), 0.0, 1e6},
+    {"--specular", "K", set_double, "a number in 0..1e6", "specular coefficient (default 0.2)",
+     FIELD(specular), 0.0, 1e6},
+    {"--specular-power", "P", set_double, "a number in 0..1e6",
+     "specular exponent (default 10)", FIELD(specular_power), 0.0, 1e6},
+    {"--blend", "B", set_blend, "composite, mip, minip or average",
+     "composite|mip|minip|average (default composite; the\n"
+     "others have no error columns)", 0, 0, 0},
+    {"--back-to-front", NULL, set_int, NULL, "composite back to front (eq. 3 / eq. 10)",
+     FIELD(back_to_front), 1, 0},
     {"--json", "FILE", set_json, NULL, "write the results as JSON", 0, 0, 0},
     {"--save-images", "DIR", set_images, NULL,
      "write each image (and the reference) as PNG into DIR", 0, 0, 0},
@@ -404,6 +439,12 @@ int bench_parse(int argc, char **argv, bench_options *o)
         o->backends[0] = SEGCAST_BACKEND_CPU;
         o->use_reference = 0;
     }
+    if (o->base.blend != SEGCAST_BLEND_COMPOSITE && (o->base.shade || o->base.back_to_front))
+        return cli_usage(NULL, "--%s: applies to --blend composite only",
+                         o->base.shade ? "shade" : "back-to-front");
+    /* The cached reference is the unshaded composite: it is no reference
+     * for a shaded image or a projection (back to front it still is). */
+    if (o->base.shade || o->base.blend != SEGCAST_BLEND_COMPOSITE) o->use_reference = 0;
     for (int s = 0; s < o->scene_count; s++)
         if (!scene_find(o->scene_names[s]))
             return cli_usage(NULL, "--scene %s: unknown scene (segcast-bench --list)",

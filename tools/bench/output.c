@@ -22,11 +22,31 @@ static void config_termination(const bench_config *c, char *buf, size_t size)
     else snprintf(buf, size, " ERT %.9g", c->settings.early_stop);
 }
 
+/* What --shade, --blend, --back-to-front and --no-skip change, appended to the
+ * parameters column (nothing for the defaults, so the old rows read as before). */
+static void config_modes(const bench_config *c, char *buf, size_t size)
+{
+    const segcast_settings *s = &c->settings;
+    int n = 0;
+    buf[0] = '\0';
+    if (s->shade)
+        n += snprintf(buf + n, size - (size_t)n, " shaded %g/%g/%g/%g", s->ambient, s->diffuse,
+                      s->specular, s->specular_power);
+    if (s->blend != SEGCAST_BLEND_COMPOSITE && (size_t)n < size)
+        n += snprintf(buf + n, size - (size_t)n, " %s", bench_blend_name(s->blend));
+    if (s->back_to_front && (size_t)n < size)
+        n += snprintf(buf + n, size - (size_t)n, " back-to-front");
+    if (!s->empty_space_skipping && (size_t)n < size)
+        snprintf(buf + n, size - (size_t)n, " no-skip");
+}
+
 static void config_parameters(const bench_config *c, char *buf, size_t size)
 {
     const segcast_settings *s = &c->settings;
-    char ert[48];
-    config_termination(c, ert, sizeof ert);
+    char ert[128], modes[80];
+    config_termination(c, ert, 48);
+    config_modes(c, modes, sizeof modes);
+    strncat(ert, modes, sizeof ert - strlen(ert) - 1);
     switch (c->method) {
     case BENCH_SRC:
         snprintf(buf, size, "step %g S=%g M=%u%s", s->step, s->similarity, s->max_length, ert);
@@ -75,7 +95,7 @@ void bench_table_header(void)
 
 void bench_table_row(const bench_result *r)
 {
-    char params[128], engine[200], err[96];
+    char params[200], engine[200], err[96];
     config_parameters(&r->config, params, sizeof params);
     result_engine(r, engine, sizeof engine);
     if (!r->have_error) snprintf(err, sizeof err, "- | - | -");
@@ -122,7 +142,14 @@ static void json_result(FILE *f, const bench_result *r, const reference *ref)
         fprintf(f, ", \"S\": %.6g, \"M\": %u", s->similarity, s->max_length);
     if (c->method == BENCH_SRC_FIXED) fprintf(f, ", \"n\": %u", s->fixed_length);
     if (c->method != BENCH_SAMPLE) fprintf(f, ", \"early_stop\": %.9g", s->early_stop);
-    fprintf(f, ", \"empty_space_skipping\": %s},\n", s->empty_space_skipping ? "true" : "false");
+    fprintf(f, ", \"empty_space_skipping\": %s", s->empty_space_skipping ? "true" : "false");
+    fprintf(f, ", \"shade\": %s", s->shade ? "true" : "false");
+    if (s->shade)
+        fprintf(f, ", \"ambient\": %.9g, \"diffuse\": %.9g, \"specular\": %.9g, "
+                   "\"specular_power\": %.9g", s->ambient, s->diffuse, s->specular,
+                s->specular_power);
+    fprintf(f, ", \"blend\": \"%s\", \"back_to_front\": %s},\n", bench_blend_name(s->blend),
+            s->back_to_front ? "true" : "false");
     int opencl = r->stats.backend == SEGCAST_BACKEND_OPENCL;
     fprintf(f, "     \"backend\": \"%s\", \"isa\": ", opencl ? "opencl" : "cpu");
     if (opencl) fputs("null", f);
