@@ -14,7 +14,10 @@
 #     SIMD ISA the CPU runs; fixed SRC n=3 on the best ISA; TRC at step 50
 #     (ns per ray: the cost of ray setup); OpenCL when a platform exists;
 #     VTK's vtkFixedPointVolumeRayCastMapper (tools/bench/vtk_bench.py, in
-#     build/bench-venv, set up by tools/bench/setup-bench.sh).
+#     build/bench-venv, set up by tools/bench/setup-bench.sh), and shaded
+#     (--shade: PSNR of segcast render --shade against VTK's fixed-point and
+#     GPU mappers with ShadeOn, build/bench/vtk-shade.json; docs/shade keeps
+#     the report's copy).
 #   the baseline: the segcast of git revision BENCH_BASELINE (before the
 #     float32 SIMD path), built into build/bench-baseline, its TRC timed in
 #     rounds alternating with this build's (tools/bench/paired.py).
@@ -100,6 +103,9 @@ bench: $(B)/.deps-ok
 	    --repeat $(BENCH_REPEAT) --segcast-json $(BENCH_DIR)/ch2-isa.json \
 	    --bench $(B)/segcast-bench --cache-dir $(B)/bench-cache \
 	    --json $(BENCH_DIR)/vtk.json --out-dir $(BENCH_DIR) || echo "bench: the VTK comparison failed"; \
+	  $(BENCH_VENV)/bin/python tools/bench/vtk_bench.py --shade --threads $(BENCH_THREADS) \
+	    --segcast $(B)/segcast --json $(BENCH_DIR)/vtk-shade.json --out-dir $(BENCH_DIR) || \
+	    echo "bench: the shaded VTK comparison failed"; \
 	else echo "bench: no VTK in $(BENCH_VENV) (tools/bench/setup-bench.sh): VTK row not run"; fi
 	$(PYTHON) tools/bench/make_table.py --json $(BENCH_DIR)/bench.json --md $(BENCH_DIR)/bench.md \
 	  $(BENCH_JSON)

@@ -59,7 +59,7 @@ def params_text(r):
         text += f" S={p['S']:g} M={p['M']}"
     if "n" in p:
         text += f" n={p['n']}"
-    if "early_stop" in p:
+    if "early_stop" in p and p.get("blend", "composite") == "composite":
         text += " ERT exact" if p["early_stop"] >= 1.0 else f" ERT {p['early_stop']:.9g}"
     if p.get("shade"):
         text += (f" shaded {p.get('ambient'):g}/{p.get('diffuse'):g}/{p.get('specular'):g}/"

@@ -14,10 +14,11 @@
 #include <unistd.h>
 
 /* The early termination of a configuration: "ERT exact" (early_stop 1) or
- * "ERT A"; nothing for the sampling benchmark, which does not terminate. */
+ * "ERT A"; nothing for the sampling benchmark and the projections, which do
+ * not terminate. */
 static void config_termination(const bench_config *c, char *buf, size_t size)
 {
-    if (c->method == BENCH_SAMPLE) buf[0] = '\0';
+    if (c->method == BENCH_SAMPLE || c->settings.blend != SEGCAST_BLEND_COMPOSITE) buf[0] = '\0';
     else if (c->settings.early_stop >= 1.0) snprintf(buf, size, " ERT exact");
     else snprintf(buf, size, " ERT %.9g", c->settings.early_stop);
 }

@@ -22,6 +22,15 @@ image.  Before comparing, the orientation is checked: the image as read back
 (rows flipped to put row 0 at the top) must match the reference better than
 its mirror images, i.e. image right = -x and row 0 = the top, like segcast.
 
+With --shade: the same scene shaded (vtkVolumeProperty ShadeOn with segcast's
+defaults, which are VTK's: ambient 0.1, diffuse 0.7, specular 0.2, power 10; the
+renderer's default headlight) by vtkFixedPointVolumeRayCastMapper and
+vtkGPUVolumeRayCastMapper (offscreen; a mapper that cannot render here is
+reported with its error), against `segcast render --shade` (--segcast) at the
+same view: PSNR shaded and unshaded, the two mappers against each other, and
+strips segcast | fixed-point | GPU at half size in --out-dir (docs/shade for
+docs/report.md, whose section tools/report/report.py writes from --json).
+
 The volume is read here from the NIfTI file with numpy (no reorientation:
 voxel (i, j, k) at (i, j, k) * pixdim, index axes as segcast reads them), so
 both renderers see the same voxels in the same world positions.
@@ -111,7 +120,15 @@ def write_png(path, rgb):
                 chunk(b"IDAT", zlib.compress(rows, 6)) + chunk(b"IEND", b""))
 
 
-def build_pipeline(volume, spacing, width, height, threads, sample_distance):
+# segcast's shading defaults (segcast.h "Shading"), which are vtkVolumeProperty's.
+SHADE_DEFAULTS = {"ambient": 0.1, "diffuse": 0.7, "specular": 0.2, "specular_power": 10.0}
+MAPPERS = {"fixed-point": "vtkFixedPointVolumeRayCastMapper", "gpu": "vtkGPUVolumeRayCastMapper"}
+
+
+def build_pipeline(volume, spacing, width, height, threads, sample_distance, mapper_kind="fixed-point",
+                   shade=None):
+    """The scene's pipeline; `shade` (a dict like SHADE_DEFAULTS) turns
+    vtkVolumeProperty's shading on, lit by the renderer's default headlight."""
     nz, ny, nx = volume.shape
     image = vtk.vtkImageData()
     image.SetDimensions(nx, ny, nz)
@@ -132,16 +149,23 @@ def build_pipeline(volume, spacing, width, height, threads, sample_distance):
     prop.SetScalarOpacity(opacity)
     prop.SetColor(color)
     prop.SetInterpolationTypeToLinear()
-    prop.ShadeOff()
     prop.SetScalarOpacityUnitDistance(1.0)
+    if shade:
+        prop.ShadeOn()
+        prop.SetAmbient(shade["ambient"])
+        prop.SetDiffuse(shade["diffuse"])
+        prop.SetSpecular(shade["specular"])
+        prop.SetSpecularPower(shade["specular_power"])
+    else:
+        prop.ShadeOff()
 
-    mapper = vtk.vtkFixedPointVolumeRayCastMapper()
+    mapper = getattr(vtk, MAPPERS[mapper_kind])()
     mapper.SetInputData(image)
     mapper.SetSampleDistance(sample_distance)
     mapper.SetImageSampleDistance(1.0)
     mapper.AutoAdjustSampleDistancesOff()
     mapper.LockSampleDistanceToInputSpacingOff()
-    if threads:
+    if threads and hasattr(mapper, "SetNumberOfThreads"):
         mapper.SetNumberOfThreads(threads)
     actor = vtk.vtkVolume()
     actor.SetMapper(mapper)
@@ -193,6 +217,105 @@ def time_segcast(args, step):
     return result
 
 
+def render_segcast(args, shade, path):
+    """`segcast render` of ch2-anterior at the scene's view (docs/scenes.md),
+    TRC at the sample distance, as float32 NRRD; returns its RGB (H, W, 3)."""
+    cmd = [args.segcast, "render", args.volume, "--tf", "mri-soft", "--look", "-y", "--up", "+z",
+           "--view-height", "192", "--size", args.size, "--background", "0,0,0,1",
+           "--method", "trc", "--step", repr(args.sample_distance), "--early-stop", "1",
+           "--threads", str(args.threads), "-o", path]
+    if shade:
+        cmd += ["--shade", "--ambient", repr(shade["ambient"]), "--diffuse", repr(shade["diffuse"]),
+                "--specular", repr(shade["specular"]),
+                "--specular-power", repr(shade["specular_power"])]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    rgba, _ = read_reference(path)
+    os.unlink(path)
+    return rgba[..., :3]
+
+
+def halve(rgb):
+    """2x2 box average: the small PNGs of docs/shade."""
+    h, w = rgb.shape[0] // 2 * 2, rgb.shape[1] // 2 * 2
+    r = rgb[:h, :w]
+    return 0.25 * (r[0::2, 0::2] + r[1::2, 0::2] + r[0::2, 1::2] + r[1::2, 1::2])
+
+
+def shade_comparison(args, volume, spacing, width, height):
+    """--shade: segcast render --shade against VTK's fixed-point and GPU
+    mappers with ShadeOn and the same coefficients and headlight, next to the
+    same comparison unshaded.  A mapper that cannot render offscreen here is
+    reported as not run (its error), never replaced."""
+    shade = dict(SHADE_DEFAULTS)
+    tmp = os.path.join(args.out_dir or ".", "vtk-shade-segcast.nrrd")
+    segcast = {False: render_segcast(args, None, tmp), True: render_segcast(args, shade, tmp)}
+    # A diagnostic: segcast with no ambient term, against VTK's shaded images
+    # (does VTK's k_a reach the image with its default headlight?).
+    no_ambient = render_segcast(args, dict(shade, ambient=0.0), tmp)
+    rows, images = [], {"segcast": segcast}
+    for kind in MAPPERS:
+        row = {"mapper": MAPPERS[kind], "shade": shade}
+        try:
+            images[kind] = {}
+            for shaded in (False, True):
+                window, renderer, mapper = build_pipeline(
+                    volume, spacing, width, height, args.threads, args.sample_distance, kind,
+                    shade if shaded else None)
+                window.Render()
+                t0 = time.perf_counter()
+                window.Render()
+                row["shaded_ms" if shaded else "unshaded_ms"] = (time.perf_counter() - t0) * 1e3
+                img = read_back(window)
+                row["render_window"] = window.GetClassName()
+                if not img.any():
+                    raise RuntimeError(f"{MAPPERS[kind]} in {window.GetClassName()} rendered "
+                                       f"an empty image offscreen")
+                images[kind][shaded] = img
+                rmse, psnr, max_error = compare(img, segcast[shaded])
+                key = "shaded" if shaded else "unshaded"
+                row[key] = {"psnr": psnr, "rmse": rmse, "max_error": max_error}
+                if shaded:
+                    row["shaded_psnr_segcast_ambient_0"] = compare(img, no_ambient)[1]
+                del window, renderer, mapper
+        except Exception as e:  # noqa: BLE001 -- a mapper that cannot run here: say why
+            row["error"] = f"{type(e).__name__}: {e}"
+            images.pop(kind, None)
+        rows.append(row)
+        if "error" in row:
+            print(f"vtk {MAPPERS[kind]}: not run offscreen here: {row['error']}")
+        else:
+            print(f"vtk {MAPPERS[kind]} ({row['render_window']}): PSNR against segcast TRC step "
+                  f"{args.sample_distance:g}: unshaded {row['unshaded']['psnr']:.2f} dB, shaded "
+                  f"{row['shaded']['psnr']:.2f} dB (ambient {shade['ambient']:g}, diffuse "
+                  f"{shade['diffuse']:g}, specular {shade['specular']:g}, power "
+                  f"{shade['specular_power']:g}, headlight); shaded against segcast with "
+                  f"ambient 0: {row['shaded_psnr_segcast_ambient_0']:.2f} dB")
+    # Brightness (mean RGB over the image) and the two VTK mappers against
+    # each other: whether a difference is segcast's or between renderers.
+    brightness = {k: {("shaded" if sh else "unshaded"): float(np.mean(images[k][sh]))
+                      for sh in (False, True)} for k in images}
+    brightness["segcast ambient 0"] = {"shaded": float(np.mean(no_ambient))}
+    between = None
+    if all(k in images for k in MAPPERS):
+        between = {("shaded" if sh else "unshaded"):
+                   compare(images["fixed-point"][sh], images["gpu"][sh])[1] for sh in (False, True)}
+        print(f"vtk fixed-point against gpu: PSNR unshaded {between['unshaded']:.2f} dB, shaded "
+              f"{between['shaded']:.2f} dB")
+    print("mean RGB shaded: " + ", ".join(f"{k} {v['shaded']:.4f}" for k, v in brightness.items()))
+    if args.out_dir:
+        # segcast | VTK fixed-point | VTK GPU (those that ran), half size:
+        # one strip shaded, one unshaded.
+        os.makedirs(args.out_dir, exist_ok=True)
+        for shaded, name in ((True, "shaded"), (False, "unshaded")):
+            strip = [images[k][shaded] for k in ("segcast", *MAPPERS) if k in images]
+            write_png(os.path.join(args.out_dir, f"ch2-vtk-{name}.png"),
+                      halve(np.clip(np.concatenate(strip, axis=1), 0, 1)))
+    return {"tool": "vtk_bench.py --shade", "vtk_version": vtk.vtkVersion.GetVTKVersion(),
+            "scene": "ch2-anterior", "width": width, "height": height,
+            "step": args.sample_distance, "segcast": "segcast render --method trc --early-stop 1",
+            "mean_rgb": brightness, "psnr_fixed_point_vs_gpu": between, "results": rows}
+
+
 def reference_from_json(path, scene):
     with open(path) as f:
         doc = json.load(f)
@@ -220,10 +343,22 @@ def main():
     ap.add_argument("--segcast-steps", default="0.5,1,2,3",
                     help="steps of segcast's TRC in the alternating rounds: the goal compares "
                          "VTK with the fastest of them whose error is no worse than VTK's")
+    ap.add_argument("--shade", action="store_true",
+                    help="compare shaded renders instead: segcast render --shade (with --segcast) "
+                         "against VTK's fixed-point and GPU mappers, PSNR shaded and unshaded; "
+                         "PNGs into --out-dir")
+    ap.add_argument("--segcast", default="build/segcast", help="the segcast tool, for --shade")
     args = ap.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
 
     volume, spacing = read_nifti(args.volume)
+    if args.shade:
+        doc = shade_comparison(args, volume, spacing, width, height)
+        if args.json:
+            with open(args.json + ".tmp", "w") as f:
+                f.write(json.dumps(doc, indent=1) + "\n")
+            os.replace(args.json + ".tmp", args.json)
+        return 0
     window, renderer, mapper = build_pipeline(volume, spacing, width, height, args.threads,
                                               args.sample_distance)
     window.Render()  # the warm-up: also builds VTK's tables and context

@@ -15,6 +15,7 @@ bindings into build/report-venv first.
 """
 import argparse
 import datetime
+import json
 import math
 import os
 import platform
@@ -382,6 +383,81 @@ composition are rendered by the scalar CPU renderer for now (OpenCL runs the sam
 """
 
 
+SHADING_VTK_JSON = "docs/shade/vtk.json"
+
+
+def shading_vtk_section(json_path=SHADING_VTK_JSON):
+    """segcast's shading next to VTK's, from the figures of `vtk_bench.py
+    --shade --out-dir docs/shade --json docs/shade/vtk.json` (not measured
+    by the report: it needs build/bench-venv)."""
+    out = ["### Shading against VTK\n"]
+    if not os.path.exists(json_path):
+        return "\n".join(out + ["Not measured: run `build/bench-venv/bin/python "
+                                "tools/bench/vtk_bench.py --shade --out-dir docs/shade --json "
+                                "%s` (tools/bench/setup-bench.sh makes the venv).\n" % json_path])
+    with open(json_path) as f:
+        doc = json.load(f)
+    k = doc["results"][0]["shade"]
+    out.append(
+        "ch2-anterior %dx%d, step %g, the same TF, view and headlight, shading with ambient %g, "
+        "diffuse %g, specular %g, power %g: `segcast render --shade` (TRC, early_stop 1) against "
+        "VTK %s's mappers with vtkVolumeProperty ShadeOn and the same coefficients "
+        "(`tools/bench/vtk_bench.py --shade`, offscreen). PSNR over RGB against segcast:\n"
+        % (doc["width"], doc["height"], doc["step"], k["ambient"], k["diffuse"], k["specular"],
+           k["specular_power"], doc["vtk_version"]))
+    rows, ran = [], []
+    for r in doc["results"]:
+        if r.get("error"):
+            rows.append([r["mapper"], "not run offscreen here: %s" % r["error"], "-"])
+        else:
+            ran.append(r["mapper"])
+            rows.append([r["mapper"] + " (" + r["render_window"] + ")",
+                         "%.2f dB" % r["unshaded"]["psnr"], "%.2f dB" % r["shaded"]["psnr"],
+                         "%.2f dB" % r["shaded_psnr_segcast_ambient_0"]])
+    between = doc.get("psnr_fixed_point_vs_gpu")
+    if between:
+        rows.append(["the two VTK mappers against each other", "%.2f dB" % between["unshaded"],
+                     "%.2f dB" % between["shaded"], "-"])
+    out.append(table(["mapper", "unshaded", "shaded", "shaded, segcast with ambient 0"], rows))
+    mean = doc.get("mean_rgb") or {}
+    if mean:
+        out.append("\nMean RGB of the shaded images: " + ", ".join(
+            "%s %.4f" % (name, v["shaded"]) for name, v in mean.items()) + ".\n")
+    out.append("Shaded, left to right: segcast, " + ", ".join(ran) + " (half size):\n")
+    out.append("![shaded: segcast and VTK](shade/ch2-vtk-shaded.png)\n")
+    out.append("Unshaded, the same order:\n")
+    out.append("![unshaded: segcast and VTK](shade/ch2-vtk-unshaded.png)\n")
+    out.append(SHADING_VTK_DIFFERENCES)
+    return "\n".join(out)
+
+
+SHADING_VTK_DIFFERENCES = """Why shaded images differ more than unshaded ones (the same samples,
+the same TF): shading multiplies every visible sample's colour by a function of its normal and
+of the light model, so a difference in either shows everywhere, where unshaded differences come
+only from sample positions and opacity correction.
+
+- The ambient term, the largest difference measured: segcast adds k_a rgb (k_a = 0.1), as
+  segcast.h "Shading" states. With its default headlight VTK's images are as dark as segcast's
+  with ambient 0 (mean RGB above), and against segcast with ambient 0 the PSNR rises (last
+  column): VTK's ambient coefficient does not reach the image with the renderer's default light.
+  That VTK scales it by the light's ambient colour (black by default for a vtkLight) is the
+  likely cause; it was not checked in VTK's source here.
+- vtkFixedPointVolumeRayCastMapper computes gradients once per voxel (central differences on
+  the voxels, not on the trilinear field segcast differentiates at each sample), encodes each
+  normal in 2 bytes (vtkDirectionEncoder: a few thousand directions) and looks diffuse and
+  specular up per encoded direction in tables built per frame (vtkEncodedGradientShader); a
+  sample takes the shading of its voxels' quantised normals interpolated, not the lighting of an
+  interpolated normal, and its unshaded samples are already 15-bit fixed point on a lattice of
+  its own (its unshaded PSNR).
+- vtkGPUVolumeRayCastMapper samples as segcast does (its unshaded image is the closest; in
+  float, through Mesa's EGL here: software OpenGL, this machine has no GPU) and takes the
+  gradient per sample from texture lookups, but lights in VTK's shader model (light colours and intensity, its specular and two-sided rules),
+  which the two VTK mappers do not share either (their PSNR against each other).
+- Where the gradient is small (inside soft tissue) the direction is ill-defined and each
+  renderer treats it its own way (segcast: a zero gradient gets the ambient term only).
+"""
+
+
 def write_report(path, ctx):
     """docs/report.md from the measurements (ctx); the words around the
     numbers are fixed, every number and conclusion is computed."""
@@ -640,6 +716,7 @@ def write_report(path, ctx):
     # Shading and projections: images the CLI renders (docs/shade, not
     # measured here; make bench times shaded against unshaded).
     w(SHADING_SECTION)
+    w(shading_vtk_section())
 
     # Numerical stability.
     w("## Numerical stability of the segment weight W(A, n)\n")
