@@ -251,14 +251,14 @@ extern "C" {
 /* --- Version -------------------------------------------------------------- */
 
 #define SEGCAST_VERSION_MAJOR 0
-#define SEGCAST_VERSION_MINOR 2
+#define SEGCAST_VERSION_MINOR 3
 #define SEGCAST_VERSION_PATCH 0
 #define SEGCAST_VERSION_NUMBER \
     (SEGCAST_VERSION_MAJOR * 10000 + SEGCAST_VERSION_MINOR * 100 + SEGCAST_VERSION_PATCH)
-#define SEGCAST_VERSION_STRING "0.2.0"
+#define SEGCAST_VERSION_STRING "0.3.0"
 /* The release date of this version (ISO 8601); the man pages carry it too
  * (tests/cli/test_install.py keeps them equal). */
-#define SEGCAST_VERSION_DATE "2026-12-14"
+#define SEGCAST_VERSION_DATE "2026-12-17"
 
 /* The version of the library at run time: "MAJOR.MINOR.PATCH". */
 SEGCAST_API const char *segcast_version(void);
