@@ -156,10 +156,14 @@
  * 6.2e-5 voxel of the scalar one whatever the volume size, camera distance
  * or ray length; accumulators in float32 (so a ray whose 1 - A falls below
  * 2^-25 stops also with early_stop = 1, where nothing behind it can change
- * the image by more); FMA where the ISA has one.  They agree with the scalar renderer within 1e-5 per output
- * channel on the test scenes (tests/c/test_simd.c: every ISA, voxel type,
- * method and camera kind; about 1e-6 measured).  That figure depends on
- * the scene.  In general the float accumulators add up to 2^-23 per
+ * the image by more); FMA where the ISA has one.  They agree with the
+ * scalar renderer within 1e-5 per output channel on the scenes of
+ * tests/c/test_simd.c (every ISA, voxel type, method and camera kind;
+ * about 1e-6 measured), but that figure depends on the scene: fixed SRC
+ * with a perspective camera measured 1.4e-5 on a 48^3 Shepp-Logan volume
+ * with anisotropic spacing and 4.9e-5 on a 97^3 rotated volume
+ * (tests/python/test_py_shade.py, test_py_dask.py), since a shifted
+ * representative shifts a whole segment.  In general the float accumulators add up to 2^-23 per
  * composited sample, and the 6.2e-5 voxel of position moves a sample's
  * value by up to sqrt(3) * 6.2e-5 times the largest difference between
  * voxels, which the transfer function turns into colour and opacity at its
