@@ -162,7 +162,7 @@
  * about 1e-6 measured), but that figure depends on the scene: fixed SRC
  * with a perspective camera measured 1.4e-5 on a 48^3 Shepp-Logan volume
  * with anisotropic spacing and 4.9e-5 on a 97^3 rotated volume
- * (tests/python/test_py_shade.py, test_py_dask.py), since a shifted
+ * (seen while testing shading; docs/dask.md), since a shifted
  * representative shifts a whole segment.  In general the float accumulators add up to 2^-23 per
  * composited sample, and the 6.2e-5 voxel of position moves a sample's
  * value by up to sqrt(3) * 6.2e-5 times the largest difference between
