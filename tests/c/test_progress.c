@@ -173,7 +173,11 @@ static void cancel_after_first_tile(segcast_isa isa, uint32_t threads)
     CHECK(strstr(segcast_last_error(ctx), "cancelled") != NULL, "message: %s",
           segcast_last_error(ctx));
     CHECK(r.calls == 2, "no call after the cancelling one: %d calls", r.calls);
-    CHECK(r.last > 0.0 && r.last < 1.0, "cancelled at %g", r.last);
+    /* One thread renders its first tile after the sleep and reports: the
+     * cancel comes mid-render.  With workers, a loaded machine may let them
+     * finish every tile while the caller sleeps, so that the second call is
+     * the final one: the image must still be defined (below). */
+    if (threads == 1) CHECK(r.last > 0.0 && r.last < 1.0, "cancelled at %g", r.last);
     CHECK(stats.rays == 12345, "stats are not written after a cancel");
     int rendered, blank, mixed;
     int tiles = ((W + TILE - 1) / TILE) * ((H + TILE - 1) / TILE);
@@ -182,7 +186,7 @@ static void cancel_after_first_tile(segcast_isa isa, uint32_t threads)
     classify_tiles(got, full, TILE, TILE, &rendered, &blank, &mixed);
     CHECK(mixed == 0, "isa %d threads %u: %d tiles neither rendered nor background",
           (int)isa, (unsigned)threads, mixed);
-    CHECK(rendered >= 1 && blank >= 1 && rendered + blank == tiles,
+    CHECK(rendered >= 1 && rendered + blank == tiles,
           "rendered %d, background %d of %d tiles", rendered, blank, tiles);
     if (threads == 1)
         CHECK(rendered == 1, "one thread cancelled after its first tile: %d rendered",
