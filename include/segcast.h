@@ -156,10 +156,14 @@
  * 6.2e-5 voxel of the scalar one whatever the volume size, camera distance
  * or ray length; accumulators in float32 (so a ray whose 1 - A falls below
  * 2^-25 stops also with early_stop = 1, where nothing behind it can change
- * the image by more); FMA where the ISA has one.  They agree with the scalar renderer within 1e-5 per output
- * channel on the test scenes (tests/c/test_simd.c: every ISA, voxel type,
- * method and camera kind; about 1e-6 measured).  That figure depends on
- * the scene.  In general the float accumulators add up to 2^-23 per
+ * the image by more); FMA where the ISA has one.  They agree with the
+ * scalar renderer within 1e-5 per output channel on the scenes of
+ * tests/c/test_simd.c (every ISA, voxel type, method and camera kind;
+ * about 1e-6 measured), but that figure depends on the scene: fixed SRC
+ * with a perspective camera measured 1.4e-5 on a 48^3 Shepp-Logan volume
+ * with anisotropic spacing and 4.9e-5 on a 97^3 rotated volume
+ * (seen while testing shading; docs/dask.md), since a shifted
+ * representative shifts a whole segment.  In general the float accumulators add up to 2^-23 per
  * composited sample, and the 6.2e-5 voxel of position moves a sample's
  * value by up to sqrt(3) * 6.2e-5 times the largest difference between
  * voxels, which the transfer function turns into colour and opacity at its
@@ -251,14 +255,14 @@ extern "C" {
 /* --- Version -------------------------------------------------------------- */
 
 #define SEGCAST_VERSION_MAJOR 0
-#define SEGCAST_VERSION_MINOR 2
+#define SEGCAST_VERSION_MINOR 3
 #define SEGCAST_VERSION_PATCH 0
 #define SEGCAST_VERSION_NUMBER \
     (SEGCAST_VERSION_MAJOR * 10000 + SEGCAST_VERSION_MINOR * 100 + SEGCAST_VERSION_PATCH)
-#define SEGCAST_VERSION_STRING "0.2.0"
+#define SEGCAST_VERSION_STRING "0.3.0"
 /* The release date of this version (ISO 8601); the man pages carry it too
  * (tests/cli/test_install.py keeps them equal). */
-#define SEGCAST_VERSION_DATE "2026-12-14"
+#define SEGCAST_VERSION_DATE "2026-12-17"
 
 /* The version of the library at run time: "MAJOR.MINOR.PATCH". */
 SEGCAST_API const char *segcast_version(void);
