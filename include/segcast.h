@@ -718,9 +718,13 @@ typedef struct segcast_settings {
  * specular power).  OpenCL
  * takes every lattice point of a MIP or MinIP (the brick-range skipping is
  * the CPU's), so its stats.skipped_samples are 0 there; the image is the
- * same.  The SIMD renderers do not implement these settings yet: with
- * shade, gradient_opacity, back_to_front, a blend other than COMPOSITE or
- * clipping planes, the CPU backend renders with the scalar renderer and
+ * same.  The SIMD renderers clip as the scalar one does (each ray's span
+ * cut by kernel/clip.h before its lane starts: the same lattice points,
+ * so TRC and fixed SRC without early termination count the same
+ * stats.samples + stats.skipped_samples), on every method, within the SIMD
+ * bound of "Numerics".  They do not implement the
+ * others yet: with shade, gradient_opacity, back_to_front or a blend other
+ * than COMPOSITE, the CPU backend renders with the scalar renderer and
  * stats.isa says SEGCAST_ISA_SCALAR.
  * segcast_composite (values without positions) takes blend and
  * back_to_front, and refuses shade, gradient_opacity and clipping planes.

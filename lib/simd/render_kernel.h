@@ -61,6 +61,10 @@
  * scalar renderer's by such samples; their sum does not (without early
  * termination).
  *
+ * Clipping planes cut each ray's span after the batched setup
+ * (queue_clip, with kernel/clip.h's sc_clip_span as the scalar path calls
+ * it), so the lanes take exactly the scalar renderer's lattice points.
+ *
  * Adaptive SRC runs in packets with the sampling, the segment scan and the
  * composition decoupled (render_src_blocks): in packets that composite as
  * they scan, a classification and composition step would run whenever any
@@ -405,6 +409,7 @@ typedef struct lanes {
 typedef struct pixel_queue {
     uint32_t x0, x1, y1, x, y;
     int count, next;
+    int clip; /* clipping planes to cut the spans to (not when sampling) */
     uint32_t px[SC_SETUP], py[SC_SETUP];
     int hit[SC_SETUP];
     sc_ray_span span[SC_SETUP];
@@ -449,6 +454,21 @@ static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixe
         }
 }
 
+/* The clipping planes (segcast.h, "Clipping planes") on the spans of a
+ * batch: sc_march_begin's sc_clip_span on each hit ray's span, so that
+ * the lanes start on the scalar renderer's lattice points exactly, and
+ * their anchors (k0 + m R, see the top) are those of the clipped span. */
+static void queue_clip(const sc_render_job *job, pixel_queue *q, ray_batch *batch)
+{
+    for (int l = 0; l < SC_SETUP; l++) {
+        sc_ray_span *s = &q->span[l];
+        if (!q->hit[l]) continue;
+        q->hit[l] = sc_clip_span(&job->clip, s->origin, s->dir, job->dt, &s->k0, &s->k1);
+        batch->k0[l] = (double)s->k0;
+        batch->k1[l] = (double)s->k1;
+    }
+}
+
 /* The spans of the tile's next pixels; 0 when the tile has none left. */
 static int queue_fill(const sc_render_job *job, pixel_queue *q)
 {
@@ -468,6 +488,7 @@ static int queue_fill(const sc_render_job *job, pixel_queue *q)
     }
     ray_batch batch;
     rays_setup(job, q->px, q->py, q->span, q->hit, &batch);
+    if (q->clip) queue_clip(job, q, &batch);
     queue_start_lanes(job, &batch, q);
     q->count = n;
     q->next = 0;
@@ -716,6 +737,7 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
     q->x = x0;
     q->y = y0;
     q->count = q->next = 0;
+    q->clip = !sums_only && job->clip.count > 0;
     for (int l = 0; l < SC_W; l++) lane_refill(job, L, l, q, cnt);
 }
 

@@ -145,37 +145,60 @@ typedef struct config {
     uint32_t max_length, fixed_length;
     double gradient_similarity, early_stop, step;
     int skip, region, perspective, background;
+    uint32_t clip; /* the first `clip` of clip_planes */
 } config;
 
+/* World planes (px, py, pz, nx, ny, nz): one through the ball's centre,
+ * oblique to the axes and the views; one cutting its -x side; one with an
+ * axis normal (parallel to some rays' faces). */
+static const double clip_planes[3][6] = {
+    {19.5, 22.5, 18.9, 0.3, -0.5, 0.8},
+    {12.0, 0.0, 0.0, 1.0, 0.2, 0.0},
+    {0.0, 0.0, 27.0, 0.0, 0.0, -1.0},
+};
+
 static const config configs[] = {
-    {"trc", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
-    {"trc no-skip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0},
-    {"trc early-stop", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 0.5, 1, 0, 0, 1},
-    {"trc perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 1, 0, 1, 0},
-    {"trc region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 0, 0},
-    {"src last", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
-    {"src last no-skip", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0},
-    {"src first", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
-    {"src mean", SEGCAST_SRC, SEGCAST_REP_MEAN, 5, 3, -1, 1.0, 0.5, 1, 0, 0, 1},
-    {"src gradient", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, 2.0, 1.0, 0.5, 1, 0, 0, 0},
-    {"src gradient mean", SEGCAST_SRC, SEGCAST_REP_MEAN, 6, 3, 0.5, 0.8, 0.5, 0, 0, 1, 0},
-    {"src M=1", SEGCAST_SRC, SEGCAST_REP_MEAN, 1, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
-    {"src M=40 early-stop", SEGCAST_SRC, SEGCAST_REP_LAST, 40, 3, -1, 0.7, 0.25, 1, 0, 0, 0},
-    {"src region", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 1, 0},
-    {"fixed n=3", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0},
-    {"fixed n=3 no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0},
-    {"fixed n=5 early-stop", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1, 0.5, 0.5, 1, 0, 1, 1},
-    {"fixed n=20", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 20, -1, 1.0, 0.1, 1, 0, 0, 0},
-    {"fixed region", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 1, 1, 0, 0},
+    {"trc", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
+    {"trc no-skip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0},
+    {"trc early-stop", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 0.5, 1, 0, 0, 1, 0},
+    {"trc perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 1, 0, 1, 0, 0},
+    {"trc region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 0, 0, 0},
+    {"src last", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
+    {"src last no-skip", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0},
+    {"src first", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
+    {"src mean", SEGCAST_SRC, SEGCAST_REP_MEAN, 5, 3, -1, 1.0, 0.5, 1, 0, 0, 1, 0},
+    {"src gradient", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, 2.0, 1.0, 0.5, 1, 0, 0, 0, 0},
+    {"src gradient mean", SEGCAST_SRC, SEGCAST_REP_MEAN, 6, 3, 0.5, 0.8, 0.5, 0, 0, 1, 0, 0},
+    {"src M=1", SEGCAST_SRC, SEGCAST_REP_MEAN, 1, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
+    {"src M=40 early-stop", SEGCAST_SRC, SEGCAST_REP_LAST, 40, 3, -1, 0.7, 0.25, 1, 0, 0, 0, 0},
+    {"src region", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 1, 0, 0},
+    {"fixed n=3", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
+    {"fixed n=3 no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0},
+    {"fixed n=5 early-stop", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1, 0.5, 0.5, 1, 0, 1, 1, 0},
+    {"fixed n=20", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 20, -1, 1.0, 0.1, 1, 0, 0, 0, 0},
+    {"fixed region", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 1, 1, 0, 0, 0},
     {"fixed region perspective no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5,
-     0, 1, 1, 0},
+     0, 1, 1, 0, 0},
     /* Steps of a brick or more: empty points masked in the vector loop. */
-    {"trc step 12", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0},
+    {"trc step 12", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0, 0},
     {"trc step 12 early-stop perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 12.0,
-     1, 0, 1, 1},
-    {"trc step 12 region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 1, 0, 0},
-    {"fixed n=2 step 12", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 2, -1, 1.0, 12.0, 1, 0, 0, 0},
-    {"src step 12", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0},
+     1, 0, 1, 1, 0},
+    {"trc step 12 region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 1, 0, 0, 0},
+    {"fixed n=2 step 12", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 2, -1, 1.0, 12.0, 1, 0, 0, 0, 0},
+    {"src step 12", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0, 0},
+    /* Clipping planes: the lanes start on the scalar span's clipped ends. */
+    {"trc clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 2},
+    {"trc clip no-skip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 3},
+    {"trc clip early-stop perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 0.37, 1,
+     0, 1, 1, 1},
+    {"trc clip region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 0, 0, 3},
+    {"trc step 12 clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0, 2},
+    {"src clip", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 2},
+    {"src clip no-skip perspective", SEGCAST_SRC, SEGCAST_REP_MEAN, 4, 3, -1, 1.0, 0.5, 0, 0, 1,
+     0, 3},
+    {"fixed n=4 clip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 1, 0, 0, 0, 2},
+    {"fixed n=4 clip no-skip perspective", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0,
+     0.5, 0, 0, 1, 0, 3},
 };
 
 static void settings_for(const config *c, const scene *sc, segcast_isa isa,
@@ -205,6 +228,9 @@ static void settings_for(const config *c, const scene *sc, segcast_isa isa,
         s->background[2] = 0.3f;
         s->background[3] = 0.5f;
     }
+    s->clip_plane_count = c->clip;
+    for (uint32_t i = 0; i < c->clip; i++) memcpy(s->clip_planes[i], clip_planes[i],
+                                                  sizeof clip_planes[i]);
     if (c->region) {
         s->use_region = 1;
         size_t dims[3];
@@ -302,6 +328,15 @@ static void compare_one(const config *c, const scene *sc, segcast_isa isa,
         CHECK(sa.skipped_samples > 0, "%s %s: nothing skipped", sc->name, c->name);
     if (c->early_stop < 1.0)
         CHECK(sa.terminated_rays > 0, "%s %s: no ray terminated", sc->name, c->name);
+    if (c->clip) { /* the planes must cut a tenth of the lattice points away */
+        segcast_stats su = SEGCAST_STATS_INIT;
+        settings_for(c, sc, SEGCAST_ISA_SCALAR, &s);
+        s.clip_plane_count = 0;
+        st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, ref, 4 * W * H, &su);
+        CHECK(st == SEGCAST_OK && (double)(su.samples + su.skipped_samples) >
+                                      1.1 * (double)(sa.samples + sa.skipped_samples),
+              "%s %s: the planes cut nothing away", sc->name, c->name);
+    }
 }
 
 static void compare_isa(segcast_isa isa)
@@ -323,6 +358,55 @@ static void compare_isa(segcast_isa isa)
 static void test_sse2_matches_scalar(void) { compare_isa(SEGCAST_ISA_SSE2); }
 static void test_avx2_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX2); }
 static void test_avx512_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX512); }
+
+/* Clipped TRC and fixed SRC on one ISA: the same image, bit for bit, and
+ * the same counters, whatever the threads and tiles (each lane's span is
+ * cut on its own, so neighbours cannot change it). */
+static void clip_threads_isa(segcast_isa isa)
+{
+    static float one[4 * W * H], many[4 * W * H];
+    const config *clipped[2] = {NULL, NULL};
+    for (size_t i = 0; i < sizeof configs / sizeof configs[0]; i++) {
+        if (!strcmp(configs[i].name, "trc clip")) clipped[0] = &configs[i];
+        if (!strcmp(configs[i].name, "fixed n=4 clip")) clipped[1] = &configs[i];
+    }
+    if (!clipped[0] || !clipped[1]) {
+        CHECK(0, "the clipped configs are missing");
+        return;
+    }
+    segcast_camera *cam = camera(1);
+    scene sc;
+    if (!cam || !make_scene(SEGCAST_UINT16, &sc)) return;
+    for (size_t i = 0; i < 2; i++) {
+        const config *c = clipped[i];
+        segcast_settings s;
+        segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
+        settings_for(c, &sc, isa, &s);
+        s.threads = 1;
+        s.tile_size = 64;
+        segcast_status st = segcast_render(ctx, sc.volume, sc.tf, cam, &s, W, H, one,
+                                           4 * W * H, &sa);
+        s.threads = 3;
+        s.tile_size = 7;
+        if (st == SEGCAST_OK)
+            st = segcast_render(ctx, sc.volume, sc.tf, cam, &s, W, H, many, 4 * W * H, &sb);
+        CHECK(st == SEGCAST_OK, "%s: %s", c->name, segcast_last_error(ctx));
+        if (st != SEGCAST_OK) continue;
+        CHECK(sa.isa == isa && sb.isa == isa, "%s: stats.isa %s", c->name,
+              segcast_isa_name(sa.isa));
+        CHECK(memcmp(one, many, sizeof one) == 0, "%s %s: 1 thread and 3 threads differ",
+              c->name, segcast_isa_name(isa));
+        CHECK(sa.samples == sb.samples && sa.skipped_samples == sb.skipped_samples,
+              "%s: samples %llu vs %llu", c->name, (unsigned long long)sa.samples,
+              (unsigned long long)sb.samples);
+    }
+    free_scene(&sc);
+    segcast_camera_destroy(cam);
+}
+
+static void test_clip_threads_sse2(void) { clip_threads_isa(SEGCAST_ISA_SSE2); }
+static void test_clip_threads_avx2(void) { clip_threads_isa(SEGCAST_ISA_AVX2); }
+static void test_clip_threads_avx512(void) { clip_threads_isa(SEGCAST_ISA_AVX512); }
 
 /* --- Positions on the longest ray ------------------------------------------ */
 
@@ -537,6 +621,9 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_sse2_matches_scalar);
     RUN_ON(SEGCAST_ISA_AVX2, test_avx2_matches_scalar);
     RUN_ON(SEGCAST_ISA_AVX512, test_avx512_matches_scalar);
+    RUN_ON(SEGCAST_ISA_SSE2, test_clip_threads_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_clip_threads_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_clip_threads_avx512);
     RUN_ON(SEGCAST_ISA_SSE2, test_long_ray_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_long_ray_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_long_ray_avx512);
