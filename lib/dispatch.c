@@ -163,14 +163,17 @@ int sc_simd_takes_volume(const size_t dims[3])
     return n < ((uint64_t)1 << 31) - 8;
 }
 
-segcast_status sc_dispatch_tile_fn(segcast_context *ctx, segcast_isa requested,
+segcast_status sc_dispatch_tile_fn(segcast_context *ctx, const segcast_settings *settings,
                                    const segcast_volume *volume, sc_tile_fn *fn,
                                    segcast_isa *used)
 {
     const sc_isa_entry *entry;
-    segcast_status st = resolve(ctx, requested, &entry);
+    segcast_status st = resolve(ctx, settings->isa, &entry);
     if (st != SEGCAST_OK) return st;
-    if (entry->isa != SEGCAST_ISA_SCALAR && !sc_simd_takes_volume(volume->dims))
+    /* The SIMD renderers' preconditions: the volume fits their gathers,
+     * and the settings ask for nothing they do not implement yet. */
+    if (entry->isa != SEGCAST_ISA_SCALAR &&
+        (!sc_simd_takes_volume(volume->dims) || sc_settings_need_scalar(settings)))
         entry = find_built(SEGCAST_ISA_SCALAR);
     *fn = ctx->sampling_only ? entry->sample : entry->tile;
     *used = entry->isa;

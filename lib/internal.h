@@ -308,13 +308,14 @@ typedef void (*sc_tile_fn)(const sc_render_job *job, uint32_t x0, uint32_t y0,
 void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
                            uint32_t x1, uint32_t y1, sc_counters *k);
 
-/* The one dispatch point (dispatch.c): resolves AUTO (and $SEGCAST_ISA),
- * checks support, and returns the tile function and the ISA used for this
- * volume (a volume the SIMD renderers do not take is rendered by the
- * scalar one, and *used says so: stats.isa names the code that ran).
+/* The one dispatch point (dispatch.c): resolves settings->isa (AUTO and
+ * $SEGCAST_ISA), checks support, and returns the tile function and the
+ * ISA used for this volume and these settings (a volume the SIMD renderers
+ * do not take, or settings that need the scalar renderer, are rendered by
+ * the scalar one, and *used says so: stats.isa names the code that ran).
  * With ctx->sampling_only, the function is that ISA's sampler (below).
  * SEGCAST_ERROR_UNSUPPORTED when the requested ISA cannot run here. */
-segcast_status sc_dispatch_tile_fn(segcast_context *ctx, segcast_isa requested,
+segcast_status sc_dispatch_tile_fn(segcast_context *ctx, const segcast_settings *settings,
                                    const segcast_volume *volume, sc_tile_fn *fn,
                                    segcast_isa *used);
 /* Whether the SIMD renderers take a volume of these dims: their gathers

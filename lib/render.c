@@ -105,10 +105,8 @@ const sc_kjob *sc_job_kernel(const sc_render_job *job, sc_kjob *scratch)
 
 int sc_job_ray(const sc_render_job *job, uint32_t x, uint32_t y, sc_ray_span *span)
 {
-    if (job->kernel.width != 0) return sc_kjob_ray(&job->kernel, x, y, span);
     sc_kjob scratch;
-    sc_job_kernel_fill(job, &scratch);
-    return sc_kjob_ray(&scratch, x, y, span);
+    return sc_kjob_ray(sc_job_kernel(job, &scratch), x, y, span);
 }
 
 void sc_job_fill_background(const sc_render_job *job, uint32_t x0, uint32_t y0,
@@ -210,14 +208,8 @@ segcast_status segcast_render(segcast_context *ctx,
      * error before any work. */
     sc_backend_run run = {NULL, SEGCAST_ISA_SCALAR};
     if (settings->backend == SEGCAST_BACKEND_CPU) {
-        st = sc_dispatch_tile_fn(ctx, settings->isa, volume, &run.tile, &run.isa);
+        st = sc_dispatch_tile_fn(ctx, settings, volume, &run.tile, &run.isa);
         if (st != SEGCAST_OK) return st;
-        /* What the SIMD renderers do not implement yet is rendered by the
-         * scalar one, and stats.isa says so (segcast.h, "Backends"). */
-        if (sc_settings_need_scalar(settings)) {
-            run.tile = sc_render_tile_scalar;
-            run.isa = SEGCAST_ISA_SCALAR;
-        }
     }
 
     /* Every backend works in the volume's local frame: the camera moves
