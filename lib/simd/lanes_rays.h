@@ -1,0 +1,444 @@
+/*
+ * lanes_rays.h -- rays in lanes: the per-lane state, the tile's pixel queue,
+ * anchors, events, refills, and the packet with its composition (eq. 2 / eq.
+ * 9).
+ *
+ * Part of the SIMD ray caster (render_kernel.h, which includes it once per
+ * ISA after the ISA file defined the vector types and primitives).
+ */
+
+/* The state of SC_W rays between inner loops (the vectors live in
+ * registers inside them).  Lanes without a ray sit at the origin with a
+ * zero direction, so their (ignored) samples read voxel 0. */
+typedef struct lanes {
+    float anchor[3][SC_W], f[3][SC_W], d[3][SC_W]; /* A, f, dt dir */
+    float j[SC_W];       /* lattice steps since the anchor */
+    float jstop[SC_W];   /* the last step before an event: k1 or the reach */
+    float jend[SC_W];    /* k1 + 1 - k_a (at most 2^24): fixed SRC's lengths */
+    float c[3][SC_W], a[SC_W];
+    float len[SC_W], sum[SC_W];           /* adaptive SRC's open segment */
+    float first[SC_W], last[SC_W], first_g[SC_W];
+    float box_lo[3][SC_W], box_hi[3][SC_W]; /* brick_box */
+    int64_t k_anchor[SC_W];
+    int64_t reach[SC_W];  /* R: lattice steps from one anchor to the next */
+    int done[SC_W];
+    sc_ray_span span[SC_W];
+    uint32_t px[SC_W], py[SC_W];
+    unsigned live;                        /* bit l: lane l has a ray */
+    int sums_only;                        /* the sampling benchmark */
+    /* Coarse steps (uses_brick_mask): a point in an empty brick stays in
+     * the vector loop, masked, and rays start at k0 unsettled. */
+    int mask_empty;
+    float early_stop;
+} lanes;
+
+/* The pixels of a tile, row by row, and the spans of the next SC_SETUP of
+ * them (rays_setup), handed out in order. */
+typedef struct pixel_queue {
+    uint32_t x0, x1, y1, x, y;
+    int count, next;
+    int clip; /* clipping planes to cut the spans to (not when sampling) */
+    uint32_t px[SC_SETUP], py[SC_SETUP];
+    int hit[SC_SETUP];
+    sc_ray_span span[SC_SETUP];
+    /* What lane_direction and lane_anchor give each ray at k0. */
+    float anchor[3][SC_SETUP], f[3][SC_SETUP], d[3][SC_SETUP], jstop[SC_SETUP],
+        jend[SC_SETUP];
+    double reach[SC_SETUP];
+} pixel_queue;
+
+/* lane_direction and lane_anchor at k0 for the rays of a batch, in loops
+ * that vectorise: the same expressions (see those) with the integers as
+ * doubles (exact, below 2^53). */
+static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixel_queue *q)
+{
+    const double dt = job->dt, reach_max = (double)((int64_t)1 << 22);
+    float d_max[SC_SETUP];
+    for (int l = 0; l < SC_SETUP; l++) d_max[l] = 0.0f;
+    for (int a = 0; a < 3; a++)
+        for (int l = 0; l < SC_SETUP; l++) {
+            float d = (float)(dt * b->dir[a][l]);
+            q->d[a][l] = d;
+            d = d < 0.0f ? -d : d;
+            d_max[l] = d > d_max[l] ? d : d_max[l];
+        }
+    for (int l = 0; l < SC_SETUP; l++) {
+        double r = (double)d_max[l] * reach_max > SC_ANCHOR_REACH
+                       ? setup_floor(SC_ANCHOR_REACH / (double)d_max[l]) : reach_max;
+        r = r < 1.0 ? 1.0 : r;
+        q->reach[l] = r;
+        const double k0 = b->k0[l], k1 = b->k1[l];
+        const double last = k1 < k0 + r - 1.0 ? k1 : k0 + r - 1.0;
+        const double end = k1 + 1.0 - k0 < 0x1p24 ? k1 + 1.0 - k0 : 0x1p24;
+        q->jstop[l] = (float)(last - k0);
+        q->jend[l] = (float)end;
+    }
+    for (int a = 0; a < 3; a++)
+        for (int l = 0; l < SC_SETUP; l++) {
+            const double p = b->origin[a][l] + (b->k0[l] * dt) * b->dir[a][l];
+            const double cell = floor(p);
+            q->anchor[a][l] = (float)cell;
+            q->f[a][l] = (float)(p - cell);
+        }
+}
+
+/* The clipping planes (segcast.h, "Clipping planes") on the spans of a
+ * batch: sc_march_begin's sc_clip_span on each hit ray's span, so that
+ * the lanes start on the scalar renderer's lattice points exactly, and
+ * their anchors (k0 + m R, see the top) are those of the clipped span. */
+static void queue_clip(const sc_render_job *job, pixel_queue *q, ray_batch *batch)
+{
+    for (int l = 0; l < SC_SETUP; l++) {
+        sc_ray_span *s = &q->span[l];
+        if (!q->hit[l]) continue;
+        q->hit[l] = sc_clip_span(&job->clip, s->origin, s->dir, job->dt, &s->k0, &s->k1);
+        batch->k0[l] = (double)s->k0;
+        batch->k1[l] = (double)s->k1;
+    }
+}
+
+/* The spans of the tile's next pixels; 0 when the tile has none left. */
+static int queue_fill(const sc_render_job *job, pixel_queue *q)
+{
+    int n = 0;
+    for (; n < SC_SETUP && q->y < q->y1; n++) {
+        q->px[n] = q->x;
+        q->py[n] = q->y;
+        if (++q->x == q->x1) {
+            q->x = q->x0;
+            q->y++;
+        }
+    }
+    if (n == 0) return 0;
+    for (int i = n; i < SC_SETUP; i++) { /* padding: the last pixel again */
+        q->px[i] = q->px[n - 1];
+        q->py[i] = q->py[n - 1];
+    }
+    ray_batch batch;
+    rays_setup(job, q->px, q->py, q->span, q->hit, &batch);
+    if (q->clip) queue_clip(job, q, &batch);
+    queue_start_lanes(job, &batch, q);
+    q->count = n;
+    q->next = 0;
+    return 1;
+}
+
+static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
+{
+    sc_ray_start(ray); /* what the lanes do not hold: no shading, no blend */
+    for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
+    ray->a = L->a[l];
+    ray->done = L->done[l];
+    ray->len = (uint32_t)L->len[l];
+    ray->first = L->first[l];
+    ray->first_gradient = L->first_g[l];
+    ray->last = L->last[l];
+    ray->sum = L->sum[l];
+}
+
+static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
+{
+    for (int c = 0; c < 3; c++) L->c[c][l] = (float)ray->c[c];
+    L->a[l] = (float)ray->a;
+    L->done[l] = ray->done;
+    L->len[l] = (float)ray->len;
+    L->first[l] = ray->first;
+    L->first_g[l] = ray->first_gradient;
+    L->last[l] = ray->last;
+    L->sum[l] = (float)ray->sum;
+}
+
+/* The lattice index of lane l. */
+static int64_t lane_k(const lanes *L, int l) { return L->k_anchor[l] + (int64_t)L->j[l]; }
+
+/* Gives lane l its ray's step dt dir and its anchors' spacing R (in
+ * lattice steps), once per ray; the first anchor is set by lane_anchor. */
+static void lane_direction(const sc_render_job *job, lanes *L, int l)
+{
+    const sc_ray_span *span = &L->span[l];
+    float d_max = 0.0f;
+    for (int a = 0; a < 3; a++) {
+        float d = (float)(job->dt * span->dir[a]);
+        L->d[a][l] = d;
+        d = d < 0.0f ? -d : d;
+        d_max = d > d_max ? d : d_max;
+    }
+    int64_t reach = (int64_t)1 << 22;
+    if ((double)d_max * (double)reach > SC_ANCHOR_REACH)
+        reach = (int64_t)(SC_ANCHOR_REACH / (double)d_max);
+    L->reach[l] = reach < 1 ? 1 : reach;
+    L->k_anchor[l] = INT64_MIN; /* no anchor yet */
+}
+
+/* Puts lane l at lattice index k of its span, with the anchor of k's
+ * block (see the top): the current one while k is in its block. */
+static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
+{
+    const sc_ray_span *span = &L->span[l];
+    const int64_t reach = L->reach[l];
+    int64_t ka = L->k_anchor[l];
+    if (ka == INT64_MIN || k < ka || k - ka >= reach) {
+        ka = span->k0 + (k - span->k0) / reach * reach;
+        double t = (double)ka * job->dt;
+        for (int a = 0; a < 3; a++) {
+            double p = span->origin[a] + t * span->dir[a], cell = floor(p);
+            L->anchor[a][l] = (float)cell;
+            L->f[a][l] = (float)(p - cell);
+        }
+        L->k_anchor[l] = ka;
+    }
+    int64_t last = span->k1 < ka + reach - 1 ? span->k1 : ka + reach - 1;
+    int64_t end = span->k1 + 1 - ka < ((int64_t)1 << 24) ? span->k1 + 1 - ka : (int64_t)1 << 24;
+    L->j[l] = (float)(k - ka);
+    L->jstop[l] = (float)(last - ka);
+    L->jend[l] = (float)end;
+}
+
+/* Brings a ray at lattice index *k to a point it samples, the way the
+ * scalar loops of render_scalar.c treat empty space (sc_accel_next's
+ * contract per method, the same counting).  With `empty`, the vector brick
+ * test found point *k in an empty brick: it is skipped even where
+ * accel.c's double arithmetic puts it, within rounding, in the visible
+ * neighbour brick (see the top).  Returns 0 when the ray has ended (past
+ * k1, or terminated by closing its segment). */
+static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
+                  int64_t *k, int empty, sc_counters *cnt)
+{
+    int64_t at = *k;
+    if (at > span->k1) return 0;
+    if (!job->accel) return 1;
+    int64_t next = sc_accel_next(job, span, at);
+    if (next == at && empty) next = sc_accel_next(job, span, at + 1);
+    if (job->params.method == SEGCAST_SRC_FIXED) {
+        /* Jump to the first segment start at or after next, which may be
+         * empty too (fixed_lattice.h). */
+        const int64_t n = job->params.fixed_length;
+        while (next > at) {
+            int64_t jump = sc_fixed_start_at_or_after(next, n);
+            int64_t end = jump <= span->k1 ? jump : span->k1 + 1;
+            cnt->skipped_samples += (uint64_t)(end - at);
+            at = jump;
+            if (at > span->k1) break;
+            next = sc_accel_next(job, span, at);
+        }
+    } else if (next > at) {
+        cnt->skipped_samples += (uint64_t)((next <= span->k1 ? next : span->k1 + 1) - at);
+        /* A skipped run ends the open segment of adaptive SRC. */
+        if (job->params.method == SEGCAST_SRC && ray->len > 0 &&
+            sc_src_close(ray, &job->params, cnt)) {
+            *k = next;
+            return 0;
+        }
+        at = next;
+    }
+    *k = at;
+    return at <= span->k1;
+}
+
+/* settle() on lane l, and a new anchor where the ray goes on. */
+static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
+                       sc_counters *cnt)
+{
+    sc_ray ray;
+    /* Only adaptive SRC's open segment can change in settle(). */
+    const int src = job->params.method == SEGCAST_SRC;
+    if (src) lane_to_ray(L, l, &ray);
+    int64_t k = lane_k(L, l);
+    int on = settle(job, &L->span[l], &ray, &k, empty, cnt);
+    if (src) ray_to_lane(&ray, L, l);
+    if (on) lane_anchor(job, L, l, k);
+    return on;
+}
+
+/* Writes lane l's pixel (closing an open segment first). */
+static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *cnt)
+{
+    float *out = job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]);
+    if (L->sums_only) { /* the sampling benchmark: the sum in c[0] */
+        out[0] = L->c[0][l];
+        out[1] = out[2] = out[3] = 0.0f;
+        return;
+    }
+    if (job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) {
+        sc_ray ray; /* an open segment to composite first */
+        lane_to_ray(L, l, &ray);
+        sc_ray_finish(&ray, &job->params, cnt);
+        sc_ray_output(&ray, &job->params, out);
+        return;
+    }
+    /* sc_ray_output of the lane's ray (its doubles are the lane's floats). */
+    const double a = (double)L->a[l], t = 1.0 - a;
+    const float *bg = job->params.background;
+    for (int c = 0; c < 3; c++) out[c] = (float)((double)L->c[c][l] + t * (double)bg[c]);
+    out[3] = (float)(a + t * (double)bg[3]);
+}
+
+static void lane_idle(lanes *L, int l)
+{
+    for (int a = 0; a < 3; a++) L->anchor[a][l] = L->f[a][l] = L->d[a][l] = 0.0f;
+    L->j[l] = L->jstop[l] = L->jend[l] = 0.0f;
+    L->live &= ~(1u << l);
+}
+
+/* Gives lane l the tile's next ray that has a sample to take; pixels
+ * without one are written on the way.  Leaves the lane idle at the end. */
+static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *q,
+                        sc_counters *cnt)
+{
+    while (q->next < q->count || queue_fill(job, q)) {
+        const int i = q->next++;
+        cnt->rays++;
+        L->px[l] = q->px[i];
+        L->py[l] = q->py[i];
+        if (!q->hit[i]) { /* sc_ray_output of an empty ray */
+            float *out = job->rgba + 4 * ((size_t)q->py[i] * job->width + q->px[i]);
+            for (int c = 0; c < 4; c++) out[c] = L->sums_only ? 0.0f : job->params.background[c];
+            continue;
+        }
+        sc_ray_span *span = &L->span[l];
+        *span = q->span[i];
+        int64_t k = span->k0;
+        sc_ray ray; /* settle() can close no segment of a fresh ray */
+        sc_ray_start(&ray);
+        /* Fixed SRC's first segment may start before k0 or take kv
+         * (fixed_lattice.h): composited here, in double; the lane then
+         * steps the lattice starts j n. */
+        if (!L->sums_only && job->params.method == SEGCAST_SRC_FIXED)
+            k = sc_fixed_first_segment(job, span, &ray, cnt);
+        int on = L->sums_only ||
+                 (L->mask_empty ? k <= span->k1 : settle(job, span, &ray, &k, 0, cnt));
+        ray_to_lane(&ray, L, l);
+        if (on) {
+            if (k == span->k0) { /* as computed for the batch */
+                for (int a = 0; a < 3; a++) {
+                    L->d[a][l] = q->d[a][i];
+                    L->anchor[a][l] = q->anchor[a][i];
+                    L->f[a][l] = q->f[a][i];
+                }
+                L->reach[l] = (int64_t)q->reach[i];
+                L->k_anchor[l] = k;
+                L->j[l] = 0.0f;
+                L->jstop[l] = q->jstop[i];
+                L->jend[l] = q->jend[i];
+            } else {
+                lane_direction(job, L, l);
+                lane_anchor(job, L, l, k);
+            }
+            L->live |= 1u << l;
+            return;
+        }
+        lane_output(job, L, l, cnt);
+    }
+    lane_idle(L, l);
+}
+
+/* Whether TRC and fixed SRC keep lanes in empty bricks in the vector loop.
+ * At fine steps a lane whose next point lies in an empty brick leaves the
+ * loop, and sc_accel_next crosses the empty run, whole boxes of bricks per
+ * lookup.  At steps of a brick or more a ray's points lie in different
+ * bricks and the walk would look up each point's brick (accel.c), which
+ * the loop's gather has already done: there a point in an empty brick is
+ * taken, composites nothing (its value lies in the brick's transparent
+ * range: alpha is 0 exactly) and is counted as skipped, and no ray leaves
+ * the loop for empty space. */
+static int uses_brick_mask(const sc_render_job *job)
+{
+    if (!job->accel || job->params.method == SEGCAST_SRC) return 0;
+    const double *sp = job->volume->spacing;
+    const double max_sp = fmax(sp[0], fmax(sp[1], sp[2]));
+    sc_accel_bricks b;
+    sc_accel_get_bricks(job, &b);
+    return job->dt / max_sp >= (double)(1u << b.log2_size);
+}
+
+static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
+                        uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1,
+                        int sums_only, sc_counters *cnt)
+{
+    memset(L, 0, sizeof *L);
+    L->sums_only = sums_only;
+    L->mask_empty = !sums_only && uses_brick_mask(job);
+    L->early_stop = (float)job->params.early_stop;
+    q->x0 = x0;
+    q->x1 = x1;
+    q->y1 = y1;
+    q->x = x0;
+    q->y = y0;
+    q->count = q->next = 0;
+    q->clip = !sums_only && job->clip.count > 0;
+    for (int l = 0; l < SC_W; l++) lane_refill(job, L, l, q, cnt);
+}
+
+/* Lane l had an event in the inner loop: it terminated, passed its stop
+ * step (k1, or its anchor's reach), or its next sample lies in an empty
+ * brick.  Continue it (a new anchor, or across empty space), or finish it
+ * and give the lane the next ray. */
+static void lane_event(const sc_render_job *job, lanes *L, int l, pixel_queue *q,
+                       sc_counters *cnt)
+{
+    if (!L->sums_only && L->a[l] >= L->early_stop) {
+        L->done[l] = 1;
+        cnt->terminated_rays++;
+    } else if (L->j[l] > L->jstop[l]) {
+        int64_t k = lane_k(L, l);
+        if (k <= L->span[l].k1) {
+            lane_anchor(job, L, l, k);
+            return;
+        }
+    } else if (lane_settle(job, L, l, 1, cnt)) {
+        return;
+    }
+    lane_output(job, L, l, cnt);
+    lane_refill(job, L, l, q, cnt);
+}
+
+static unsigned popcount(unsigned bits) { return (unsigned)__builtin_popcount(bits); }
+
+/* The vectors of a packet that all methods use. */
+typedef struct packet {
+    vf anchor[3], f[3], d[3], j, jstop, jend, c[3], a;
+} packet;
+
+static inline void packet_load(packet *p, const lanes *L)
+{
+    for (int a = 0; a < 3; a++) {
+        p->anchor[a] = vf_load(L->anchor[a]);
+        p->f[a] = vf_load(L->f[a]);
+        p->d[a] = vf_load(L->d[a]);
+        p->c[a] = vf_load(L->c[a]);
+    }
+    p->j = vf_load(L->j);
+    p->jstop = vf_load(L->jstop);
+    p->jend = vf_load(L->jend);
+    p->a = vf_load(L->a);
+}
+
+/* Only what the inner loops change. */
+static inline void packet_store(const packet *p, lanes *L)
+{
+    for (int a = 0; a < 3; a++) vf_store(L->c[a], p->c[a]);
+    vf_store(L->j, p->j);
+    vf_store(L->a, p->a);
+}
+
+/* The packet's current points, relative to their anchors. */
+SC_INLINE void packet_position(const packet *p, vf s[3])
+{
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) s[a] = vf_madd(p->j, p->d[a], p->f[a]);
+}
+
+/* Eq. 2 / eq. 9: C += (1 - A) SA rgb, A += (1 - A) SA.  A (not the
+ * transmittance 1 - A) is accumulated: faint rays, whose A stays small,
+ * keep their digits (1 - A near 1 would lose them at every step).  The
+ * price: A rounds to 1 once 1 - A is below 2^-25, which stops a ray also
+ * with early_stop = 1 where nothing behind it could change the image by
+ * more than that. */
+SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
+{
+    vf w = vf_mul(vf_sub(vf_set1(1.0f), p->a), sa);
+    SC_UNROLL
+    for (int c = 0; c < 3; c++) p->c[c] = vf_madd(w, rgb[c], p->c[c]);
+    p->a = vf_add(p->a, w);
+}
+
