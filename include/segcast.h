@@ -255,14 +255,14 @@ extern "C" {
 /* --- Version -------------------------------------------------------------- */
 
 #define SEGCAST_VERSION_MAJOR 0
-#define SEGCAST_VERSION_MINOR 3
+#define SEGCAST_VERSION_MINOR 4
 #define SEGCAST_VERSION_PATCH 0
 #define SEGCAST_VERSION_NUMBER \
     (SEGCAST_VERSION_MAJOR * 10000 + SEGCAST_VERSION_MINOR * 100 + SEGCAST_VERSION_PATCH)
-#define SEGCAST_VERSION_STRING "0.3.0"
+#define SEGCAST_VERSION_STRING "0.4.0"
 /* The release date of this version (ISO 8601); the man pages carry it too
  * (tests/cli/test_install.py keeps them equal). */
-#define SEGCAST_VERSION_DATE "2026-12-17"
+#define SEGCAST_VERSION_DATE "2026-12-18"
 
 /* The version of the library at run time: "MAJOR.MINOR.PATCH". */
 SEGCAST_API const char *segcast_version(void);
@@ -617,7 +617,78 @@ typedef struct segcast_settings {
                                  The half-space the normal points into,
                                  n . (x - p) >= 0, is kept (vtkPlane and
                                  vtkVolumeMapper::AddClippingPlane) */
+    /* --- since 0.4: the tolerance mode (see "Tolerance mode" below) --- */
+    double tolerance;         /* the largest error per RGB channel the caller
+                                 accepts; -1 (default): off, the knobs above
+                                 as given; 0: exact TRC at `step` with
+                                 early_stop 1 (method and early_stop are
+                                 ignored); > 0 (e.g. SEGCAST_TOLERANCE_8BIT):
+                                 the renderer chooses the step, segments and
+                                 early termination itself */
 } segcast_settings;
+
+/* Half a step of an 8-bit channel: a tolerance that keeps 8-bit output
+ * within one level of the converged image. */
+#define SEGCAST_TOLERANCE_8BIT (1.0 / 510.0)
+
+/* ---------------------------------------------------------------------------
+ * Tolerance mode (since 0.4).  settings.tolerance = e > 0 states the
+ * largest error per RGB channel (over the background, against the
+ * converged image: TRC at a step fine enough that halving it changes
+ * nothing at that level) that the caller accepts, and the renderer chooses
+ * the work: method, step, segment lengths and early termination (the
+ * settings method, step, S, M, G, n, representative, early_stop and
+ * empty_space_skipping are then ignored).  e = 0 is exact TRC at
+ * settings.step with early_stop 1, on any backend.  e < 0 other than -1 is
+ * refused; e > 0 composites front to back without lighting (shade,
+ * gradient_opacity, back_to_front and the blend modes are refused with
+ * it) and runs on the CPU's scalar renderer (stats.isa says so; OpenCL is
+ * refused, SEGCAST_ERROR_UNSUPPORTED).  Clipping planes and regions apply.
+ *
+ * How it works (lib/tolerance.c plans, kernel/march_tolerance.h marches):
+ * rays walk the camera-fixed lattice t_k = k dt of step 1/16 voxel
+ * (stats.step) brick by brick through the min/max grid of empty-space
+ * skipping (bricks of 8 cells).  For each brick the planner knows the
+ * transfer function over the brick's value range (the extremes of opacity
+ * and colour, and its slope) and the data's largest neighbour difference in
+ * the brick, which together bound how far the classified, premultiplied
+ * colour of two points of the brick can differ, per index unit of
+ * distance.  In a brick the ray
+ *   - skips the passage when every value of the brick has zero opacity
+ *     (exact, as empty-space skipping);
+ *   - composites the whole passage of n lattice points as ONE segment of
+ *     the brick's middle value, SA = 1 - (1 - alpha)^n (eq. 7), without a
+ *     sample, when T n d <= 3e/4, d the brick's bound on how far a sample's
+ *     colour (and opacity times the brightest colour) can be from that
+ *     representative and T the ray's transmittance at the brick (the
+ *     "brick segments"; exact for a brick of one value);
+ *   - else cuts the passage into segments of m lattice points that stand on
+ *     one sample at their middle, composited with W(alpha, m) (eq. 7-9,
+ *     fixed SRC on the brick), m as large as keeps the estimate
+ *     T d_m^2 / kappa within 3e/4, d_m the bound on how far the segment's
+ *     points can be from its middle one; so the step grows where the
+ *     transfer function is flat over the brick's values, where the data are
+ *     smooth, and as the transmittance falls.
+ * Rays stop once their transmittance is at most e / (4 b), b the brightest
+ * colour channel of a visible TF entry or of the background (early_stop =
+ * 1 - that, stats.termination).
+ *
+ * What is guaranteed and what is estimated.  The split of e: a quarter to
+ * early termination, three quarters to the segments.  The termination
+ * share is a bound: the part of a ray cut off cannot move a channel by more
+ * than e / 4.  A brick segment's error against the lattice's samples is
+ * bounded by T n d as well.  The coarse segments' T d^2 / kappa is an
+ * ESTIMATE: the middle sample balances first-order changes, and kappa
+ * (0.0033) is calibrated on ch2-anterior so that the largest channel error
+ * comes out near e; the data between samples, and the lattice's own error
+ * against the converged image, are not bounded.  stats.estimated_error is
+ * the largest estimate of any ray (termination share included when it
+ * stopped); stats.brick_segments and stats.coarse_segments count the
+ * segments.  Measured against the step-1/16 reference (docs/tolerance.md):
+ * on ch2-anterior the largest channel error was 0.78 to 1.25 times e for
+ * e = 1/32 .. 1/2048.  The chosen work depends only on the scene and the
+ * settings: images are bit-identical across threads, tiles and runs.
+ * ======================================================================== */
 
 /* ---------------------------------------------------------------------------
  * Shading (since 0.3; off by default).  With settings.shade, every sample
@@ -766,6 +837,19 @@ typedef struct segcast_stats {
     segcast_isa isa;          /* the ISA used (CPU), SCALAR for OpenCL */
     uint32_t threads;         /* threads used (CPU) */
     char device[128];         /* "cpu" or the OpenCL platform: device */
+    /* --- since 0.4: what the tolerance mode chose ("Tolerance mode") --- */
+    double tolerance;         /* settings.tolerance of the render (-1: off) */
+    double step;              /* the lattice step in voxels the render used:
+                                 settings.step, or the tolerance mode's */
+    double termination;       /* rays stopped once their transmittance fell
+                                 to this (1 - early_stop) */
+    uint64_t brick_segments;  /* brick passages composited as one segment in
+                                 closed form (eq. 7), without a sample */
+    uint64_t coarse_segments; /* segments of more than one lattice point
+                                 standing on one sample (eq. 7-9) */
+    double estimated_error;   /* the tolerance mode's estimate of the largest
+                                 channel error of any pixel against the
+                                 converged image (0 when it is off) */
 } segcast_stats;
 
 /* The initialiser of a stats struct: its size, every counter 0.  (Designated

@@ -514,8 +514,8 @@ segcast_status sc_accel_range_prepare(segcast_context *ctx, sc_render_job *job,
     return SEGCAST_OK;
 }
 
-int64_t sc_accel_brick_last(const sc_render_job *job, const sc_ray_span *span, int64_t k,
-                            float range[2])
+int64_t sc_accel_brick_at(const sc_render_job *job, const sc_ray_span *span, int64_t k,
+                          size_t *brick)
 {
     const struct sc_accel *g = job->range_grid;
     /* The walk's view of the grid: only the clamps and the brick counts. */
@@ -527,12 +527,30 @@ int64_t sc_accel_brick_last(const sc_render_job *job, const sc_ray_span *span, i
     }
     size_t b[3], after[3];
     point_brick(&view, job, span, k, b);
-    const float *r = g->range + 2 * (b[0] + g->bricks[0] * (b[1] + g->bricks[1] * b[2]));
+    *brick = b[0] + g->bricks[0] * (b[1] + g->bricks[1] * b[2]);
+    return box_last(&view, job, span, span->inv_dir, k, b, b, after);
+}
+
+void sc_accel_range_grid(const sc_render_job *job, sc_accel_ranges *out)
+{
+    const struct sc_accel *g = job->range_grid;
+    for (int a = 0; a < 3; a++) out->bricks[a] = g->bricks[a];
+    out->count = g->count;
+    out->range = g->range;
+    out->log2_size = SC_BRICK_LOG2;
+}
+
+int64_t sc_accel_brick_last(const sc_render_job *job, const sc_ray_span *span, int64_t k,
+                            float range[2])
+{
+    size_t brick;
+    int64_t last = sc_accel_brick_at(job, span, k, &brick);
+    const float *r = job->range_grid->range + 2 * brick;
     /* Widened as in empty_build: a trilinear sample may pass the voxels'
      * bounds by an ulp or two. */
     float mag = fmaxf(fabsf(r[0]), fabsf(r[1]));
     float pad = r[0] < r[1] ? mag * 0x1p-20f + 0x1p-126f : 0.0f;
     range[0] = r[0] - pad;
     range[1] = r[1] + pad;
-    return box_last(&view, job, span, span->inv_dir, k, b, b, after);
+    return last;
 }

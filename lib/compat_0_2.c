@@ -5,7 +5,7 @@
  * 0.3 appended the shading, blend and clipping fields to segcast_settings;
  * a 0.2 program's struct ends at progress_user, so its
  * segcast_settings_default must write no byte past that (the current one
- * writes the whole 0.3 struct).  segcast_render and segcast_composite need
+ * writes the whole current struct).  segcast_render and segcast_composite need
  * no such entry: they read the caller's settings by its size field, with
  * the defaults for what a 0.2 struct lacks (settings.c).
  */

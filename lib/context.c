@@ -52,8 +52,10 @@ void sc_context_release(segcast_context *ctx)
 {
     sc_opencl_context_free(ctx->opencl);
     sc_accel_cache_free(ctx->accel_cache);
+    sc_tolerance_cache_free(ctx->tol_cache);
     ctx->opencl = NULL;
     ctx->accel_cache = NULL;
+    ctx->tol_cache = NULL;
 }
 
 void segcast_context_destroy(segcast_context *ctx)

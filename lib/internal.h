@@ -30,6 +30,7 @@ float sc_lit_sample(const struct sc_lit_ray *lit, int64_t at, float rgb[3], floa
 #include "kernel/compose.h"
 #include "kernel/job.h"
 #include "kernel/ray.h"
+#include "kernel/tolerance.h"
 
 #if defined(__GNUC__)
 #define SC_PRINTF(a, b) __attribute__((format(printf, a, b)))
@@ -51,6 +52,8 @@ struct segcast_context {
      * hands out the ISA's sampling function instead of its tile renderer,
      * so the microbenchmark runs in the render's own job and tile loop. */
     int sampling_only;
+    struct sc_tol_cache *tol_cache; /* tolerance.c: the neighbour slopes of
+                                       the last volume; NULL until then */
 };
 
 /* Records a formatted message in ctx (when ctx is not NULL) and returns
@@ -260,6 +263,8 @@ typedef struct sc_render_job {
                                     projections take every point */
     sc_shade shade;              /* sc_lighting_setup */
     sc_clip clip;                /* sc_clipping_setup */
+    const struct sc_tol_plan *tol; /* the tolerance mode's plan
+                                    (sc_tolerance_plan); NULL: off */
 } sc_render_job;
 
 /* Fills job->kernel from the other fields (camera, volume, box, dt, view,
@@ -324,6 +329,30 @@ segcast_status sc_dispatch_tile_fn(segcast_context *ctx, const segcast_settings 
  * any other volume to the scalar renderer themselves. */
 int sc_simd_takes_volume(const size_t dims[3]);
 
+/* --- The tolerance mode (tolerance.c) ------------------------------------ */
+
+/* The plan of one render: per brick of the min/max grid what the march
+ * does there (kernel/tolerance.h), bricks == NULL for a flat volume. */
+typedef struct sc_tol_plan {
+    sc_tol_brick *bricks;
+    size_t count;
+    sc_tol_params params;
+} sc_tol_plan;
+/* The settings the tolerance chooses, before the table is built: with
+ * tolerance 0 TRC at the given step with early_stop 1; with tolerance > 0
+ * TRC's lattice at the planner's step and the early termination of the
+ * tolerance's termination share (segcast.h, "Tolerance mode"). */
+void sc_tolerance_settings(const segcast_tf *tf, segcast_settings *s);
+/* The plan for a job in the tolerance mode (job->table and
+ * job->range_grid prepared); adds its time to *setup_ms.  Free it with
+ * sc_tolerance_plan_free. */
+segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job,
+                                 sc_tol_plan *plan, double *setup_ms);
+void sc_tolerance_plan_free(sc_tol_plan *plan);
+/* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */
+struct sc_tol_cache;
+void sc_tolerance_cache_free(struct sc_tol_cache *cache);
+
 /* --- Empty-space skipping (accel.c) -------------------------------------- */
 
 /* Per render: sets job->accel to the data that sc_accel_next needs (a
@@ -365,6 +394,20 @@ segcast_status sc_accel_range_prepare(segcast_context *ctx, sc_render_job *job,
                                       double *setup_ms);
 int64_t sc_accel_brick_last(const sc_render_job *job, const sc_ray_span *span, int64_t k,
                             float range[2]);
+/* The same walk for the tolerance mode (tolerance.c): the last lattice
+ * point (<= k1) in k's brick, and in *brick that brick's index into the
+ * grid, whose unpadded value ranges sc_accel_range_grid shows: brick
+ * (bx, by, bz) at bx + bricks[0] (by + bricks[1] bz) covers the cells
+ * [b << log2_size, (b + 1) << log2_size) per axis; range[2 i], range[2 i +
+ * 1] its min and max (+inf, -inf: NaN alone).  job->range_grid != NULL. */
+typedef struct sc_accel_ranges {
+    size_t bricks[3], count;
+    const float *range;
+    unsigned log2_size;
+} sc_accel_ranges;
+int64_t sc_accel_brick_at(const sc_render_job *job, const sc_ray_span *span, int64_t k,
+                          size_t *brick);
+void sc_accel_range_grid(const sc_render_job *job, sc_accel_ranges *out);
 /* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */
 struct sc_accel_cache;
 void sc_accel_cache_free(struct sc_accel_cache *cache);

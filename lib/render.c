@@ -195,6 +195,8 @@ segcast_status segcast_render(segcast_context *ctx,
     segcast_settings full;
     segcast_status st = sc_settings_read(ctx, fn, settings, &full);
     if (st != SEGCAST_OK) return st;
+    /* A tolerance chooses the method, step and termination itself. */
+    sc_tolerance_settings(tf, &full);
     settings = &full;
     st = sc_stats_check(ctx, fn, stats);
     if (st != SEGCAST_OK) return st;
@@ -277,7 +279,19 @@ segcast_status segcast_render(segcast_context *ctx,
             return st;
         }
     }
-    if (settings->empty_space_skipping && settings->blend == SEGCAST_BLEND_COMPOSITE) {
+    sc_tol_plan plan;
+    memset(&plan, 0, sizeof plan);
+    if (settings->tolerance > 0.0) {
+        /* The tolerance mode skips and segments by its own plan of the
+         * min/max grid's bricks. */
+        st = sc_accel_range_prepare(ctx, &job, &setup_ms);
+        if (st == SEGCAST_OK) st = sc_tolerance_plan(ctx, &job, &plan, &setup_ms);
+        if (st != SEGCAST_OK) {
+            sc_table_free(&job.table);
+            return st;
+        }
+        if (plan.bricks) job.tol = &plan;
+    } else if (settings->empty_space_skipping && settings->blend == SEGCAST_BLEND_COMPOSITE) {
         st = sc_accel_prepare(ctx, &job, &setup_ms);
         if (st != SEGCAST_OK) {
             sc_table_free(&job.table);
@@ -304,7 +318,11 @@ segcast_status segcast_render(segcast_context *ctx,
         }
     }
     sc_table_free(&job.table);
+    sc_tolerance_plan_free(&plan);
     if (st != SEGCAST_OK) return st;
+    result.tolerance = settings->tolerance;
+    result.step = settings->step;
+    result.termination = 1.0 - settings->early_stop;
     if (sc_progress_end(&progress))
         return sc_fail(ctx, SEGCAST_ERROR_CANCELLED, "%s: cancelled by settings->progress",
                        fn);

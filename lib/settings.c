@@ -54,6 +54,7 @@ void segcast_settings_default(segcast_settings *settings)
     settings->blend = SEGCAST_BLEND_COMPOSITE;
     settings->back_to_front = 0;
     settings->clip_plane_count = 0;
+    settings->tolerance = -1.0; /* off: the knobs as given */
 }
 
 /* Whether bytes [from, size) of p are all zero. */
@@ -163,7 +164,30 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 int sc_settings_need_scalar(const segcast_settings *s)
 {
     return s->shade || s->gradient_opacity || s->back_to_front ||
-           s->blend != SEGCAST_BLEND_COMPOSITE;
+           s->blend != SEGCAST_BLEND_COMPOSITE || s->tolerance > 0.0;
+}
+
+/* The tolerance (segcast.h, "Tolerance mode"): -1 off, 0 exact TRC, > 0
+ * the mode, which composites front to back without lighting on the CPU. */
+static segcast_status tolerance_check(segcast_context *ctx, const char *caller,
+                                      const segcast_settings *s)
+{
+    const segcast_status bad = SEGCAST_ERROR_INVALID_ARGUMENT;
+    if (!isfinite(s->tolerance) || (s->tolerance < 0.0 && s->tolerance != -1.0))
+        return sc_fail(ctx, bad, "%s: settings->tolerance %g: must be -1 (off), 0 (exact "
+                       "TRC at settings->step) or > 0 (finite)", caller, s->tolerance);
+    if (!(s->tolerance > 0.0)) return SEGCAST_OK;
+    const char *what = s->shade ? "shade" : s->gradient_opacity ? "gradient_opacity"
+                       : s->back_to_front ? "back_to_front"
+                       : s->blend != SEGCAST_BLEND_COMPOSITE ? "blend" : NULL;
+    if (what)
+        return sc_fail(ctx, bad, "%s: settings->tolerance %g: the tolerance mode "
+                       "composites unlit front to back; settings->%s is not supported "
+                       "with it", caller, s->tolerance, what);
+    if (s->backend != SEGCAST_BACKEND_CPU)
+        return sc_fail(ctx, SEGCAST_ERROR_UNSUPPORTED, "%s: settings->tolerance %g: the "
+                       "tolerance mode runs on the CPU backend only", caller, s->tolerance);
+    return SEGCAST_OK;
 }
 
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
@@ -228,7 +252,9 @@ segcast_status sc_settings_check(segcast_context *ctx, const char *caller,
         return sc_fail(ctx, bad, "%s: settings->isa %d: must be one of "
                        "SEGCAST_ISA_AUTO .. SEGCAST_ISA_AVX512", caller, (int)s->isa);
     /* The region is checked by the renderer, which knows the volume. */
-    return shade_clip_check(ctx, caller, s);
+    segcast_status st = shade_clip_check(ctx, caller, s);
+    if (st != SEGCAST_OK) return st;
+    return tolerance_check(ctx, caller, s);
 }
 
 void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
@@ -257,6 +283,11 @@ void sc_counters_add(sc_counters *into, const sc_counters *add)
     into->tf_lookups += add->tf_lookups;
     into->composites += add->composites;
     into->terminated_rays += add->terminated_rays;
+    into->brick_segments += add->brick_segments;
+    into->coarse_segments += add->coarse_segments;
+    /* The largest estimate of any ray: a maximum, in any order the same. */
+    if (add->estimated_error > into->estimated_error)
+        into->estimated_error = add->estimated_error;
 }
 
 void sc_counters_to_stats(const sc_counters *k, segcast_stats *stats)
@@ -268,4 +299,7 @@ void sc_counters_to_stats(const sc_counters *k, segcast_stats *stats)
     stats->tf_lookups = k->tf_lookups;
     stats->composites = k->composites;
     stats->terminated_rays = k->terminated_rays;
+    stats->brick_segments = k->brick_segments;
+    stats->coarse_segments = k->coarse_segments;
+    stats->estimated_error = k->estimated_error;
 }

@@ -21,6 +21,10 @@
 typedef struct sc_counters {
     uint64_t rays, samples, gradient_samples, skipped_samples;
     uint64_t tf_lookups, composites, terminated_rays;
+    /* The tolerance mode (kernel/march_tolerance.h): its segments, and the
+     * largest error estimate of a ray (a maximum, not a sum). */
+    uint64_t brick_segments, coarse_segments;
+    float estimated_error;
 } sc_counters;
 
 /* What composition needs of the settings (lib/settings.c

@@ -22,7 +22,9 @@
 
 /* What one configuration is asked to do. */
 typedef enum bench_method {
-    BENCH_TRC, BENCH_SRC, BENCH_SRC_FIXED, BENCH_SAMPLE, BENCH_METHOD_COUNT
+    BENCH_TRC, BENCH_SRC, BENCH_SRC_FIXED, BENCH_SAMPLE,
+    BENCH_TOLERANCE, /* settings.tolerance > 0: the renderer chooses the work */
+    BENCH_METHOD_COUNT
 } bench_method;
 
 extern const char *const bench_method_names[BENCH_METHOD_COUNT];
@@ -56,6 +58,8 @@ typedef struct bench_options {
     int isa_count;
     double early_stops[BENCH_MAX_CHOICES];
     int early_stop_count;
+    double tolerances[BENCH_MAX_CHOICES]; /* --tolerance, for BENCH_TOLERANCE */
+    int tolerance_count;
     segcast_settings base;      /* what every configuration shares */
     int repeat;
     uint32_t width, height;

@@ -15,7 +15,7 @@
 #include <string.h>
 
 const char *const bench_method_names[BENCH_METHOD_COUNT] = {"trc", "src", "src-fixed",
-                                                            "sample"};
+                                                            "sample", "tolerance"};
 
 /* --- Values ------------------------------------------------------------------ */
 
@@ -174,6 +174,23 @@ static int set_early_stop(bench_options *o, const bench_option *opt, const char 
     return 0;
 }
 
+/* --tolerance: numbers > 0 or 8bit (SEGCAST_TOLERANCE_8BIT). */
+static int set_tolerance(bench_options *o, const bench_option *opt, const char *v)
+{
+    (void)opt;
+    const char *items[BENCH_MAX_CHOICES];
+    int n = split_list(v, o->list_buf, sizeof o->list_buf, items, BENCH_MAX_CHOICES);
+    if (n < 0) return -1;
+    o->tolerance_count = 0;
+    for (int i = 0; i < n; i++) {
+        double e = SEGCAST_TOLERANCE_8BIT;
+        if (strcmp(items[i], "8bit") != 0 && (parse_double(items[i], &e) != 0 || !(e > 0.0)))
+            return -1;
+        o->tolerances[o->tolerance_count++] = e;
+    }
+    return 0;
+}
+
 static int set_repeat(bench_options *o, const bench_option *opt, const char *v)
 {
     (void)opt;
@@ -287,9 +304,13 @@ static const bench_option options[] = {
     {"--scene", "LIST", set_scene, "a comma list of scene names",
      "scenes (default: default); --list shows them", 0, 0, 0},
     {"--all", NULL, set_all, NULL, "every scene whose data is installed", 0, 0, 0},
-    {"--method", "LIST", set_method, "a comma list of trc, src, src-fixed, sample",
-     "trc,src,src-fixed,sample (default trc,src); sample is the\n"
-     "sampling microbenchmark (TRC's samples, no composition)", 0, 0, 0},
+    {"--method", "LIST", set_method, "a comma list of trc, src, src-fixed, sample, tolerance",
+     "trc,src,src-fixed,sample,tolerance (default trc,src); sample\n"
+     "is the sampling microbenchmark (TRC's samples, no composition);\n"
+     "tolerance the tolerance mode at each --tolerance", 0, 0, 0},
+    {"--tolerance", "LIST", set_tolerance, "a comma list of numbers > 0 or 8bit",
+     "tolerances of the method tolerance, each a number > 0 or\n"
+     "8bit (1/510; the default)", 0, 0, 0},
     {"-S", "X", set_double, "a number >= 0", "SRC similarity (default 3)",
      FIELD(similarity), 0.0, HUGE_VAL},
     {"-M", "N", set_u32, "an integer >= 1", "SRC maximum length (default 3)",
@@ -397,6 +418,8 @@ static void set_defaults(bench_options *o)
     o->isa_count = 1;
     o->early_stops[0] = SEGCAST_DEFAULT_EARLY_STOP;
     o->early_stop_count = 1;
+    o->tolerances[0] = SEGCAST_TOLERANCE_8BIT;
+    o->tolerance_count = 1;
     /* The library's defaults are the scenes' (S = 3, M = 3, n = 3,
      * skipping on), on the scenes' background, at the standard step. */
     scene_settings_default(&o->base);

@@ -49,6 +49,9 @@ static void config_parameters(const bench_config *c, char *buf, size_t size)
     config_modes(c, modes, sizeof modes);
     strncat(ert, modes, sizeof ert - strlen(ert) - 1);
     switch (c->method) {
+    case BENCH_TOLERANCE:
+        snprintf(buf, size, "tolerance %.6g%s", s->tolerance, modes);
+        break;
     case BENCH_SRC:
         snprintf(buf, size, "step %g S=%g M=%u%s", s->step, s->similarity, s->max_length, ert);
         break;
@@ -142,7 +145,14 @@ static void json_result(FILE *f, const bench_result *r, const reference *ref)
     if (c->method == BENCH_SRC)
         fprintf(f, ", \"S\": %.6g, \"M\": %u", s->similarity, s->max_length);
     if (c->method == BENCH_SRC_FIXED) fprintf(f, ", \"n\": %u", s->fixed_length);
-    if (c->method != BENCH_SAMPLE) fprintf(f, ", \"early_stop\": %.9g", s->early_stop);
+    if (c->method != BENCH_SAMPLE && c->method != BENCH_TOLERANCE)
+        fprintf(f, ", \"early_stop\": %.9g", s->early_stop);
+    if (c->method == BENCH_TOLERANCE)
+        fprintf(f, ", \"tolerance\": %.9g, \"chosen_step\": %.9g, \"termination\": %.9g, "
+                   "\"brick_segments\": %llu, \"coarse_segments\": %llu, "
+                   "\"estimated_error\": %.6g", s->tolerance, r->stats.step,
+                r->stats.termination, (unsigned long long)r->stats.brick_segments,
+                (unsigned long long)r->stats.coarse_segments, r->stats.estimated_error);
     fprintf(f, ", \"empty_space_skipping\": %s", s->empty_space_skipping ? "true" : "false");
     fprintf(f, ", \"shade\": %s", s->shade ? "true" : "false");
     if (s->shade)

@@ -22,6 +22,8 @@
 
 /* --- One configuration ------------------------------------------------------- */
 
+/* early_stop is the tolerance for BENCH_TOLERANCE, whose renders choose
+ * their own termination. */
 static void config_init(const bench_options *o, bench_method method, segcast_backend backend,
                         segcast_isa isa, double early_stop, bench_config *c)
 {
@@ -32,6 +34,10 @@ static void config_init(const bench_options *o, bench_method method, segcast_bac
     c->settings.backend = backend;
     c->settings.isa = backend == SEGCAST_BACKEND_CPU ? isa : SEGCAST_ISA_AUTO;
     c->settings.early_stop = early_stop;
+    if (method == BENCH_TOLERANCE) {
+        c->settings.early_stop = SEGCAST_DEFAULT_EARLY_STOP;
+        c->settings.tolerance = early_stop;
+    }
 }
 
 static segcast_status one_sampling(void *user, segcast_stats *stats)
@@ -140,11 +146,13 @@ static int run_scene(bench_run *run, const scene *sc, int s)
                 /* The sampling benchmark runs on the CPU and does not
                  * terminate: one row. */
                 if (o->methods[m] == BENCH_SAMPLE && !cpu) continue;
-                int stops = o->methods[m] == BENCH_SAMPLE ? 1 : o->early_stop_count;
+                int tol = o->methods[m] == BENCH_TOLERANCE;
+                int stops = o->methods[m] == BENCH_SAMPLE ? 1
+                          : tol ? o->tolerance_count : o->early_stop_count;
                 for (int e = 0; e < stops; e++) {
                     bench_config c;
-                    config_init(o, o->methods[m], o->backends[b], o->isas[a], o->early_stops[e],
-                                &c);
+                    config_init(o, o->methods[m], o->backends[b], o->isas[a],
+                                tol ? o->tolerances[e] : o->early_stops[e], &c);
                     bench_result *r = &run->results[run->count];
                     int got = bench_one(run->ctx, sc, &c, o->repeat, run->rgba, ref, r);
                     if (got < 0) return -1;
@@ -251,7 +259,9 @@ int main(int argc, char **argv)
     bench_run run;
     memset(&run, 0, sizeof run);
     run.o = &o;
-    int max_results = ndefs * o.method_count * o.backend_count * o.isa_count * o.early_stop_count;
+    int choices = o.early_stop_count > o.tolerance_count ? o.early_stop_count
+                                                         : o.tolerance_count;
+    int max_results = ndefs * o.method_count * o.backend_count * o.isa_count * choices;
     run.results = calloc((size_t)max_results + 1, sizeof *run.results);
     run.refs = calloc((size_t)ndefs + 1, sizeof *run.refs);
     scene *scenes = calloc((size_t)ndefs + 1, sizeof *scenes);

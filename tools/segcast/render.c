@@ -58,6 +58,9 @@ CLI_VOLUME_OPTIONS_HELP
 "  --step S            sample distance in voxels (default 0.5)\n"
 "  --early-stop A      stop rays at opacity A in (0, 1] (default 1 - 2^-9 =\n"
 "                      0.998046875: under half an 8-bit step; 1 = exact)\n"
+"  --tolerance E|8bit  the largest error per RGB channel E >= 0 (8bit: 1/510);\n"
+"                      segcast chooses step, segments and early stop (0:\n"
+"                      exact TRC at --step); the method options are ignored\n"
 "  --no-skip           no empty-space skipping\n"
 "  --back-to-front     composite back to front (eq. 3, eq. 10; no early stop)\n"
 "  --blend B           composite|mip|minip|average (default composite)\n"
@@ -222,6 +225,10 @@ static int parse_options(int argc, char **argv, render_opts *o)
             if (cli_num("render", opt, v, 0, 1, &s->early_stop)) return 2;
             if (!(s->early_stop > 0))
                 return cli_usage("render", "--early-stop: must be in (0, 1]");
+        } else if (IS("--tolerance")) {
+            VALUE();
+            if (strcmp(v, "8bit") == 0) s->tolerance = SEGCAST_TOLERANCE_8BIT;
+            else if (cli_num("render", opt, v, 0, 1e6, &s->tolerance)) return 2;
         } else if (IS("--no-skip")) {
             FLAG();
             s->empty_space_skipping = 0;
@@ -513,7 +520,7 @@ static void print_stats(const render_opts *o, const segcast_stats *st, long fram
                "\"S\": %.17g, \"M\": %u, \"n\": %u, \"G\": %.17g, "
                "\"representative\": \"%s\", \"early_stop\": %.17g, "
                "\"empty_space_skipping\": %s",
-            (unsigned)st->threads, (unsigned)o->width, (unsigned)o->height, s->step,
+            (unsigned)st->threads, (unsigned)o->width, (unsigned)o->height, st->step,
             s->similarity, (unsigned)s->max_length, (unsigned)s->fixed_length,
             s->gradient_similarity, rep_name(s->representative), s->early_stop,
             s->empty_space_skipping ? "true" : "false");
@@ -522,6 +529,12 @@ static void print_stats(const render_opts *o, const segcast_stats *st, long fram
                "\"clip_planes\": %u",
             s->shade ? "true" : "false", blends[s->blend], s->back_to_front ? "true" : "false",
             (unsigned)s->clip_plane_count);
+    /* What the tolerance mode chose (segcast.h, "Tolerance mode"); "step"
+     * above is the step the render used. */
+    fprintf(f, ", \"tolerance\": %.17g, \"termination\": %.17g, \"brick_segments\": %llu, "
+               "\"coarse_segments\": %llu, \"estimated_error\": %.6g",
+            st->tolerance, st->termination, (unsigned long long)st->brick_segments,
+            (unsigned long long)st->coarse_segments, st->estimated_error);
     if (frame >= 0) fprintf(f, ", \"frame\": %ld", frame);
     fprintf(f, "}\n");
     fflush(f);

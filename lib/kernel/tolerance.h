@@ -1,0 +1,40 @@
+/*
+ * kernel/tolerance.h -- the plan of the tolerance mode as the march reads
+ * it (kernel/march_tolerance.h): one entry per brick of lib/accel.c's
+ * min/max grid, and the ray-independent parameters.  lib/tolerance.c
+ * (the planner) fills them; segcast.h, "Tolerance mode", explains them.
+ */
+#ifndef SC_KERNEL_TOLERANCE_H
+#define SC_KERNEL_TOLERANCE_H
+
+#include "kernel/types.h"
+
+#define SC_TOL_EMPTY 0u    /* every value of the brick has zero opacity */
+#define SC_TOL_SAMPLED 1u  /* segments of m lattice points, one sample each */
+
+/* One brick of the plan (lib/tolerance.c). */
+typedef struct sc_tol_brick {
+    uint32_t kind;     /* SC_TOL_EMPTY or SC_TOL_SAMPLED */
+    float rgb[3];      /* the classification of the brick's middle value: */
+    float alpha;       /* its representative as a brick segment */
+    float variation;   /* the largest difference of a sample's premultiplied
+                          colour (and of its opacity times the brightest
+                          colour) from the representative, over every value
+                          the brick holds */
+    float rate;        /* a bound on the same difference between two points
+                          of the brick per index unit of distance: the TF's
+                          slope over the brick's values times the data's
+                          largest neighbour difference in the brick */
+} sc_tol_brick;
+
+/* What the march needs of the plan besides its bricks. */
+typedef struct sc_tol_params {
+    float share;       /* the segments' share of the tolerance, 3 e / 4 */
+    float calibration; /* kappa: a segment whose samples lie within d of
+                          its middle one at transmittance T is estimated
+                          to err by T d^2 / kappa */
+    float termination; /* 1 - early_stop: transmittance where rays stop */
+    float brightest;   /* the largest colour channel (or background) */
+} sc_tol_params;
+
+#endif /* SC_KERNEL_TOLERANCE_H */
