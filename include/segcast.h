@@ -658,25 +658,26 @@ typedef struct segcast_settings {
  *     (exact, as empty-space skipping);
  *   - composites the whole passage of n lattice points as ONE segment of
  *     the brick's middle value, SA = 1 - (1 - alpha)^n (eq. 7), without a
- *     sample, when T n d <= 3e/4, d the brick's bound on how far a sample's
+ *     sample, when T n d <= 19e/20, d the brick's bound on how far a sample's
  *     colour (and opacity times the brightest colour) can be from that
  *     representative and T the ray's transmittance at the brick (the
  *     "brick segments"; exact for a brick of one value);
  *   - else cuts the passage into segments of m lattice points that stand on
  *     one sample at their middle, composited with W(alpha, m) (eq. 7-9,
  *     fixed SRC on the brick), m as large as keeps the estimate
- *     T d_m^2 / kappa within 3e/4, d_m the bound on how far the segment's
+ *     T d_m^2 / kappa within 19e/20, d_m the bound on how far the segment's
  *     points can be from its middle one; so the step grows where the
  *     transfer function is flat over the brick's values, where the data are
  *     smooth, and as the transmittance falls.
- * Rays stop once their transmittance is at most e / (4 b), b the brightest
+ * Rays stop once their transmittance is at most e / (20 b), b the brightest
  * colour channel of a visible TF entry or of the background (early_stop =
  * 1 - that, stats.termination).
  *
- * What is guaranteed and what is estimated.  The split of e: a quarter to
- * early termination, three quarters to the segments.  The termination
- * share is a bound: the part of a ray cut off cannot move a channel by more
- * than e / 4.  A brick segment's error against the lattice's samples is
+ * What is guaranteed and what is estimated.  The split of e: a twentieth
+ * to early termination (a cut ray errs in every pixel it crosses, which
+ * costs PSNR everywhere), the rest to the segments.  The termination share
+ * is a bound: the part of a ray cut off cannot move a channel by more than
+ * e / 20.  A brick segment's error against the lattice's samples is
  * bounded by T n d as well.  The coarse segments' T d^2 / kappa is an
  * ESTIMATE: the middle sample balances first-order changes, and kappa
  * (0.0033) is calibrated on ch2-anterior so that the largest channel error

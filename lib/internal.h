@@ -337,6 +337,7 @@ typedef struct sc_tol_plan {
     sc_tol_brick *bricks;
     size_t count;
     sc_tol_params params;
+    sc_table tables[SC_TOL_CLASSES]; /* [0]: the job's (not owned) */
 } sc_tol_plan;
 /* The settings the tolerance chooses, before the table is built: with
  * tolerance 0 TRC at the given step with early_stop 1; with tolerance > 0

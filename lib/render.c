@@ -287,6 +287,7 @@ segcast_status segcast_render(segcast_context *ctx,
         st = sc_accel_range_prepare(ctx, &job, &setup_ms);
         if (st == SEGCAST_OK) st = sc_tolerance_plan(ctx, &job, &plan, &setup_ms);
         if (st != SEGCAST_OK) {
+            sc_tolerance_plan_free(&plan);
             sc_table_free(&job.table);
             return st;
         }

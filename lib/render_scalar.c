@@ -19,6 +19,8 @@ typedef struct sc_march {
     struct sc_lit_ray *lit;  /* the pixel's lit-ray state (shading) */
     const sc_render_job *render;
     const sc_tol_params *tol;  /* the tolerance mode's, NULL: off */
+    const sc_tol_brick *tol_bricks;
+    const sc_table *tol_tables;
 } sc_march;
 
 static inline float sc_march_sample(const sc_march *m, const double p[3])
@@ -80,15 +82,6 @@ static int scalar_projection(const sc_march *m, const sc_ray_span *span, sc_ray 
 #define SC_MARCH_PROJECTION(m, span, ray, c) scalar_projection(m, span, ray, c)
 #include "kernel/march.h"
 
-/* The tolerance mode's brick walk (kernel/march_tolerance.h): accel.c's,
- * with the plan indexed by the brick it finds. */
-static inline const sc_tol_brick *sc_march_tol_brick(const sc_march *m, const sc_ray_span *s,
-                                                     int64_t k, int64_t *last)
-{
-    size_t brick;
-    *last = sc_accel_brick_at(m->render, s, k, &brick);
-    return &m->render->tol->bricks[brick];
-}
 #include "kernel/march_tolerance.h"
 
 /* kernel/compose.h's shading hook (internal.h). */
@@ -110,7 +103,7 @@ int64_t sc_fixed_first_segment(const sc_render_job *job, const sc_ray_span *span
 {
     sc_kjob kernel;
     const sc_march m = {sc_job_kernel(job, &kernel), &job->params, job->accel != NULL,
-                        &job->shade, &job->clip, NULL, job, NULL};
+                        &job->shade, &job->clip, NULL, job, NULL, NULL, NULL};
     return sc_march_fixed_first(&m, span, ray, k);
 }
 
@@ -121,7 +114,9 @@ void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,
     const sc_kjob *kj = sc_job_kernel(job, &kernel);
     struct sc_lit_ray lit;
     const sc_march m = {kj, &job->params, job->accel != NULL, &job->shade, &job->clip, &lit,
-                        job, job->tol ? &job->tol->params : NULL};
+                        job, job->tol ? &job->tol->params : NULL,
+                        job->tol ? job->tol->bricks : NULL,
+                        job->tol ? job->tol->tables : NULL};
     for (uint32_t y = y0; y < y1; y++)
         for (uint32_t x = x0; x < x1; x++) {
             /* Row 0 is the top row (segcast.h, "Output"). */

@@ -6,14 +6,14 @@
  * composite its passage as one segment (eq. 7), or sample it at a step
  * that its bound on the classified colour's rate of change allows.
  *
- * The split of the tolerance e: a quarter to early termination (rays stop
- * once their transmittance T cannot move a channel by more than e / 4:
- * T <= e / (4 max(brightest colour, background)), guaranteed against the
- * same march without termination); three quarters to the segments: a
- * brick segment is taken only where T n d <= 3 e / 4 (n lattice points
- * whose samples are all within d of its colour: a bound against the same
- * lattice), other segments are as long as the estimate T d^2 / kappa
- * (SC_TOL_CALIBRATION) stays within 3 e / 4.
+ * The split of the tolerance e: a twentieth to early termination (rays
+ * stop once their transmittance T cannot move a channel by more than
+ * e / 20: T <= e / (20 max(brightest colour, background)), guaranteed
+ * against the same march without termination); the rest, 19 e / 20, to
+ * the segments: a brick segment is taken only where T n d <= 19 e / 20 (n
+ * lattice points whose samples are all within d of its colour: a bound
+ * against the same lattice), other segments are as long as the estimate
+ * T d^2 / kappa (SC_TOL_CALIBRATION) stays within 19 e / 20.
  */
 #include "internal.h"
 
@@ -26,9 +26,13 @@
  * the error of Shepp-Logan's edges stalled at 0.024), while coarse
  * segments cost one sample each whatever their length. */
 #define SC_TOL_STEP 0.0625
-/* The shares of the tolerance. */
-#define SC_TOL_TERMINATION_SHARE 0.25
-#define SC_TOL_SEGMENT_SHARE 0.75
+/* The shares of the tolerance.  Termination gets a small one: a ray cut
+ * at transmittance T errs by up to T b in every pixel it crosses, which
+ * costs PSNR everywhere, while the segments' step already grows as T
+ * falls (on ch2-anterior a quarter gave 50.3 dB at e = 1/32, a twentieth
+ * 60.0 dB, for the same samples). */
+#define SC_TOL_TERMINATION_SHARE 0.05
+#define SC_TOL_SEGMENT_SHARE 0.95
 /* kappa of the segments' error estimate T d^2 / kappa (segcast.h,
  * "Tolerance mode"), d the bound on how far a segment's samples are from
  * its middle one in per-sample colour at SC_TOL_STEP: measured on
@@ -39,6 +43,11 @@
 /* The TF's entries are scanned in blocks of this many for the bricks
  * whose value range covers many entries. */
 #define SC_TOL_BLOCK 64u
+
+/* Maximum and minimum that ignore a NaN second argument, inlined (libm's
+ * fmaxf is a call). */
+static inline float sc_tol_max(float a, float b) { return b > a ? b : a; }
+static inline float sc_tol_min(float a, float b) { return b < a ? b : a; }
 
 /* The per-volume part: the largest neighbour difference per brick,
  * cached in the context like accel.c's table. */
@@ -60,6 +69,33 @@ void sc_tolerance_plan_free(sc_tol_plan *plan)
     if (!plan) return;
     sc_free(plan->bricks);
     plan->bricks = NULL;
+    for (uint32_t c = 1; c < plan->params.class_count; c++) sc_table_free(&plan->tables[c]);
+    plan->params.class_count = 0;
+}
+
+/* The length classes' tables (sc_tol_params.class_len): small TFs only,
+ * whose tables fit in cache together; others power every segment. */
+#define SC_TOL_CLASS_ENTRIES 4096u
+static segcast_status classes_build(segcast_context *ctx, const sc_render_job *job,
+                                    sc_tol_plan *plan)
+{
+    sc_tol_params *p = &plan->params;
+    p->class_count = 0;
+    if (job->table.entries > SC_TOL_CLASS_ENTRIES) return SEGCAST_OK;
+    plan->tables[0] = job->table;
+    p->class_len[0] = 1;
+    p->class_count = 1;
+    double len = 1.0;
+    while (p->class_count < SC_TOL_CLASSES) {
+        len *= 1.41421356237;
+        uint32_t n = (uint32_t)floor(len + 0.5);
+        if (n <= p->class_len[p->class_count - 1]) continue;
+        segcast_status st = sc_table_build(ctx, job->tf, job->table.dt_over_unit * n,
+                                           &plan->tables[p->class_count]);
+        if (st != SEGCAST_OK) return st;
+        p->class_len[p->class_count++] = n;
+    }
+    return SEGCAST_OK;
 }
 
 /* The largest colour channel the TF gives a visible value, or the
@@ -102,10 +138,10 @@ void sc_tolerance_settings(const segcast_tf *tf, segcast_settings *s)
                 for (size_t i_ = lo[0]; i_ <= hi[0]; i_++) {                     \
                     size_t at_ = i_ + nx * (j_ + ny * k_);                       \
                     float x_ = (float)d_[at_];                                   \
-                    if (i_ < hi[0]) m = fmaxf(m, fabsf((float)d_[at_ + 1] - x_)); \
-                    if (j_ < hi[1]) m = fmaxf(m, fabsf((float)d_[at_ + nx] - x_)); \
+                    if (i_ < hi[0]) m = sc_tol_max(m, fabsf((float)d_[at_ + 1] - x_)); \
+                    if (j_ < hi[1]) m = sc_tol_max(m, fabsf((float)d_[at_ + nx] - x_)); \
                     if (k_ < hi[2])                                              \
-                        m = fmaxf(m, fabsf((float)d_[at_ + nx * ny] - x_));      \
+                        m = sc_tol_max(m, fabsf((float)d_[at_ + nx * ny] - x_));      \
                 }                                                                \
     } while (0)
 
@@ -188,13 +224,13 @@ static void extent_empty(tf_extent *x)
 
 static void extent_merge(tf_extent *x, const tf_extent *y)
 {
-    x->a_min = fminf(x->a_min, y->a_min);
-    x->a_max = fmaxf(x->a_max, y->a_max);
+    x->a_min = sc_tol_min(x->a_min, y->a_min);
+    x->a_max = sc_tol_max(x->a_max, y->a_max);
     for (int c = 0; c < 3; c++) {
-        x->rgb_min[c] = fminf(x->rgb_min[c], y->rgb_min[c]);
-        x->rgb_max[c] = fmaxf(x->rgb_max[c], y->rgb_max[c]);
+        x->rgb_min[c] = sc_tol_min(x->rgb_min[c], y->rgb_min[c]);
+        x->rgb_max[c] = sc_tol_max(x->rgb_max[c], y->rgb_max[c]);
     }
-    x->step_max = fmaxf(x->step_max, y->step_max);
+    x->step_max = sc_tol_max(x->step_max, y->step_max);
 }
 
 /* Entry e, and the step from e to e + 1 when e + 1 <= hi. */
@@ -208,11 +244,11 @@ static void extent_entry(const sc_table *t, float bright, uint32_t e, uint32_t h
     one.step_max = 0.0f;
     if (e < hi) {
         const float *q = p + 4;
-        float da = fabsf(q[3] - p[3]), a = fmaxf(p[3], q[3]);
+        float da = fabsf(q[3] - p[3]), a = sc_tol_max(p[3], q[3]);
         for (int c = 0; c < 3; c++) {
             /* d(alpha rgb) <= |d alpha| rgb + alpha |d rgb|. */
-            float d = da * fmaxf(p[c], q[c]) + a * fabsf(q[c] - p[c]);
-            one.step_max = fmaxf(one.step_max, d + da * bright);
+            float d = da * sc_tol_max(p[c], q[c]) + a * fabsf(q[c] - p[c]);
+            one.step_max = sc_tol_max(one.step_max, d + da * bright);
         }
     }
     extent_merge(x, &one);
@@ -272,7 +308,7 @@ static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright,
     if (mn > mx) return; /* NaN voxels only: every sample is transparent */
     /* Widened as accel.c's empty_build: a trilinear sample may pass the
      * voxels' bounds by an ulp or two. */
-    float mag = fmaxf(fabsf(mn), fabsf(mx));
+    float mag = sc_tol_max(fabsf(mn), fabsf(mx));
     float pad = mn < mx ? mag * 0x1p-20f + 0x1p-126f : 0.0f;
     float f_lo = table_position(t, mn - pad, 0.0f), f_hi = table_position(t, mx + pad, t->last);
     uint32_t e_lo = (uint32_t)floorf(f_lo), e_hi = (uint32_t)ceilf(f_hi);
@@ -286,7 +322,7 @@ static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright,
     out->alpha = sc_classify(t, 0.5f * mn + 0.5f * mx, out->rgb);
     float var = 0.0f;
     for (int c = 0; c < 3; c++)
-        var = fmaxf(var, x.a_max * x.rgb_max[c] - x.a_min * x.rgb_min[c]);
+        var = sc_tol_max(var, x.a_max * x.rgb_max[c] - x.a_min * x.rgb_min[c]);
     out->variation = var + (x.a_max - x.a_min) * bright;
     /* Per value unit: the step between entries times entries per value;
      * a brick of one value cannot change. */
@@ -306,6 +342,7 @@ segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job,
     p->share = (float)(SC_TOL_SEGMENT_SHARE * s->tolerance);
     p->termination = (float)(1.0 - s->early_stop);
     p->brightest = (float)brightest(job->tf, s);
+
 
     if (!job->range_grid) return SEGCAST_OK; /* a flat volume: no ray has samples */
     sc_accel_ranges g;
@@ -327,6 +364,10 @@ segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job,
     sc_free(blocks);
     plan->bricks = bricks;
     plan->count = g.count;
+    st = classes_build(ctx, job, plan);
+    if (st != SEGCAST_OK) return st;
+    for (int a = 0; a < 3; a++) p->bricks[a] = (uint32_t)g.bricks[a];
+    p->brick_log2 = g.log2_size;
     if (setup_ms) *setup_ms += sc_now_ms() - t0;
     return SEGCAST_OK;
 }

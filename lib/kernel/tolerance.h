@@ -12,6 +12,8 @@
 #define SC_TOL_EMPTY 0u    /* every value of the brick has zero opacity */
 #define SC_TOL_SAMPLED 1u  /* segments of m lattice points, one sample each */
 
+#define SC_TOL_CLASSES 24
+
 /* One brick of the plan (lib/tolerance.c). */
 typedef struct sc_tol_brick {
     uint32_t kind;     /* SC_TOL_EMPTY or SC_TOL_SAMPLED */
@@ -29,12 +31,20 @@ typedef struct sc_tol_brick {
 
 /* What the march needs of the plan besides its bricks. */
 typedef struct sc_tol_params {
-    float share;       /* the segments' share of the tolerance, 3 e / 4 */
+    float share;       /* the segments' share of the tolerance, 19 e / 20 */
     float calibration; /* kappa: a segment whose samples lie within d of
                           its middle one at transmittance T is estimated
                           to err by T d^2 / kappa */
     float termination; /* 1 - early_stop: transmittance where rays stop */
     float brightest;   /* the largest colour channel (or background) */
+    uint32_t bricks[3]; /* the brick grid of the plan, x fastest */
+    uint32_t brick_log2; /* cells per brick side: 2^brick_log2 */
+    /* Segment lengths with their own classification table, opacity
+     * corrected for that many lattice steps: 1 (the render's table), 2, 3,
+     * 4, 6, 8, 11, ... (about two per octave); 0 classes: every coarse
+     * segment takes 1 - (1 - alpha)^n by powers. */
+    uint32_t class_count;
+    uint32_t class_len[SC_TOL_CLASSES];
 } sc_tol_params;
 
 #endif /* SC_KERNEL_TOLERANCE_H */
