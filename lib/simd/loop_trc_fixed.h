@@ -6,15 +6,71 @@
  * ISA after the ISA file defined the vector types and primitives).
  */
 
+/* The length of the segment each lane's current point stands for: n
+ * (stride) but at the ray's end (fixed SRC); 1 for TRC. */
+SC_INLINE vf point_length(const packet *p, vf stride, int fixed)
+{
+    return fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : vf_set1(1.0f);
+}
+
+/* Classifies the values v of the packet's current points and composites
+ * them (eq. 2; eq. 7-9 with W(alpha, len)). */
+SC_INLINE void point_over(packet *p, const classifier *cl, vf v, vf len, int fixed, uint32_t n)
+{
+    vf rgb[3];
+    vf alpha = classify(cl, v, rgb);
+    packet_over(p, fixed ? segment_alpha(alpha, len, n) : alpha, rgb);
+}
+
+/* The brick test of the unmasked loop on cells c: the live lanes whose
+ * point lies in an empty brick (they leave before they sample it), and,
+ * when there are none, every lane's box around its (visible) brick. */
+SC_INLINE unsigned point_empty(const brick_access *ba, brick_box *box, const cells *c,
+                               int fixed, unsigned live_bits)
+{
+    /* Fixed SRC steps n points at a time, out of its box too often for
+     * the box to pay (measured at n = 3): it reads the table at every
+     * step. */
+    if (!ba || !(fixed || (brick_box_left(box, c) & live_bits))) return 0;
+    vi index = brick_index(ba, c);
+    unsigned empty = vi_nonzero_bits(gather_bytes(ba->empty, index)) & live_bits;
+    if (!empty && !fixed) brick_box_set(box, ba, c, index);
+    return empty;
+}
+
+/* Bit l: lane l terminated or passed its stop step. */
+SC_INLINE unsigned stop_events(const packet *p, vf early_stop, vm live)
+{
+    return m_bits(m_and(live, m_or(vf_ge(p->a, early_stop), vf_gt(p->j, p->jstop))));
+}
+
 /* The inner loop of render_trc_fixed: steps the packet until a lane has
- * an event; returns the events and adds the work to *cnt.  `mask`
- * (uses_brick_mask, a constant where it is inlined): empty points are
- * masked instead of events. */
+ * an event (it terminated, passed its stop step, or its next point lies in
+ * an empty brick); returns the events and adds the work to *cnt.  `mask`
+ * (uses_brick_mask, a constant where it is inlined): points in empty
+ * bricks are taken and masked instead of events; they composite nothing
+ * and count as skipped.
+ *
+ * Unmasked, the loop is software pipelined: each step computes the next
+ * point's cells, brick test and trilinear sample before it classifies and
+ * composites the current one, so that the gathers of the next point
+ * overlap the table loads and composition of this one (the two chains are
+ * independent, but in the plain order the core's reorder window holds
+ * little more than one step, and the step's latency, not its work, set
+ * the pace: 1.2x on ch2-anterior).  Every lane takes the same points with
+ * the same arithmetic as in the plain order, so images and statistics do
+ * not change: the sample taken ahead is dropped when the loop ends (a lane
+ * that terminated or passed its stop step is handled as such by
+ * lane_event before its next point is looked at again), and the brick
+ * boxes stay valid whatever cell they were set from (lanes_bricks.h).
+ * Masked (steps of a brick or more), rays take a few points each and
+ * events end nearly every loop: a sample taken ahead would mostly be
+ * dropped, so that loop keeps the plain order. */
 SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                                    const classifier *cl, const brick_access *ba,
                                    int fixed, uint32_t n, int mask, sc_counters *cnt)
 {
-    const vf stride = vf_set1((float)n), one = vf_set1(1.0f);
+    const vf stride = vf_set1((float)n);
     const vf early_stop = vf_set1(L->early_stop);
     const unsigned live_bits = L->live;
     const vm live = m_from_bits(live_bits);
@@ -23,51 +79,54 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
     vf skipped = vf_zero();
     uint64_t steps = 0, empty_steps = 0;
     unsigned events;
-    brick_box box;
-    SC_UNROLL
-    for (int a = 0; a < 3; a++) {
-        box.lo[a] = vf_load(L->box_lo[a]);
-        box.hi[a] = vf_load(L->box_hi[a]);
-    }
-    for (;;) {
-        vf s[3];
+    vf s[3];
+    cells c;
+    if (mask) {
+        for (;;) {
+            packet_position(p, s);
+            cells_at(va, p->anchor, s, &c);
+            const vf len = point_length(p, stride, fixed);
+            unsigned empty = empty_bits(ba, &c) & live_bits;
+            empty_steps += popcount(empty);
+            skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
+            point_over(p, cl, sample_cells(va, &c), len, fixed, n);
+            p->j = vf_add(p->j, stride);
+            steps++;
+            events = stop_events(p, early_stop, live);
+            if (events) break;
+        }
+    } else {
+        brick_box box;
+        SC_UNROLL
+        for (int a = 0; a < 3; a++) {
+            box.lo[a] = vf_load(L->box_lo[a]);
+            box.hi[a] = vf_load(L->box_hi[a]);
+        }
         packet_position(p, s);
-        cells c;
         cells_at(va, p->anchor, s, &c);
-        vf len = fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : one;
-        if (ba) {
-            if (mask) {
-                unsigned empty = empty_bits(ba, &c) & live_bits;
-                empty_steps += popcount(empty);
-                skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
-            } else if (fixed || (brick_box_left(&box, &c) & live_bits)) {
-                /* Fixed SRC steps n points at a time, out of its box
-                 * too often for the box to pay (measured at n = 3):
-                 * it reads the table at every step. */
-                vi index = brick_index(ba, &c);
-                unsigned empty = vi_nonzero_bits(gather_bytes(ba->empty, index)) & live_bits;
-                if (empty) {
-                    /* Lanes in empty space leave before they sample. */
-                    events = empty;
-                    break;
-                }
-                if (!fixed) brick_box_set(&box, ba, &c, index);
+        events = point_empty(ba, &box, &c, fixed, live_bits);
+        if (!events) {
+            vf v = sample_cells(va, &c);
+            for (;;) {
+                const vf j_next = vf_add(p->j, stride);
+                SC_UNROLL
+                for (int a = 0; a < 3; a++) s[a] = vf_madd(j_next, p->d[a], p->f[a]);
+                cells_at(va, p->anchor, s, &c);
+                const unsigned empty_next = point_empty(ba, &box, &c, fixed, live_bits);
+                const vf v_next = sample_cells(va, &c);
+                point_over(p, cl, v, point_length(p, stride, fixed), fixed, n);
+                p->j = j_next;
+                steps++;
+                events = stop_events(p, early_stop, live) | empty_next;
+                if (events) break;
+                v = v_next;
             }
         }
-        vf v = sample_cells(va, &c);
-        vf rgb[3];
-        vf alpha = classify(cl, v, rgb);
-        vf sa = fixed ? segment_alpha(alpha, len, n) : alpha;
-        packet_over(p, sa, rgb);
-        p->j = vf_add(p->j, stride);
-        steps++;
-        events = m_bits(m_and(live, m_or(vf_ge(p->a, early_stop), vf_gt(p->j, p->jstop))));
-        if (events) break;
-    }
-    SC_UNROLL
-    for (int a = 0; a < 3; a++) {
-        vf_store(L->box_lo[a], box.lo[a]);
-        vf_store(L->box_hi[a], box.hi[a]);
+        SC_UNROLL
+        for (int a = 0; a < 3; a++) {
+            vf_store(L->box_lo[a], box.lo[a]);
+            vf_store(L->box_hi[a], box.hi[a]);
+        }
     }
     uint64_t work = steps * popcount(live_bits) - empty_steps;
     cnt->samples += work;
