@@ -83,3 +83,20 @@ SC_INLINE unsigned empty_bits(const brick_access *ba, const cells *c)
     return vi_nonzero_bits(gather_bytes(ba->empty, brick_index(ba, c)));
 }
 
+/* The brick test of the loops that leave empty space (not the masked
+ * one) on cells c: the live lanes whose point lies in an empty brick
+ * (they leave before they sample it), and, when there are none, every
+ * lane's box around its (visible) brick.  The table is read only when a
+ * live lane left its box. */
+SC_INLINE unsigned point_empty(const brick_access *ba, brick_box *box, const cells *c,
+                               int fixed, unsigned live_bits)
+{
+    /* Fixed SRC steps n points at a time, out of its box too often for
+     * the box to pay (measured at n = 3): it reads the table at every
+     * step. */
+    if (!ba || !(fixed || (brick_box_left(box, c) & live_bits))) return 0;
+    vi index = brick_index(ba, c);
+    unsigned empty = vi_nonzero_bits(gather_bytes(ba->empty, index)) & live_bits;
+    if (!empty && !fixed) brick_box_set(box, ba, c, index);
+    return empty;
+}

@@ -97,6 +97,12 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
         const unsigned live_bits = L.live;
         const vm live = m_from_bits(live_bits);
         unsigned events = 0;
+        brick_box box;
+        SC_UNROLL
+        for (int a = 0; a < 3; a++) {
+            box.lo[a] = vf_load(L.box_lo[a]);
+            box.hi[a] = vf_load(L.box_hi[a]);
+        }
         while (!events) {
             /* Pass 1: sample. */
             int steps = 0;
@@ -105,11 +111,9 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                 packet_position(&p, s);
                 cells c;
                 cells_at(&va, p.anchor, s, &c);
-                if (ba) {
-                    /* Lanes in empty space leave before they sample. */
-                    events = empty_bits(ba, &c) & live_bits;
-                    if (events) break;
-                }
+                /* Lanes in empty space leave before they sample. */
+                events = point_empty(ba, &box, &c, 0, live_bits);
+                if (events) break;
                 vf_store(values[steps], sample_cells(&va, &c));
                 if (use_g) vf_store(grads[steps], gradient(&va, p.anchor, s));
                 p.j = vf_add(p.j, one);
@@ -195,6 +199,11 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
             cnt->tf_lookups += composed;
             cnt->composites += composed;
             events |= stopped;
+        }
+        SC_UNROLL
+        for (int a = 0; a < 3; a++) {
+            vf_store(L.box_lo[a], box.lo[a]);
+            vf_store(L.box_hi[a], box.hi[a]);
         }
         packet_store(&p, &L);
         vf_store(L.len, len);

@@ -22,22 +22,6 @@ SC_INLINE void point_over(packet *p, const classifier *cl, vf v, vf len, int fix
     packet_over(p, fixed ? segment_alpha(alpha, len, n) : alpha, rgb);
 }
 
-/* The brick test of the unmasked loop on cells c: the live lanes whose
- * point lies in an empty brick (they leave before they sample it), and,
- * when there are none, every lane's box around its (visible) brick. */
-SC_INLINE unsigned point_empty(const brick_access *ba, brick_box *box, const cells *c,
-                               int fixed, unsigned live_bits)
-{
-    /* Fixed SRC steps n points at a time, out of its box too often for
-     * the box to pay (measured at n = 3): it reads the table at every
-     * step. */
-    if (!ba || !(fixed || (brick_box_left(box, c) & live_bits))) return 0;
-    vi index = brick_index(ba, c);
-    unsigned empty = vi_nonzero_bits(gather_bytes(ba->empty, index)) & live_bits;
-    if (!empty && !fixed) brick_box_set(box, ba, c, index);
-    return empty;
-}
-
 /* Bit l: lane l terminated or passed its stop step. */
 SC_INLINE unsigned stop_events(const packet *p, vf early_stop, vm live)
 {
