@@ -212,7 +212,7 @@ def test_without_the_compat_entry_points_it_would_break(clients, tmp_path):
     script.write_text("SEGCAST_0 { global: segcast_*; local: *; };\n")
     naive = tmp_path / "naive"
     naive.mkdir()
-    link(naive / "libsegcast.so.0", objects(without={"compat_0_1.o", "compat_0_2.o"}), script)
+    link(naive / "libsegcast.so.0", objects(without={"compat_0_1.o", "compat_0_2.o", "compat_0_3.o"}), script)
     good, bad = tmp_path / "good.out", tmp_path / "bad.out"
     assert run_client(new, BUILD, good).returncode == 0
     r = run_client(old, naive, bad)

@@ -11,7 +11,7 @@ COMMANDS = ["render", "info", "phantom", "tf", "demo"]
 
 def test_version(segcast):
     p = run(["--version"], check=0)
-    assert p.stdout.decode().startswith("segcast 0.3.0")
+    assert p.stdout.decode().startswith("segcast 0.4.0")
 
 
 def test_usage(segcast):
@@ -32,7 +32,7 @@ def test_help(segcast, cmd):
 def test_info_library(segcast):
     out = run(["info"], check=0).stdout.decode()
     keys = dict(l.split(": ", 1) for l in out.splitlines())
-    assert keys["library"] == "0.3.0"
+    assert keys["library"] == "0.4.0"
     assert "scalar" in keys["isa supported"].split()
     assert keys["isa best"] in ("scalar", "sse2", "avx2", "avx512")
     assert keys["backends"].split()[0] == "cpu"

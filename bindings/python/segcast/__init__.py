@@ -893,6 +893,10 @@ def _stats(st):
         "backend": "opencl" if st.backend == lib.SEGCAST_BACKEND_OPENCL else "cpu",
         "isa": _isa_name(st.isa), "threads": st.threads,
         "device": ffi.string(st.device).decode("utf-8", "replace"),
+        # What the tolerance mode chose (segcast.h, "Tolerance mode").
+        "tolerance": st.tolerance, "step": st.step, "termination": st.termination,
+        "brick_segments": st.brick_segments, "coarse_segments": st.coarse_segments,
+        "estimated_error": st.estimated_error,
     }
 
 
@@ -1003,9 +1007,17 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
            background=None, isa=None, device=None, skip=True, tile_size=None, region=None,
            progress=None, shade=False, ambient=None, diffuse=None, specular=None,
            specular_power=None, light=None, gradient_opacity=False, blend="composite",
-           back_to_front=False, clip=None):
+           back_to_front=False, clip=None, tolerance=None):
     """Renders `volume` through `camera` with transfer function `tf`
     (segcast_render) into width x height pixels.
+
+    tolerance (segcast.h, "Tolerance mode"): None (default) renders with
+    the method and knobs given; a number e > 0, or "8bit" (1/510), is the
+    largest error per RGB channel accepted, and the renderer chooses the
+    step, segments and early termination itself (method, S, M, n, G, step,
+    representative, early_stop and skip are then ignored; the stats say
+    what it chose: "step", "termination", "brick_segments",
+    "coarse_segments", "estimated_error"); 0 renders exact TRC at `step`.
 
     method, S, M, n, representative, early_stop, G, background: as in
     composite(), but early_stop None = the library's default 1 - 2^-9
@@ -1066,6 +1078,9 @@ def render(volume, tf, camera, width, height, method="src", S=3.0, M=3, n=3, ste
         setattr(s, field, 0 if value is None else
                 _integer(value, "render: " + field, 0, _UINT32_MAX))
     s.empty_space_skipping = 1 if skip else 0
+    if tolerance is not None:
+        s.tolerance = (lib.SEGCAST_TOLERANCE_8BIT if isinstance(tolerance, str) and
+                       tolerance == "8bit" else _real(tolerance, "render: tolerance"))
     _blend_settings(s, blend, back_to_front)
     _shade_settings(s, shade, ambient, diffuse, specular, specular_power, light,
                     gradient_opacity, clip)
