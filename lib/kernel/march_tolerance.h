@@ -187,7 +187,8 @@ SC_KINLINE void sc_march_tolerance(const sc_march *m, const sc_ray_span *span, s
         int stopped = 0;
         for (int64_t j = i; j <= last; j += len) {
             const int64_t n = last - j + 1 < len ? last - j + 1 : len;
-            float dev = per_point * (float)(n > 1 ? n - 1 : 1) * 0.5f;
+            /* One point is the lattice itself: no deviation. */
+            float dev = per_point * (float)(n - 1) * 0.5f;
             if (dev > b->variation) dev = b->variation;
             const float tj = (float)(1.0 - ray->a);
             if (tj * dev * dev > worst) worst = tj * dev * dev;

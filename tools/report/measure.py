@@ -190,6 +190,8 @@ class Bench:
 
 def describe(kw):
     """A short label of render settings, e.g. "src S=3 M=3 step=0.5"."""
+    if kw.get("tolerance") is not None:
+        return "tolerance=%.6g%s" % (kw["tolerance"], " isa=%s" % kw["isa"] if kw.get("isa") else "")
     method = kw.get("method", "src")
     parts = [method]
     if method == "src":

@@ -53,6 +53,8 @@ FULL_PLAN = dict(
     # SRC against TRC at equal error on the scalar CPU too (the paper's setting).
     scalar_size=128, scalar_trc_steps=[0.35, 0.5, 0.71, 1.0, 1.5, 2.0],
     ulp_points=(73, 49),
+    # The tolerance mode (issue 15): its own curve on every Pareto plot.
+    tolerances=[1 / 32, 1 / 64, 1 / 128, 1 / 256, 1 / 512, 1 / 1024, 1 / 2048],
 )
 # For trying the script out: the same parts on small images.
 QUICK_PLAN = dict(
@@ -60,7 +62,7 @@ QUICK_PLAN = dict(
     pareto_size_other=48, S_values=[0.0, 3.0, 10.0], M_values=[1, 3, 10], G_values=[0.0, 2.0],
     trc_steps=[0.25, 0.5, 1.0, 1.5, 2.0], fixed_n=[2, 3], other_S=[1.0, 3.0], other_M=[3, 10],
     other_src=[dict(step=0.25, S=3.0, M=6)], scalar_size=48, scalar_trc_steps=[0.35, 0.5, 1.0, 2.0],
-    ulp_points=(13, 9),
+    ulp_points=(13, 9), tolerances=[1 / 32, 1 / 512],
 )
 
 
@@ -167,6 +169,7 @@ def sweep_configs(plan, figure1):
     configs += [dict(method="trc", step=st) for st in plan["trc_steps"]]
     configs += [dict(method="src-fixed", n=n, step=STEP) for n in plan["fixed_n"]]
     configs += [dict(method="src", **kw) for kw in plan["other_src"]]
+    configs += [dict(tolerance=e) for e in plan["tolerances"]]
     if figure1:
         configs += [dict(method="src", S=s, M=3, step=STEP) for s in plan["S_values"]]
         configs += [dict(method="src", S=3.0, M=m, step=STEP) for m in plan["M_values"]]
@@ -209,7 +212,13 @@ def run_pareto(bench, scene, plan, figure1=None):
     fam["SRC, other"] = [("step %g S=%g M=%d" % (kw["step"], kw["S"], kw["M"]),
                           bench.measure(scene, size, method="src", **kw))
                          for kw in plan["other_src"]]
+    fam["tolerance"] = [(tolerance_label(e), bench.measure(scene, size, tolerance=e))
+                        for e in plan["tolerances"]]
     return dict(scene=scene, size=size, families=fam)
+
+
+def tolerance_label(e):
+    return "1/%d" % round(1 / e) if abs(1 / e - round(1 / e)) < 1e-9 else "%g" % e
 
 
 def run_scalar_tradeoff(bench, scene, plan):
@@ -223,9 +232,14 @@ def run_scalar_tradeoff(bench, scene, plan):
            for st in plan["scalar_trc_steps"]]
     src = bench.measure(scene, size, isa="scalar", **DEFAULT_SRC)
     trc_std = bench.measure(scene, size, isa="scalar", **DEFAULT_TRC)
+    # The tolerance mode runs on the scalar renderer: against scalar TRC too.
+    tol = bench.measure_all(scene, size, [dict(tolerance=e, isa="scalar")
+                                          for e in plan["tolerances"]])
     return dict(scene=scene, size=size, backend="scalar CPU", device=device_of(src["stats"]),
                 trc_std=trc_std, src_std=src, raw_speedup=trc_std["ms"] / src["ms"],
-                eq_speedup=equal_error_speedup(trc, src))
+                eq_speedup=equal_error_speedup(trc, src),
+                tolerance=[(tolerance_label(e), r, equal_error_speedup(trc, r))
+                           for e, r in zip(plan["tolerances"], tol)])
 
 
 # --- Analysis of the measurements ------------------------------------------------------
@@ -456,6 +470,45 @@ only from sample positions and opacity correction.
 - Where the gradient is small (inside soft tissue) the direction is ill-defined and each
   renderer treats it its own way (segcast: a zero gradient gets the ambient term only).
 """
+
+
+def tolerance_section(pareto, tradeoffs):
+    """The tolerance mode (issue 15) against TRC at equal error: on the
+    Pareto runs (TRC on the best ISA) and on the scalar CPU."""
+    out = ["## The tolerance mode (issue 15): settings.tolerance chooses the work\n",
+           "`--tolerance E` (segcast.h, \"Tolerance mode\") renders on the scalar renderer: "
+           "a lattice of 1/16 voxel walked brick by brick, empty bricks skipped, near-constant "
+           "bricks composited as one segment (eq. 7), elsewhere segments of m lattice points "
+           "on one sample, m from the brick's bound on the classified colour's rate of change "
+           "and the ray's transmittance. Equal-error speed-up: TRC's time at the same PSNR "
+           "(interpolated along its step curve, as above) over the tolerance mode's; "
+           "max error / E is how far the largest channel error is from the tolerance (an "
+           "estimate, not a bound, above 1 where it is exceeded).\n"]
+    for p in pareto:
+        trc = [r for _, r in p["families"]["TRC"]]
+        rows = []
+        for label, r in p["families"]["tolerance"]:
+            e = r["settings"]["tolerance"]
+            st = r["stats"]
+            rows.append([label, timing(r), db(r["psnr"]), "%.4f" % r["max_error"],
+                         "%.2f" % (r["max_error"] / e), count(st["samples"]),
+                         "%s / %s" % (count(st["brick_segments"]), count(st["coarse_segments"])),
+                         "%.4f" % st["estimated_error"],
+                         fmt_speedup(equal_error_speedup(trc, r))])
+        out.append("**%s** (%dx%d, M1; TRC on %s, the tolerance mode on the scalar CPU):\n" % (
+            p["scene"].name, p["size"], p["size"], device_of(trc[0]["stats"])))
+        out.append(table(["tolerance E", "ms", "PSNR", "max error", "max error / E", "samples",
+                          "brick / coarse segments", "estimated error",
+                          "equal-error speed-up vs TRC"], rows))
+        out.append("")
+    rows = [[t["scene"].name, "%dx%d" % (t["size"], t["size"]), label, timing(r), db(r["psnr"]),
+             "%.2f" % (r["max_error"] / r["settings"]["tolerance"]), fmt_speedup(s)]
+            for t in tradeoffs if t["backend"] == "scalar CPU" for label, r, s in t["tolerance"]]
+    out.append("Against TRC on the same scalar CPU renderer (the mode's own backend):\n")
+    out.append(table(["scene", "image", "tolerance E", "ms", "PSNR", "max error / E",
+                      "equal-error speed-up vs scalar TRC"], rows))
+    out.append("")
+    return "\n".join(out)
 
 
 def write_report(path, ctx):
@@ -705,6 +758,8 @@ def write_report(path, ctx):
               "steps for W: a cost of the renderer's fixed-SRC path, not of the method." % (
                   slower["fixed"]["ms"] / slower["trc"]["ms"], slower["n"]))
         w("")
+
+    w(tolerance_section(pareto, tradeoffs))
 
     # Images.
     w("## Images: TRC, SRC and their magnified difference\n")
