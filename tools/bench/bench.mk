@@ -55,7 +55,7 @@ BENCH_RUN      = $(B)/segcast-bench --threads $(BENCH_THREADS) --repeat $(BENCH_
 BENCH_JSON     = $(BENCH_DIR)/ch2-isa.json $(BENCH_DIR)/ch2-fixed.json \
                  $(BENCH_DIR)/ch2-step50.json $(BENCH_DIR)/paired.json \
                  $(BENCH_DIR)/ch2-opencl.json $(BENCH_DIR)/scenes.json $(BENCH_DIR)/vtk.json \
-                 $(BENCH_MODES_JSON)
+                 $(BENCH_MODES_JSON) $(BENCH_DIR)/tolerance.json
 # Shading, MIP and back to front, each run right after its pair (the ratios
 # in bench.md's "Shading, MIP, back to front").  Best ISA: the stats say
 # which ran (SIMD falls back to scalar for what it does not do).
@@ -98,6 +98,8 @@ bench: $(B)/.deps-ok
 	  --json $(BENCH_DIR)/ch2-opencl.json || echo "bench: no OpenCL figures in this run"
 	$(BENCH_RUN) --scene shepp-logan-256,marschner-lobb-128,noise-256,ch2better-anterior \
 	  --method trc,src --save-images $(BENCH_DIR) --json $(BENCH_DIR)/scenes.json
+	$(BENCH_RUN) --scene ch2-anterior,shepp-logan-256,marschner-lobb-128,noise-256 \
+	  --method tolerance --tolerance 0.03125,8bit,0.00048828125 --json $(BENCH_DIR)/tolerance.json
 	if $(BENCH_VENV)/bin/python -c 'import vtk, numpy' 2>/dev/null; then \
 	  $(BENCH_VENV)/bin/python tools/bench/vtk_bench.py --threads $(BENCH_THREADS) \
 	    --repeat $(BENCH_REPEAT) --segcast-json $(BENCH_DIR)/ch2-isa.json \

@@ -54,6 +54,10 @@ def fmt(v, digits=2):
 
 def params_text(r):
     p = r.get("parameters") or {}
+    if "tolerance" in p:  # the tolerance mode chose its own step and termination
+        return (f"tolerance {p['tolerance']:.6g} (step {p.get('chosen_step', 0):g}, "
+                f"termination {p.get('termination', 0):.3g}, estimated error "
+                f"{p.get('estimated_error', 0):.3g})")
     text = f"step {p.get('step', '-')}"
     if "S" in p:
         text += f" S={p['S']:g} M={p['M']}"
