@@ -38,6 +38,7 @@ SWEEP_SCENE = "ch2-anterior"
 STEP = measure.STANDARD_STEP
 DEFAULT_SRC = dict(method="src", S=3.0, M=3, step=STEP)  # the paper's S = 3, M = 3
 DEFAULT_TRC = dict(method="trc", step=STEP)
+EIGHT_BIT = 1 / 510  # SEGCAST_TOLERANCE_8BIT
 
 # What is measured, sized so that the whole report takes < 15 minutes on 2
 # cores: ch2-anterior's Table 1 rows at 512 x 512 (its standard size), the
@@ -215,6 +216,32 @@ def run_pareto(bench, scene, plan, figure1=None):
     fam["tolerance"] = [(tolerance_label(e), bench.measure(scene, size, tolerance=e))
                         for e in plan["tolerances"]]
     return dict(scene=scene, size=size, families=fam)
+
+
+def run_tolerance_8bit(bench, scenes, plan):
+    """--tolerance 8bit on every scene at its Table 1 size against the
+    step-1/16 reference: the largest channel error, and how many channels of
+    the 8-bit PNG (straight RGBA, the CLI's) are within one level."""
+    rows = []
+    for scene in scenes:
+        size = plan["table_size"].get(scene.name, plan["table_size_other"])
+        r = bench.measure(scene, size, keep_image=True, tolerance=EIGHT_BIT)
+        png = segcast.to_uint8(r["image"], background=None).astype(np.int32)
+        want = segcast.to_uint8(bench.reference(scene, size), background=None).astype(np.int32)
+        levels = np.abs(png - want)
+        rows.append(dict(scene=scene, size=size, result=r, max_levels=int(levels.max()),
+                         within_one=float(np.mean(levels <= 1))))
+    return rows
+
+
+def time_reaching(results, psnr):
+    """The time a curve needs for this PSNR: interpolated inside its range,
+    its fastest point's below it, None above it."""
+    t = trc_time_at(results, psnr)
+    if t is None:
+        ok = [r["ms"] for r in results if r["psnr"] >= psnr]
+        t = min(ok) if ok else None
+    return t
 
 
 def tolerance_label(e):
@@ -472,7 +499,7 @@ only from sample positions and opacity correction.
 """
 
 
-def tolerance_section(pareto, tradeoffs):
+def tolerance_section(pareto, tradeoffs, eight_bit):
     """The tolerance mode (issue 15) against TRC at equal error: on the
     Pareto runs (TRC on the best ISA) and on the scalar CPU."""
     out = ["## The tolerance mode (issue 15): settings.tolerance chooses the work\n",
@@ -501,6 +528,34 @@ def tolerance_section(pareto, tradeoffs):
                           "brick / coarse segments", "estimated error",
                           "equal-error speed-up vs TRC"], rows))
         out.append("")
+    # The issue's criterion: at each PSNR level 45..65 dB the tolerance mode's
+    # time (interpolated along its own curve) against the fastest TRC's.
+    rows = []
+    for p in pareto:
+        trc = [r for _, r in p["families"]["TRC"]]
+        tol = [r for _, r in p["families"]["tolerance"]]
+        for level in (45, 50, 55, 60, 65):
+            t_trc, t_tol = time_reaching(trc, level), time_reaching(tol, level)
+            rows.append([p["scene"].name, "%d dB" % level,
+                         ms(t_tol) if t_tol else "not reached",
+                         ms(t_trc) if t_trc else "not reached",
+                         "%.2fx" % (t_trc / t_tol) if t_trc and t_tol else "n/a"])
+    out.append("At each error level: each curve's time there, interpolated (log time, linear "
+               "in dB) as above, or below its range the time of its fastest point (which "
+               "reaches it); the issue asks for >= 1.5x (3x on shepp-logan-256):\n")
+    out.append(table(["scene", "PSNR", "tolerance mode ms", "TRC ms", "TRC / tolerance"], rows))
+    out.append("")
+    rows = [[e["scene"].name, "%dx%d" % (e["size"], e["size"]), timing(e["result"]),
+             db(e["result"]["psnr"]), "%.4f" % e["result"]["max_error"],
+             "yes" if e["result"]["max_error"] <= 1 / 255 else "no", e["max_levels"],
+             "%.3f %%" % (100 * e["within_one"]), "yes" if e["within_one"] >= 0.999 else "no"]
+            for e in eight_bit]
+    out.append("`--tolerance 8bit` (1/510) against the step-1/16 reference; the issue asks "
+               "for a largest channel error <= 1/255 and the 8-bit PNGs (straight RGBA) within "
+               "one level in >= 99.9 % of the channels:\n")
+    out.append(table(["scene", "image", "ms", "PSNR", "max error", "<= 1/255", "largest PNG "
+                      "difference (levels)", "PNG channels within 1 level", ">= 99.9 %"], rows))
+    out.append("")
     rows = [[t["scene"].name, "%dx%d" % (t["size"], t["size"]), label, timing(r), db(r["psnr"]),
              "%.2f" % (r["max_error"] / r["settings"]["tolerance"]), fmt_speedup(s)]
             for t in tradeoffs if t["backend"] == "scalar CPU" for label, r, s in t["tolerance"]]
@@ -759,7 +814,7 @@ def write_report(path, ctx):
                   slower["fixed"]["ms"] / slower["trc"]["ms"], slower["n"]))
         w("")
 
-    w(tolerance_section(pareto, tradeoffs))
+    w(tolerance_section(pareto, tradeoffs, ctx["eight_bit"]))
 
     # Images.
     w("## Images: TRC, SRC and their magnified difference\n")
@@ -903,12 +958,15 @@ def main(argv=None):
     t = phase("Figure 1 and Pareto", t)
     scalar = [run_scalar_tradeoff(bench, s, plan) for s in scenes]
     t = phase("scalar trade-off", t)
+    eight_bit = run_tolerance_8bit(bench, scenes, plan)
+    t = phase("tolerance 8bit", t)
 
     panels, summary, extremes = run_ulp(plan)
     plots.ulp_heatmaps(panels, os.path.join(plot_dir, "ulp-heatmap.png"))
     t = phase("W(A, n) in ulp", t)
 
     ctx = dict(machine=machine(), table1=t1, figure1=f1, pareto=pareto, fixed=fixed, scalar=scalar,
+               eight_bit=eight_bit,
                ulp=dict(summary=summary, extremes=extremes, reference=ulp.reference_name()),
                plan=plan, repeats=args.repeats, src_sweep_default=src_sweep_default,
                opencl=opencl, phases=phases, missing=missing,
