@@ -181,10 +181,10 @@ static double tolerance_error(const scene *s, double e, const float *ref, float 
     return max_error(img, ref);
 }
 
-/* The estimate is calibrated on ch2-anterior; on these small scenes it is
- * held to twice the tolerance (docs/tolerance.md lists the measured ratios),
- * and the estimate the stats give must not be below the tolerance's
- * termination share. */
+/* The estimate is calibrated on ch2-anterior; on these small scenes the
+ * largest channel error is held to twice the tolerance (docs/report.md,
+ * "The tolerance mode", lists the ratios measured on the standard scenes),
+ * and the stats must say what the mode chose (tolerance_error). */
 static void test_error_near_tolerance_on_standard_scenes(void)
 {
     static const char *const names[3] = {"shepp-logan", "marschner-lobb", "noise"};
@@ -240,8 +240,8 @@ static void test_adversarial_scenes_measured(void)
             double e = t == 0 ? 1.0 / 32 : SEGCAST_TOLERANCE_8BIT;
             segcast_stats st;
             double err = tolerance_error(&s, e, ref, img, &st);
-            /* Estimates, not bounds: printed for docs/tolerance.md; the
-             * image must still be an image. */
+            /* Estimates, not bounds: the ratios are printed for the record;
+             * the image must still be an image. */
             printf("     %-15s tolerance %.6f: max error %.6f (%.2f x), estimate %.6f\n",
                    s.name, e, err, err / e, st.estimated_error);
             CHECK(err <= 1.0, "%s: error %g", s.name, err);

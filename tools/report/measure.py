@@ -116,12 +116,18 @@ class Bench:
         os.makedirs(cache_dir, exist_ok=True)
 
     def _render(self, scene, size, **kw):
+        # The protocol's early_stop 1 (exact) unless a configuration names
+        # its own: segcast.render's default is the library's 1 - 2^-9.
+        kw.setdefault("early_stop", 1.0)
         return segcast.render(scene.volume, scene.tf, scene.camera, size, size,
                               threads=self.threads, **kw)
 
     def reference(self, scene, size):
-        """TRC at step 1/16 on the best CPU ISA, size x size pixels; kept in
-        memory and as .npy under cache_dir for the rest of this run."""
+        """TRC at step 1/16, exact (early_stop 1), on the scalar CPU renderer
+        (the double-precision oracle: float SIMD lattices put sharp edges a
+        rounding away, which capped PSNR near 70 dB on shepp-logan-256),
+        size x size pixels; kept in memory and as .npy under cache_dir for
+        the rest of this run."""
         key = (scene.name, size)
         if key not in self.references:
             path = os.path.join(self.cache_dir, "%s-%dx%d-trc-1_16.npy" % (scene.name, size, size))
@@ -129,7 +135,8 @@ class Bench:
                 image = np.load(path)
             else:
                 start = time.perf_counter()
-                image, _ = self._render(scene, size, method="trc", step=REFERENCE_STEP)
+                image, _ = self._render(scene, size, method="trc", step=REFERENCE_STEP,
+                                        isa="scalar")
                 np.save(path, image)
                 self.log("  reference %s %dx%d: %.1f s" % (scene.name, size, size,
                                                           time.perf_counter() - start))

@@ -19,6 +19,7 @@ FAMILY_STYLE = {
     "SRC, M sweep": dict(color="#ff7f0e", marker="v"),
     "SRC + G": dict(color="#9467bd", marker="D"),
     "SRC, other": dict(color="#8c564b", marker="P"),
+    "TRC, ERT 1-2^-9": dict(color="#17becf", marker="o"),
     "tolerance": dict(color="#000000", marker="*"),
 }
 

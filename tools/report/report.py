@@ -38,6 +38,10 @@ SWEEP_SCENE = "ch2-anterior"
 STEP = measure.STANDARD_STEP
 DEFAULT_SRC = dict(method="src", S=3.0, M=3, step=STEP)  # the paper's S = 3, M = 3
 DEFAULT_TRC = dict(method="trc", step=STEP)
+# TRC with the library's default early termination, 1 - 2^-9 (the others
+# are exact): the tolerance mode terminates too, so TRC's best at each
+# error is the faster of the two.
+ERT_DEFAULT = 0.998046875
 EIGHT_BIT = 1 / 510  # SEGCAST_TOLERANCE_8BIT
 
 # What is measured, sized so that the whole report takes < 15 minutes on 2
@@ -171,6 +175,7 @@ def sweep_configs(plan, figure1):
     configs += [dict(method="src-fixed", n=n, step=STEP) for n in plan["fixed_n"]]
     configs += [dict(method="src", **kw) for kw in plan["other_src"]]
     configs += [dict(tolerance=e) for e in plan["tolerances"]]
+    configs += [dict(method="trc", step=st, early_stop=ERT_DEFAULT) for st in plan["trc_steps"]]
     if figure1:
         configs += [dict(method="src", S=s, M=3, step=STEP) for s in plan["S_values"]]
         configs += [dict(method="src", S=3.0, M=m, step=STEP) for m in plan["M_values"]]
@@ -213,6 +218,9 @@ def run_pareto(bench, scene, plan, figure1=None):
     fam["SRC, other"] = [("step %g S=%g M=%d" % (kw["step"], kw["S"], kw["M"]),
                           bench.measure(scene, size, method="src", **kw))
                          for kw in plan["other_src"]]
+    fam["TRC, ERT 1-2^-9"] = [("%g" % st, bench.measure(scene, size, method="trc", step=st,
+                                                         early_stop=ERT_DEFAULT))
+                              for st in plan["trc_steps"]]
     fam["tolerance"] = [(tolerance_label(e), bench.measure(scene, size, tolerance=e))
                         for e in plan["tolerances"]]
     return dict(scene=scene, size=size, families=fam)
@@ -508,11 +516,12 @@ def tolerance_section(pareto, tradeoffs, eight_bit):
            "bricks composited as one segment (eq. 7), elsewhere segments of m lattice points "
            "on one sample, m from the brick's bound on the classified colour's rate of change "
            "and the ray's transmittance. Equal-error speed-up: TRC's time at the same PSNR "
-           "(interpolated along its step curve, as above) over the tolerance mode's; "
+           "(interpolated along the front of its step curves, exact and with early_stop "
+           "1 - 2^-9) over the tolerance mode's; "
            "max error / E is how far the largest channel error is from the tolerance (an "
            "estimate, not a bound, above 1 where it is exceeded).\n"]
     for p in pareto:
-        trc = [r for _, r in p["families"]["TRC"]]
+        trc = [r for fam in ("TRC", "TRC, ERT 1-2^-9") for _, r in p["families"][fam]]
         rows = []
         for label, r in p["families"]["tolerance"]:
             e = r["settings"]["tolerance"]
@@ -532,7 +541,7 @@ def tolerance_section(pareto, tradeoffs, eight_bit):
     # time (interpolated along its own curve) against the fastest TRC's.
     rows = []
     for p in pareto:
-        trc = [r for _, r in p["families"]["TRC"]]
+        trc = [r for fam in ("TRC", "TRC, ERT 1-2^-9") for _, r in p["families"][fam]]
         tol = [r for _, r in p["families"]["tolerance"]]
         for level in (45, 50, 55, 60, 65):
             t_trc, t_tol = time_reaching(trc, level), time_reaching(tol, level)
@@ -588,8 +597,8 @@ def write_report(path, ctx):
     w("- Protocol (docs/scenes.md): one warm-up render, then %d timed renders, interleaved "
       "round-robin with the other configurations of the same comparison; a time is the "
       "median of the library's render_ms (the render call only) with [min-max]; all CPU "
-      "threads (%d). Error: RGB over black against TRC at step 1/16 on the same view and "
-      "size: PSNR = 20 log10(1/RMSE) dB, max = largest channel error. Early ray termination "
+      "threads (%d). Error: RGB over black against TRC at step 1/16 (exact, scalar CPU) on the same "
+      "view and size: PSNR = 20 log10(1/RMSE) dB, max = largest channel error. Early ray termination "
       "off (early_stop = 1), empty-space skipping on (exact for TRC), step 0.5 voxel unless "
       "stated." % (ctx["repeats"], next(r["src"]["stats"]["threads"] for r in t1 if "src" in r)))
     if ctx["missing"]:
