@@ -685,9 +685,15 @@ typedef struct segcast_settings {
  * against the converged image, are not bounded.  stats.estimated_error is
  * the largest estimate of any ray (termination share included when it
  * stopped); stats.brick_segments and stats.coarse_segments count the
- * segments.  Measured against the step-1/16 reference (docs/tolerance.md):
- * on ch2-anterior the largest channel error was 0.78 to 1.25 times e for
- * e = 1/32 .. 1/2048.  The chosen work depends only on the scene and the
+ * segments.  Measured against the step-1/16 reference (docs/report.md,
+ * "The tolerance mode", e = 1/32 .. 1/2048): the largest channel error was
+ * 0.73 to 1.12 e on ch2-anterior, 0.41 to 0.79 e on noise-256, up to
+ * 1.69 e on marschner-lobb-128 and 2.57 e on shepp-logan-256 (at the
+ * tightest tolerances: the edges' one-off error is not in the estimate);
+ * with SEGCAST_TOLERANCE_8BIT every standard scene stayed within 1/255.
+ * It renders on the scalar CPU renderer: there it is 1.4-1.7x faster than
+ * TRC at equal PSNR on ch2-anterior and noise-256, and slower on
+ * marschner-lobb-128; the SIMD TRC is faster still.  The chosen work depends only on the scene and the
  * settings: images are bit-identical across threads, tiles and runs.
  * ======================================================================== */
 
