@@ -187,6 +187,21 @@ def goals(results):
     lines.append(f"Headline scene {HEADLINE}, 512x512, step 0.5; best ISA here: {best_isa or '-'}; "
                  f"TRC and SRC rows with the default early termination (early_stop 1 - 2^-9) "
                  f"unless \"exact\".")
+    # Issue 11's two ratios in one line (each also has its row below).
+    vtk_pair = vtk.get("paired_segcast_trc") if vtk else None
+    paired = [r for r in results if r.get("build") and r["scene"] == HEADLINE]
+    base = next((r for r in paired if r["build"].startswith("baseline")), None)
+    this_default = next((r for r in paired if not r["build"].startswith("baseline")
+                         and early_stop(r) < 1.0), None)
+    vtk_ratio = (f"{vtk['median_ms'] / vtk_pair['median_ms']:.2f}x faster than VTK's "
+                 f"fixed-point mapper" if vtk_pair else "VTK not run")
+    base_ratio = (f"{base['median_ms'] / this_default['median_ms']:.2f}x faster than "
+                  f"{base['build']}'s exact TRC" if base and this_default
+                  else "baseline not run")
+    lines.append("")
+    lines.append(f"TRC with the default early termination, step 0.5, {best_isa or '-'}: "
+                 f"{vtk_ratio} (goal 4x), {base_ratio} (goal 2.5x); each ratio from renders "
+                 f"alternating with the other renderer's.")
     lines.append("")
     lines.append("| goal | figure | result |")
     lines.append("|---|---|---|")
@@ -201,10 +216,6 @@ def goals(results):
     else:
         lines.append("| TRC (default early termination) >= 4x VTK, both at step 0.5 | VTK not "
                      "run | - |")
-    paired = [r for r in results if r.get("build") and r["scene"] == HEADLINE]
-    base = next((r for r in paired if r["build"].startswith("baseline")), None)
-    this_default = next((r for r in paired if not r["build"].startswith("baseline")
-                         and early_stop(r) < 1.0), None)
     this_exact = next((r for r in paired if not r["build"].startswith("baseline")
                        and early_stop(r) >= 1.0), None)
     if base and this_default:
@@ -225,7 +236,7 @@ def goals(results):
         share = trc_fast["msamples_per_s"] / sample_best["msamples_per_s"]
         lines.append(f"| TRC samples/s >= 55 % of pure sampling (float lanes, {best_isa}) | "
                      f"{100 * share:.0f} % ({fmt(trc_fast['msamples_per_s'], 1)} vs "
-                     f"{fmt(sample_best['msamples_per_s'], 1)} Msamples/s) | "
+                     f"{fmt(sample_best['msamples_per_s'], 1)} Msamples/s, rows interleaved) | "
                      f"{verdict(share >= 0.55)} |")
     else:
         lines.append("| TRC samples/s >= 55 % of pure sampling | missing | - |")

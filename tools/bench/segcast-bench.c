@@ -43,41 +43,45 @@ static segcast_status one_sampling(void *user, segcast_stats *stats)
                                     stats);
 }
 
-/* Runs one configuration; 0 done, 1 skipped (unsupported here), -1 failed. */
-static int bench_one(segcast_context *ctx, const scene *sc, const bench_config *c, int repeat,
-                     float *rgba, const reference *ref, bench_result *r)
+static segcast_status one_render(void *user, segcast_stats *stats)
 {
-    memset(r, 0, sizeof *r);
-    r->stats.size = sizeof r->stats;
-    r->sc = sc;
-    r->config = *c;
-    r->reference = -1;
-    segcast_status st;
-    if (c->method == BENCH_SAMPLE) {
-        scene_frame f = {ctx, sc, &c->settings, rgba};
-        st = timing_run(one_sampling, &f, repeat, &r->times, &r->stats);
-    } else {
-        st = timing_render(ctx, sc, &c->settings, repeat, rgba, &r->times, &r->stats);
-    }
-    const char *engine = c->settings.backend == SEGCAST_BACKEND_OPENCL
-        ? "opencl" : segcast_isa_name(c->settings.isa);
+    const scene_frame *f = user;
+    const scene *sc = f->sc;
+    return segcast_render(f->ctx, sc->volume, sc->tf, sc->camera, f->set, sc->width,
+                          sc->height, f->rgba, (size_t)4 * sc->width * sc->height, stats);
+}
+
+/* One configuration of a scene while its frames run: its settings, image
+ * and the times of its timed frames. */
+typedef struct bench_slot {
+    bench_config c;
+    scene_frame f;
+    float *rgba;
+    double render_ms[TIMING_MAX_REPEAT], call_ms[TIMING_MAX_REPEAT],
+        setup_ms[TIMING_MAX_REPEAT];
+    segcast_stats stats;
+} bench_slot;
+
+/* One frame of slot s into its arrays at index at; 0, 1 when the
+ * configuration is not supported here (printed), -1 after printing why it
+ * failed. */
+static int slot_frame(const scene *sc, bench_slot *s, int at)
+{
+    s->stats.size = sizeof s->stats;
+    segcast_status st = timing_frame(s->c.method == BENCH_SAMPLE ? one_sampling : one_render,
+                                     &s->f, &s->stats, &s->render_ms[at], &s->call_ms[at],
+                                     &s->setup_ms[at]);
+    if (st == SEGCAST_OK) return 0;
+    const char *engine = s->c.settings.backend == SEGCAST_BACKEND_OPENCL
+        ? "opencl" : segcast_isa_name(s->c.settings.isa);
     if (st == SEGCAST_ERROR_UNSUPPORTED) {
         fprintf(stderr, "segcast-bench: %s %s on %s: skipped: %s\n", sc->def->name,
-                bench_method_names[c->method], engine, segcast_last_error(ctx));
+                bench_method_names[s->c.method], engine, segcast_last_error(s->f.ctx));
         return 1;
     }
-    if (st != SEGCAST_OK) {
-        cli_error(sc->def->name, "%s on %s: %s", bench_method_names[c->method], engine,
-                  segcast_last_error(ctx));
-        return -1;
-    }
-    /* The microbenchmark's image is sums of samples, not colours. */
-    if (ref && ref->rgba && c->method != BENCH_SAMPLE) {
-        segcast_image_compare(rgba, ref->rgba, sc->width, sc->height, &r->rmse, &r->psnr,
-                              &r->max_error);
-        r->have_error = 1;
-    }
-    return 0;
+    cli_error(sc->def->name, "%s on %s: %s", bench_method_names[s->c.method], engine,
+              segcast_last_error(s->f.ctx));
+    return -1;
 }
 
 /* --against-cpu: the first CPU row of a method keeps its image; later rows
@@ -122,57 +126,117 @@ typedef struct bench_run {
     bench_result *results;
     int count, table_started;
     reference *refs;         /* one per scene */
-    float *rgba;             /* the current scene's image */
     /* --against-cpu: the CPU image of each method, of the current scene. */
     float *cpu_images[BENCH_MAX_CHOICES];
 } bench_run;
 
-/* Every configuration of one scene; 0, or -1 after printing why. */
-static int run_scene(bench_run *run, const scene *sc, int s)
+/* The configurations of one scene asked for, in the table's order, into
+ * slots (at most max); their count. */
+static int scene_configs(const bench_options *o, bench_slot *slots, int max)
 {
-    const bench_options *o = run->o;
-    const reference *ref = o->use_reference ? &run->refs[s] : NULL;
+    int n = 0;
     for (int b = 0; b < o->backend_count; b++) {
         /* The ISA choice is the CPU's; OpenCL runs each method once. */
         int cpu = o->backends[b] == SEGCAST_BACKEND_CPU;
-        for (int a = 0; a < (cpu ? o->isa_count : 1); a++) {
+        for (int a = 0; a < (cpu ? o->isa_count : 1); a++)
             for (int m = 0; m < o->method_count; m++) {
                 /* The sampling benchmark runs on the CPU and does not
                  * terminate: one row. */
                 if (o->methods[m] == BENCH_SAMPLE && !cpu) continue;
                 int stops = o->methods[m] == BENCH_SAMPLE ? 1 : o->early_stop_count;
-                for (int e = 0; e < stops; e++) {
-                    bench_config c;
-                    config_init(o, o->methods[m], o->backends[b], o->isas[a], o->early_stops[e],
-                                &c);
-                    bench_result *r = &run->results[run->count];
-                    int got = bench_one(run->ctx, sc, &c, o->repeat, run->rgba, ref, r);
-                    if (got < 0) return -1;
-                    if (got > 0) continue;
-                    if (o->against_cpu && c.method != BENCH_SAMPLE &&
-                        against_cpu(sc, &c, run->rgba, &run->cpu_images[m], r) != 0)
-                        return -1;
-                    r->reference = ref ? s : -1;
-                    run->count++;
-                    if (!run->table_started) bench_table_header();
-                    run->table_started = 1;
-                    bench_table_row(r);
-                    if (o->images_dir && c.method != BENCH_SAMPLE) {
-                        char what[160];
-                        snprintf(what, sizeof what, "%s-%s%s", bench_method_names[c.method],
-                                 r->stats.backend == SEGCAST_BACKEND_OPENCL
-                                     ? "opencl" : segcast_isa_name(r->stats.isa),
-                                 c.settings.early_stop >= 1.0 && o->early_stop_count > 1
-                                     ? "-exact" : "");
-                        if (save_png(o->images_dir, sc->def->name, what, run->rgba, sc->width,
-                                     sc->height) != 0)
-                            return -1;
-                    }
-                }
+                for (int e = 0; e < stops && n < max; e++)
+                    config_init(o, o->methods[m], o->backends[b], o->isas[a],
+                                o->early_stops[e], &slots[n++].c);
             }
+    }
+    return n;
+}
+
+/* Every configuration of one scene; 0, or -1 after printing why.  The
+ * timed frames run in rounds, one frame of each configuration per round
+ * (after one warm-up frame each), so that a load that changes while the
+ * scene runs (the machine is shared) falls on every row alike and the
+ * ratios of rows stay meaningful. */
+static int run_scene(bench_run *run, const scene *sc, int s)
+{
+    const bench_options *o = run->o;
+    const reference *ref = o->use_reference ? &run->refs[s] : NULL;
+    const int max = o->backend_count * o->isa_count * o->method_count * o->early_stop_count;
+    bench_slot *slots = calloc((size_t)max + 1, sizeof *slots);
+    if (!slots) {
+        cli_error(sc->def->name, "out of memory for the configurations");
+        return -1;
+    }
+    int n = scene_configs(o, slots, max), rc = 0;
+    int repeat = o->repeat < 1 ? 1 : o->repeat > TIMING_MAX_REPEAT ? TIMING_MAX_REPEAT
+                                                                    : o->repeat;
+    const size_t floats = (size_t)4 * sc->width * sc->height;
+    /* The warm-ups; the configurations not supported here drop out. */
+    int live = 0;
+    for (int i = 0; i < n && rc == 0; i++) {
+        bench_slot *sl = &slots[live];
+        if (i != live) sl->c = slots[i].c;
+        sl->rgba = malloc(floats * sizeof(float));
+        if (!sl->rgba) {
+            cli_error(sc->def->name, "out of memory for the images");
+            rc = -1;
+            break;
+        }
+        scene_frame f = {run->ctx, sc, &sl->c.settings, sl->rgba};
+        sl->f = f;
+        int got = slot_frame(sc, sl, 0);
+        if (got < 0) rc = -1;
+        if (got == 0) live++;
+        else {
+            free(sl->rgba);
+            sl->rgba = NULL;
         }
     }
-    return 0;
+    for (int r = 0; r < repeat && rc == 0; r++)
+        for (int i = 0; i < live && rc == 0; i++)
+            if (slot_frame(sc, &slots[i], r) != 0) rc = -1;
+    for (int i = 0; i < live && rc == 0; i++) {
+        bench_slot *sl = &slots[i];
+        const bench_config *c = &sl->c;
+        bench_result *r = &run->results[run->count];
+        memset(r, 0, sizeof *r);
+        r->sc = sc;
+        r->config = *c;
+        r->stats = sl->stats;
+        timing_summarise(sl->render_ms, sl->call_ms, sl->setup_ms, repeat, &r->times);
+        r->reference = -1;
+        /* The microbenchmark's image is sums of samples, not colours. */
+        if (ref && ref->rgba && c->method != BENCH_SAMPLE) {
+            segcast_image_compare(sl->rgba, ref->rgba, sc->width, sc->height, &r->rmse,
+                                  &r->psnr, &r->max_error);
+            r->have_error = 1;
+        }
+        int m = 0;
+        while (m < o->method_count - 1 && o->methods[m] != c->method) m++;
+        if (o->against_cpu && c->method != BENCH_SAMPLE &&
+            against_cpu(sc, c, sl->rgba, &run->cpu_images[m], r) != 0) {
+            rc = -1;
+            break;
+        }
+        r->reference = ref ? s : -1;
+        run->count++;
+        if (!run->table_started) bench_table_header();
+        run->table_started = 1;
+        bench_table_row(r);
+        if (o->images_dir && c->method != BENCH_SAMPLE) {
+            char what[160];
+            snprintf(what, sizeof what, "%s-%s%s", bench_method_names[c->method],
+                     r->stats.backend == SEGCAST_BACKEND_OPENCL
+                         ? "opencl" : segcast_isa_name(r->stats.isa),
+                     c->settings.early_stop >= 1.0 && o->early_stop_count > 1 ? "-exact" : "");
+            if (save_png(o->images_dir, sc->def->name, what, sl->rgba, sc->width,
+                         sc->height) != 0)
+                rc = -1;
+        }
+    }
+    for (int i = 0; i < n; i++) free(slots[i].rgba);
+    free(slots);
+    return rc;
 }
 
 /* Opens scene s, gets its reference, runs it, closes it (the results keep
@@ -188,12 +252,6 @@ static int open_and_run(bench_run *run, const scene_def *def, scene *sc, int s)
     for (int m = 0; m < BENCH_MAX_CHOICES; m++) {
         free(run->cpu_images[m]);
         run->cpu_images[m] = NULL;
-    }
-    free(run->rgba);
-    run->rgba = malloc((size_t)4 * sc->width * sc->height * sizeof(float));
-    if (!run->rgba) {
-        cli_error(def->name, "out of memory for the image");
-        return -1;
     }
     reference *ref = &run->refs[s];
     if (o->use_reference) {
@@ -272,7 +330,6 @@ int main(int argc, char **argv)
         reference_free(&run.refs[s]);
     }
     for (int m = 0; m < BENCH_MAX_CHOICES; m++) free(run.cpu_images[m]);
-    free(run.rgba);
     free(run.results);
     free(run.refs);
     free(scenes);

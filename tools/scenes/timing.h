@@ -28,6 +28,15 @@ typedef segcast_status (*timing_frame_fn)(void *user, segcast_stats *stats);
 segcast_status timing_run(timing_frame_fn frame, void *user, int repeat,
                           frame_times *times, segcast_stats *stats);
 
+/* The protocol's parts, for callers that interleave the frames of several
+ * configurations (segcast-bench): one frame and its times (render_ms: the
+ * render itself, or the call where the backend leaves stats.render_ms 0),
+ * and the figures of `repeat` such frames (the arrays get sorted). */
+segcast_status timing_frame(timing_frame_fn frame, void *user, segcast_stats *stats,
+                            double *render_ms, double *call_ms, double *setup_ms);
+void timing_summarise(double *render_ms, double *call_ms, double *setup_ms, int repeat,
+                      frame_times *times);
+
 /* What a frame of a scene needs: for timing_render's frames, and for other
  * timing_frame_fns on a scene (the bench's sampling frames). */
 typedef struct scene_frame {
