@@ -199,8 +199,10 @@ static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
  * contract per method, the same counting).  With `empty`, the vector brick
  * test found point *k in an empty brick: it is skipped even where
  * accel.c's double arithmetic puts it, within rounding, in the visible
- * neighbour brick (see the top).  Returns 0 when the ray has ended (past
- * k1, or terminated by closing its segment). */
+ * neighbour brick (see the top).  ray: adaptive SRC's open segment, which
+ * a skipped run closes; NULL for the other methods and for a fresh ray
+ * (none open).  Returns 0 when the ray has ended (past k1, or terminated
+ * by closing its segment). */
 static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
                   int64_t *k, int empty, sc_counters *cnt)
 {
@@ -224,7 +226,7 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
     } else if (next > at) {
         cnt->skipped_samples += (uint64_t)((next <= span->k1 ? next : span->k1 + 1) - at);
         /* A skipped run ends the open segment of adaptive SRC. */
-        if (job->params.method == SEGCAST_SRC && ray->len > 0 &&
+        if (job->params.method == SEGCAST_SRC && ray && ray->len > 0 &&
             sc_src_close(ray, &job->params, cnt)) {
             *k = next;
             return 0;
@@ -244,7 +246,7 @@ static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
     const int src = job->params.method == SEGCAST_SRC;
     if (src) lane_to_ray(L, l, &ray);
     int64_t k = lane_k(L, l);
-    int on = settle(job, &L->span[l], &ray, &k, empty, cnt);
+    int on = settle(job, &L->span[l], src ? &ray : NULL, &k, empty, cnt);
     if (src) ray_to_lane(&ray, L, l);
     if (on) lane_anchor(job, L, l, k);
     return on;
@@ -280,8 +282,19 @@ static void lane_idle(lanes *L, int l)
     L->live &= ~(1u << l);
 }
 
+/* Lane l's composition state as sc_ray_start leaves a ray. */
+static void lane_fresh(lanes *L, int l)
+{
+    for (int c = 0; c < 3; c++) L->c[c][l] = 0.0f;
+    L->a[l] = L->len[l] = L->sum[l] = 0.0f;
+    L->first[l] = L->first_g[l] = L->last[l] = 0.0f;
+    L->done[l] = 0;
+}
+
 /* Gives lane l the tile's next ray that has a sample to take; pixels
- * without one are written on the way.  Leaves the lane idle at the end. */
+ * without one are written on the way.  Leaves the lane idle at the end.
+ * The ray's span is read from the queue, not from the lane's fresh copy
+ * (a load from a store just made in another width waits for the store). */
 static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *q,
                         sc_counters *cnt)
 {
@@ -295,19 +308,24 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             for (int c = 0; c < 4; c++) out[c] = L->sums_only ? 0.0f : job->params.background[c];
             continue;
         }
-        sc_ray_span *span = &L->span[l];
-        *span = q->span[i];
+        const sc_ray_span *span = &q->span[i];
+        L->span[l] = *span;
         int64_t k = span->k0;
-        sc_ray ray; /* settle() can close no segment of a fresh ray */
-        sc_ray_start(&ray);
-        /* Fixed SRC's first segment may start before k0 or take kv
-         * (fixed_lattice.h): composited here, in double; the lane then
-         * steps the lattice starts j n. */
-        if (!L->sums_only && job->params.method == SEGCAST_SRC_FIXED)
+        int on;
+        if (!L->sums_only && job->params.method == SEGCAST_SRC_FIXED) {
+            /* Fixed SRC's first segment may start before k0 or take kv
+             * (fixed_lattice.h): composited here, in double; the lane
+             * then steps the lattice starts j n. */
+            sc_ray ray;
+            sc_ray_start(&ray);
             k = sc_fixed_first_segment(job, span, &ray, cnt);
-        int on = L->sums_only ||
-                 (L->mask_empty ? k <= span->k1 : settle(job, span, &ray, &k, 0, cnt));
-        ray_to_lane(&ray, L, l);
+            on = L->mask_empty ? k <= span->k1 : settle(job, span, NULL, &k, 0, cnt);
+            ray_to_lane(&ray, L, l);
+        } else {
+            on = L->sums_only ||
+                 (L->mask_empty ? k <= span->k1 : settle(job, span, NULL, &k, 0, cnt));
+            lane_fresh(L, l);
+        }
         if (on) {
             if (k == span->k0) { /* as computed for the batch */
                 for (int a = 0; a < 3; a++) {
