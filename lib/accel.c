@@ -21,7 +21,11 @@
  *
  * Speed.  Each brick also stores its Chebyshev distance (in bricks) to the
  * nearest brick of the other kind, so the walk crosses the whole box of
- * bricks closer than that in one step instead of brick by brick.
+ * bricks closer than that in one step instead of brick by brick; and, per
+ * axis direction, the run of bricks of its kind along that axis, so that a
+ * ray close to the other kind but running along an axis (the views along
+ * the volume's axes) crosses the whole run in one step where the cube
+ * would take a brick or two.
  */
 #include "internal.h"
 
@@ -55,6 +59,10 @@ struct sc_accel_cache {
                            at most 255) to the nearest brick of the other
                            kind, so every brick closer than that is of its
                            own kind and a walk may cross them at once */
+    uint8_t *run;       /* 6 per brick, [6 b + 2 axis + (down the axis)]:
+                           the bricks of its kind in a row from it along
+                           that axis direction, itself included (at most
+                           255) */
 };
 
 void sc_accel_free(struct sc_accel *accel)
@@ -69,6 +77,7 @@ void sc_accel_cache_free(struct sc_accel_cache *cache)
     if (!cache) return;
     sc_free(cache->empty);
     sc_free(cache->reach);
+    sc_free(cache->run);
     sc_free(cache);
 }
 
@@ -259,6 +268,38 @@ static void reach_build(struct sc_accel_cache *c, size_t count)
     reach_pass(n, c->reach, -1);
 }
 
+/* cache->run from cache->empty: along each axis direction, a brick's run
+ * is one more than its neighbour's in that direction when that one is of
+ * its kind, so each line is scanned against the direction. */
+static void run_build(struct sc_accel_cache *c)
+{
+    const size_t *n = c->bricks;
+    const size_t stride[3] = {1, n[0], n[0] * n[1]};
+    for (int a = 0; a < 3; a++) {
+        const int u = (a + 1) % 3, v = (a + 2) % 3;
+        for (size_t iv = 0; iv < n[v]; iv++)
+            for (size_t iu = 0; iu < n[u]; iu++) {
+                const size_t base = iu * stride[u] + iv * stride[v];
+                for (int down = 0; down < 2; down++)
+                    for (size_t step = 0; step < n[a]; step++) {
+                        /* Up the axis: from the last brick back; down:
+                         * from the first. */
+                        size_t i = down ? step : n[a] - 1 - step;
+                        size_t b = base + i * stride[a];
+                        unsigned len = 1;
+                        if (step > 0) {
+                            size_t prev = down ? b - stride[a] : b + stride[a];
+                            if (c->empty[prev] == c->empty[b]) {
+                                len = c->run[6 * prev + 2 * a + down] + 1u;
+                                if (len > 255) len = 255;
+                            }
+                        }
+                        c->run[6 * b + 2 * a + down] = (uint8_t)len;
+                    }
+            }
+    }
+}
+
 /* The volume's grid, built by the first render that needs it.  The grid
  * belongs to the volume, which contexts share: the lock makes the first
  * builder the only one.  The volume is const to renderers but this lazily
@@ -315,7 +356,9 @@ segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
         /* 3 bytes more, zero: vector renderers read 32 bits per brick. */
         uint8_t *empty = fresh ? sc_calloc(g->count + 3, 1) : NULL;
         uint8_t *reach = empty ? sc_calloc(g->count + 3, 1) : NULL;
-        if (!reach) {
+        uint8_t *run = reach ? sc_malloc_array(g->count, 6) : NULL;
+        if (!run) {
+            sc_free(reach);
             sc_free(empty);
             sc_free(fresh);
             return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: "
@@ -323,6 +366,7 @@ segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
         }
         fresh->empty = empty;
         fresh->reach = reach;
+        fresh->run = run;
         sc_accel_cache_free(cache);
         ctx->accel_cache = cache = fresh;
     }
@@ -335,6 +379,7 @@ segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
     st = empty_build(ctx, g, t, cache);
     if (st != SEGCAST_OK) return st;
     reach_build(cache, g->count);
+    run_build(cache);
     cache->volume_id = v->id;
     cache->tf_id = job->tf->id;
     cache->dt_over_unit = t->dt_over_unit;
@@ -462,14 +507,35 @@ static int64_t walk(const sc_render_job *job, const sc_ray_span *span, int64_t k
             if (k == span->k1) return k + 1;
         }
     }
+    /* The ray's main axis m, its direction there, and how far (in
+     * bricks along m) it goes, on average, before it drifts out of a
+     * column of bricks along m: half of the bricks it goes per brick it
+     * drifts across (infinite along an axis). */
+    int m = 0;
+    for (int a = 1; a < 3; a++)
+        if (fabs(span->dir[a]) > fabs(span->dir[m])) m = a;
+    const int down = span->dir[m] < 0.0;
+    double drift = 0.0;
+    for (int a = 0; a < 3; a++)
+        if (a != m) drift = fmax(drift, fabs(span->dir[a]) / fabs(span->dir[m]));
+    const double follow = drift > 0.0 ? 0.5 / drift : INFINITY;
     point_brick(c, job, span, k, b);
     for (;;) {
         size_t brick = b[0] + c->bricks[0] * (b[1] + c->bricks[1] * b[2]);
         if (c->empty[brick] == (uint8_t)want_empty) return k;
         size_t r = (size_t)c->reach[brick] - 1;
-        for (int a = 0; a < 3; a++) {
-            lo[a] = b[a] > r ? b[a] - r : 0;
-            hi[a] = b[a] + r < c->bricks[a] - 1 ? b[a] + r : c->bricks[a] - 1;
+        /* The run ahead along m (a box of one column of bricks), when
+         * the ray follows it farther than the cube of the reach reaches. */
+        size_t ahead = (size_t)c->run[6 * brick + 2 * m + down] - 1;
+        if (fmin((double)ahead, follow) > (double)r) {
+            for (int a = 0; a < 3; a++) lo[a] = hi[a] = b[a];
+            if (down) lo[m] = b[m] - ahead;
+            else hi[m] = b[m] + ahead;
+        } else {
+            for (int a = 0; a < 3; a++) {
+                lo[a] = b[a] > r ? b[a] - r : 0;
+                hi[a] = b[a] + r < c->bricks[a] - 1 ? b[a] + r : c->bricks[a] - 1;
+            }
         }
         k = box_last(c, job, span, span->inv_dir, k, lo, hi, b) + 1;
         if (k > span->k1) return span->k1 + 1;

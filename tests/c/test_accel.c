@@ -300,15 +300,28 @@ static void test_volume_change_rebuilds(void)
     segcast_volume_release(b);
 }
 
-/* The walk on its own: sc_accel_next and sc_accel_run_end agree, and every
- * lattice point passed over classifies to alpha 0 (sample.c, compose.h). */
-static void test_walk(void)
+/* The six views along the volume's axes (the walk's runs along an axis,
+ * accel.c), into cams; 0 when one could not be made. */
+static int axis_cameras(const segcast_volume *v, segcast_camera *cams[6])
 {
-    segcast_volume *v = ball_volume();
-    segcast_tf *tf = NULL;
-    segcast_tf_create_preset(ctx, "mri-soft", &tf);
-    segcast_camera *cam = oblique_camera(v);
-    if (!v || !tf || !cam) return;
+    static const char *const look[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
+    int ok = 1;
+    for (int i = 0; i < 6; i++) {
+        cams[i] = NULL;
+        ok &= segcast_camera_create_looking(ctx, v, look[i], i < 4 ? "+z" : "+y", 0.0,
+                                            &cams[i]) == SEGCAST_OK;
+    }
+    return ok;
+}
+
+/* The walk on its own along the rays of cam: sc_accel_next and
+ * sc_accel_run_end agree, each lands on the first point at or after k
+ * where the walk from that point itself does not move (a walk of many
+ * boxes ends where the one-brick lookups say), and every lattice point
+ * passed over classifies to alpha 0 (sample.c, compose.h). */
+static void walk_checks(segcast_volume *v, segcast_tf *tf, const segcast_camera *cam,
+                        const char *what)
+{
     segcast_settings s;
     segcast_settings_default(&s);
     sc_render_job job;
@@ -334,11 +347,22 @@ static void test_walk(void)
     CHECK(job.accel != NULL, "no skipping prepared");
     CHECK(ms >= 0.0, "setup %g ms", ms);
     if (!job.accel) return;
-    uint64_t passed = 0, bad = 0;
+    uint64_t passed = 0, bad = 0, misplaced = 0;
     for (uint32_t y = 0; y < H; y += 3) {
         for (uint32_t x = 0; x < W; x += 2) {
             sc_ray_span span;
             if (!sc_job_ray(&job, x, y, &span)) continue;
+            /* From the last point back: the first point at or after k that
+             * is not empty, and the first that is, by single lookups. */
+            int64_t visible_after = span.k1 + 1, empty_after = span.k1 + 1;
+            for (int64_t k = span.k1; k >= span.k0; k--) {
+                int64_t next = sc_accel_next(&job, &span, k);
+                if (next == k) visible_after = k;
+                else empty_after = k;
+                if (next > k && next != visible_after) misplaced++;
+                int64_t end = sc_accel_run_end(&job, &span, k);
+                if (end > k && end != empty_after) misplaced++;
+            }
             for (int64_t k = span.k0; k <= span.k1; k++) {
                 int64_t next = sc_accel_next(&job, &span, k);
                 int64_t end = sc_accel_run_end(&job, &span, k);
@@ -361,10 +385,52 @@ static void test_walk(void)
             CHECK(sc_accel_next(&job, &span, span.k1 + 1) == span.k1 + 1, "past the end");
         }
     }
-    CHECK(bad == 0, "%llu inconsistent points", (unsigned long long)bad);
-    CHECK(passed > 1000, "only %llu points passed over", (unsigned long long)passed);
+    CHECK(bad == 0, "%s: %llu inconsistent points", what, (unsigned long long)bad);
+    CHECK(misplaced == 0, "%s: %llu walks ended elsewhere than the lookups say", what,
+          (unsigned long long)misplaced);
+    CHECK(passed > 1000, "%s: only %llu points passed over", what, (unsigned long long)passed);
     sc_table_free(&job.table);
+}
+
+static void test_walk(void)
+{
+    segcast_volume *v = ball_volume();
+    segcast_tf *tf = NULL;
+    segcast_tf_create_preset(ctx, "mri-soft", &tf);
+    segcast_camera *cam = oblique_camera(v), *axes[6];
+    if (!v || !tf || !cam || !axis_cameras(v, axes)) return;
+    walk_checks(v, tf, cam, "oblique");
+    for (int i = 0; i < 6; i++) {
+        char what[32];
+        snprintf(what, sizeof what, "axis view %d", i);
+        walk_checks(v, tf, axes[i], what);
+        segcast_camera_destroy(axes[i]);
+    }
     segcast_camera_destroy(cam);
+    segcast_tf_release(tf);
+    segcast_volume_release(v);
+}
+
+/* Views along the axes, where the walk crosses runs of bricks along the
+ * ray's axis: skipping leaves every ISA's image bit for bit as without. */
+static void test_axis_views_exact(void)
+{
+    segcast_volume *v = ball_volume();
+    segcast_tf *tf = NULL;
+    segcast_tf_create_preset(ctx, "mri-soft", &tf);
+    segcast_camera *axes[6];
+    if (!v || !tf || !axis_cameras(v, axes)) return;
+    for (int i = 0; i < 6; i++) {
+        for (size_t a = 0; a < ISA_COUNT; a++) {
+            if (!segcast_isa_supported(isas[a])) continue;
+            char what[32];
+            snprintf(what, sizeof what, "axis view %d", i);
+            uint64_t skipped = on_off_exact(v, tf, axes[i], isas[a], 0.5, what);
+            CHECK(skipped > 1000, "%s, %s: only %llu samples skipped", what,
+                  segcast_isa_name(isas[a]), (unsigned long long)skipped);
+        }
+        segcast_camera_destroy(axes[i]);
+    }
     segcast_tf_release(tf);
     segcast_volume_release(v);
 }
@@ -436,6 +502,7 @@ int main(void)
     RUN(test_tf_change_rebuilds);
     RUN(test_volume_change_rebuilds);
     RUN(test_walk);
+    RUN(test_axis_views_exact);
     RUN(test_shared_volume);
     segcast_context_destroy(ctx);
     return TEST_SUMMARY();
