@@ -507,18 +507,18 @@ static int64_t walk(const sc_render_job *job, const sc_ray_span *span, int64_t k
             if (k == span->k1) return k + 1;
         }
     }
-    /* The ray's main axis m, its direction there, and how far (in
-     * bricks along m) it goes, on average, before it drifts out of a
-     * column of bricks along m: half of the bricks it goes per brick it
-     * drifts across (infinite along an axis). */
+    /* The ray's main axis m, its direction there, and its largest
+     * component across (0 along an axis): per brick along m it drifts
+     * across / along_m bricks, so it follows a column of bricks along m
+     * for half of along_m / across bricks on average. */
     int m = 0;
     for (int a = 1; a < 3; a++)
         if (fabs(span->dir[a]) > fabs(span->dir[m])) m = a;
     const int down = span->dir[m] < 0.0;
-    double drift = 0.0;
+    const double along_m = fabs(span->dir[m]);
+    double across = 0.0;
     for (int a = 0; a < 3; a++)
-        if (a != m) drift = fmax(drift, fabs(span->dir[a]) / fabs(span->dir[m]));
-    const double follow = drift > 0.0 ? 0.5 / drift : INFINITY;
+        if (a != m && fabs(span->dir[a]) > across) across = fabs(span->dir[a]);
     point_brick(c, job, span, k, b);
     for (;;) {
         size_t brick = b[0] + c->bricks[0] * (b[1] + c->bricks[1] * b[2]);
@@ -527,7 +527,7 @@ static int64_t walk(const sc_render_job *job, const sc_ray_span *span, int64_t k
         /* The run ahead along m (a box of one column of bricks), when
          * the ray follows it farther than the cube of the reach reaches. */
         size_t ahead = (size_t)c->run[6 * brick + 2 * m + down] - 1;
-        if (fmin((double)ahead, follow) > (double)r) {
+        if (ahead > r && 0.5 * along_m > (double)r * across) {
             for (int a = 0; a < 3; a++) lo[a] = hi[a] = b[a];
             if (down) lo[m] = b[m] - ahead;
             else hi[m] = b[m] + ahead;
