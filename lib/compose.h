@@ -11,4 +11,13 @@
 #include "internal.h"
 #include "kernel/compose.h"
 
+/* sc_src_close and sc_ray_finish on a ray of the span with the job's
+ * lighting (segcast.h, "Shading"), as the scalar renderer runs them: for
+ * the SIMD renderers (lib/simd), which finish some of a lane's work in
+ * scalar code (render_scalar.c). */
+int sc_src_close_job(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
+                     sc_counters *k);
+void sc_ray_finish_job(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
+                       sc_counters *k);
+
 #endif /* SEGCAST_COMPOSE_H */

@@ -93,13 +93,42 @@ int64_t sc_volume_entry(const sc_render_job *job, const sc_ray_span *span)
     return sc_volume_entry_k(sc_job_kernel(job, &kernel), span);
 }
 
+/* The host entry points below run one step of a ray that is not marched
+ * here (lib/simd's lanes): the ray is lit for that step only (ray->lit
+ * points into this frame). */
+#define SC_HOST_MARCH(job, m)                                                          \
+    sc_kjob kernel;                                                                    \
+    struct sc_lit_ray lit;                                                             \
+    const sc_march m = {sc_job_kernel(job, &kernel), &(job)->params, (job)->accel != NULL, \
+                        &(job)->shade, &(job)->clip, &lit, job}
+
 int64_t sc_fixed_first_segment(const sc_render_job *job, const sc_ray_span *span,
                                sc_ray *ray, sc_counters *k)
 {
-    sc_kjob kernel;
-    const sc_march m = {sc_job_kernel(job, &kernel), &job->params, job->accel != NULL,
-                        &job->shade, &job->clip, NULL, job};
-    return sc_march_fixed_first(&m, span, ray, k);
+    SC_HOST_MARCH(job, m);
+    sc_march_light(&m, span, ray);
+    int64_t next = sc_march_fixed_first(&m, span, ray, k);
+    ray->lit = 0;
+    return next;
+}
+
+int sc_src_close_job(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
+                     sc_counters *k)
+{
+    SC_HOST_MARCH(job, m);
+    sc_march_light(&m, span, ray);
+    int done = sc_src_close(ray, &job->params, k);
+    ray->lit = 0;
+    return done;
+}
+
+void sc_ray_finish_job(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
+                       sc_counters *k)
+{
+    SC_HOST_MARCH(job, m);
+    sc_march_light(&m, span, ray);
+    sc_ray_finish(ray, &job->params, k);
+    ray->lit = 0;
 }
 
 void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,

@@ -162,8 +162,7 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 
 int sc_settings_need_scalar(const segcast_settings *s)
 {
-    return s->shade || s->gradient_opacity || s->back_to_front ||
-           s->blend != SEGCAST_BLEND_COMPOSITE;
+    return s->back_to_front || s->blend != SEGCAST_BLEND_COMPOSITE;
 }
 
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,

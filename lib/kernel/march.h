@@ -68,14 +68,10 @@ SC_KINLINE float sc_march_lit_sample(const struct sc_lit_ray *lit, int64_t at, f
     return sc_shade_sample(lit->m->shade, &lit->vectors, g, rgb, alpha);
 }
 
-/* After the span is found: cut to the clipping planes (kernel/clip.h), and
- * on a lit job the ray's view vectors: its unit direction in the volume's
- * frame is the span's (index) direction times the spacing.  0 when
- * nothing is left of the span. */
-SC_KINLINE int sc_march_begin(const sc_march *m, sc_ray_span *span, sc_ray *ray)
+/* On a lit job, the ray's view vectors: its unit direction in the
+ * volume's frame is the span's (index) direction times the spacing. */
+SC_KINLINE void sc_march_light(const sc_march *m, const sc_ray_span *span, sc_ray *ray)
 {
-    if (!sc_clip_span(m->clip, span->origin, span->dir, m->job->dt, &span->k0, &span->k1))
-        return 0;
     if (m->job->lit) {
         sc_real d[3], len2 = 0;
         for (int a = 0; a < 3; a++) {
@@ -88,6 +84,15 @@ SC_KINLINE int sc_march_begin(const sc_march *m, sc_ray_span *span, sc_ray *ray)
         sc_shade_ray_setup(m->shade, d, &m->lit->vectors);
         ray->lit = m->lit;
     }
+}
+
+/* After the span is found: cut to the clipping planes (kernel/clip.h), and
+ * the lighting (sc_march_light).  0 when nothing is left of the span. */
+SC_KINLINE int sc_march_begin(const sc_march *m, sc_ray_span *span, sc_ray *ray)
+{
+    if (!sc_clip_span(m->clip, span->origin, span->dir, m->job->dt, &span->k0, &span->k1))
+        return 0;
+    sc_march_light(m, span, ray);
     return 1;
 }
 

@@ -18,6 +18,7 @@ typedef struct lanes {
     float c[3][SC_W], a[SC_W];
     float len[SC_W], sum[SC_W];           /* adaptive SRC's open segment */
     float first[SC_W], last[SC_W], first_g[SC_W];
+    int64_t at_first[SC_W], at_last[SC_W]; /* its lattice points (shading) */
     float box_lo[3][SC_W], box_hi[3][SC_W]; /* brick_box */
     int64_t k_anchor[SC_W];
     int64_t reach[SC_W];  /* R: lattice steps from one anchor to the next */
@@ -125,7 +126,8 @@ static int queue_fill(const sc_render_job *job, pixel_queue *q)
 
 static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 {
-    sc_ray_start(ray); /* what the lanes do not hold: no shading, no blend */
+    sc_ray_start(ray); /* what the lanes do not hold: the lighting (the
+                          * _job functions light a ray), no blend */
     for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
     ray->a = L->a[l];
     ray->done = L->done[l];
@@ -134,6 +136,8 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
     ray->first_gradient = L->first_g[l];
     ray->last = L->last[l];
     ray->sum = L->sum[l];
+    ray->at_first = L->at_first[l];
+    ray->at_last = L->at_last[l];
 }
 
 static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
@@ -146,6 +150,8 @@ static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
     L->first_g[l] = ray->first_gradient;
     L->last[l] = ray->last;
     L->sum[l] = (float)ray->sum;
+    L->at_first[l] = ray->at_first;
+    L->at_last[l] = ray->at_last;
 }
 
 /* The lattice index of lane l. */
@@ -225,7 +231,7 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
         cnt->skipped_samples += (uint64_t)((next <= span->k1 ? next : span->k1 + 1) - at);
         /* A skipped run ends the open segment of adaptive SRC. */
         if (job->params.method == SEGCAST_SRC && ray->len > 0 &&
-            sc_src_close(ray, &job->params, cnt)) {
+            sc_src_close_job(job, span, ray, cnt)) {
             *k = next;
             return 0;
         }
@@ -262,7 +268,7 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
     if (job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) {
         sc_ray ray; /* an open segment to composite first */
         lane_to_ray(L, l, &ray);
-        sc_ray_finish(&ray, &job->params, cnt);
+        sc_ray_finish_job(job, &L->span[l], &ray, cnt);
         sc_ray_output(&ray, &job->params, out);
         return;
     }

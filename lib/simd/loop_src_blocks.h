@@ -21,6 +21,8 @@
 typedef struct segment_slots {
     float rep[(SRC_BLOCK + 1) * SC_W];   /* the representative value */
     float len[(SRC_BLOCK + 1) * SC_W];   /* its number of samples */
+    float at[(SRC_BLOCK + 1) * SC_W];    /* its point (lattice steps since
+                                            the anchor), where it is shaded */
 } segment_slots;
 
 #ifndef SC_HAVE_SCATTER
@@ -38,6 +40,27 @@ SC_INLINE void scatter_f(float *base, vi index, vf v, unsigned bits)
     for (int l = 0; l < SC_W; l++) base[at[l]] = x[l];
 }
 #endif
+
+/* The open segments' first and last lattice points (L->at_first,
+ * L->at_last) as steps since each lane's anchor (store 0; exact, and
+ * negative for a segment opened before the anchor), or back (store 1). */
+static void lanes_segment_points(lanes *L, float first[SC_W], float last[SC_W], int store)
+{
+    for (int l = 0; l < SC_W; l++) {
+        const int64_t ka = L->k_anchor[l];
+        if (!(L->live >> l & 1u)) {
+            if (!store) first[l] = last[l] = 0.0f;
+        } else if (store) {
+            L->at_first[l] = ka + (int64_t)first[l];
+            L->at_last[l] = ka + (int64_t)last[l];
+        } else if (L->len[l] > 0.0f) {
+            first[l] = (float)(L->at_first[l] - ka);
+            last[l] = (float)(L->at_last[l] - ka);
+        } else {
+            first[l] = last[l] = 0.0f;
+        }
+    }
+}
 
 /* Adaptive SRC with sampling, segment scan and composition decoupled.
  * The packet's work is split into three passes over a block of up to
@@ -79,7 +102,10 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
     const vf ramp = vf_load(ramp_l);
     brick_access bricks;
     const brick_access *ba = brick_access_init(&bricks, job);
+    shader shading;
+    const shader *sh = shader_init(&shading, job);
     float values[SRC_BLOCK][SC_W], grads[SRC_BLOCK][SC_W];
+    float at_first_l[SC_W], at_last_l[SC_W];
     unsigned closes[SRC_BLOCK];  /* bit l: lane l closed a segment at step j */
     segment_slots slots;
     /* Slots past a lane's count are read (masked out) in pass 3: keep them
@@ -94,11 +120,22 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
         packet_load(&p, &L);
         vf len = vf_load(L.len), sum = vf_load(L.sum);
         vf first = vf_load(L.first), last = vf_load(L.last), first_g = vf_load(L.first_g);
+        /* Shading: the open segment's first and last points, in steps
+         * since the (current) anchor, and the rays' vectors. */
+        vf at_first = zero, at_last = zero;
+        shade_rays sr;
+        if (sh) {
+            lanes_segment_points(&L, at_first_l, at_last_l, 0);
+            at_first = vf_load(at_first_l);
+            at_last = vf_load(at_last_l);
+            shade_rays_init(sh, p.d, &sr);
+        }
         const unsigned live_bits = L.live;
         const vm live = m_from_bits(live_bits);
         unsigned events = 0;
         while (!events) {
             /* Pass 1: sample. */
+            const vf j0 = p.j;
             int steps = 0;
             while (steps < SRC_BLOCK) {
                 vf s[3];
@@ -124,13 +161,15 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
             for (int j = 0; j < steps; j++) {
                 vf v = vf_load(values[j]);
                 vf g = use_g ? vf_load(grads[j]) : zero;
-                vf len2, sum2, last2;
+                vf len2, sum2, last2, at_last2 = at_last;
+                const vf at = vf_add(j0, vf_set1((float)j));
                 vm close, start;
                 if (max_len <= 1) {
                     len2 = one;
                     last2 = v;
                     sum2 = v;
                     first = v;
+                    at_first = at_last2 = at;
                     close = live;
                     start = m_from_bits(0);
                 } else {
@@ -142,6 +181,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                     len2 = vf_blend(extend, vf_add(len, one), len);
                     last2 = need_last ? vf_blend(extend, v, last) : last;
                     sum2 = need_sum ? vf_blend(extend, vf_add(sum, v), sum) : sum;
+                    if (sh) at_last2 = vf_blend(extend, at, at_last);
                     close = m_and(live, m_or(broken, m_and(extend, vf_ge(len2, max_len_f))));
                     start = m_or(broken, m_not(open));
                 }
@@ -157,6 +197,9 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                     vi slot = vf_to_vi(vf_madd(count, lanes_f, ramp));
                     scatter_f(slots.rep, slot, rep, close_bits);
                     scatter_f(slots.len, slot, len2, close_bits);
+                    if (sh)
+                        scatter_f(slots.at, slot, pp->representative == SEGCAST_REP_FIRST
+                                                      ? at_first : at_last2, close_bits);
                     count = vf_add(count, vf_blend(close, one, zero));
                 }
                 len = vf_blend(start, one, vf_blend(close, zero, len2));
@@ -164,6 +207,10 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                 if (need_last) last = vf_blend(start, v, last2);
                 if (need_sum) sum = vf_blend(start, v, sum2);
                 if (use_g) first_g = vf_blend(start, g, first_g);
+                if (sh) {
+                    at_first = vf_blend(start, at, at_first);
+                    at_last = vf_blend(start, at, at_last2);
+                }
             }
             /* Pass 3: compose slot s of every lane that has one. */
             unsigned stopped = 0;   /* lanes terminated in this block */
@@ -174,6 +221,16 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                 if (!todo) break;
                 vf rgb[3];
                 vf alpha = classify(&cl, vf_load(slots.rep + s * SC_W), rgb);
+                if (sh) { /* at the representative's point */
+                    packet at = p;
+                    at.j = vf_load(slots.at + s * SC_W);
+                    vf x[3];
+                    packet_position(&at, x);
+                    cells c;
+                    cells_at(&va, p.anchor, x, &c);
+                    alpha = shade_lanes(sh, &sr, &va, p.anchor, x, &c, rgb, alpha,
+                                        m_bits(vf_gt(alpha, zero)) & todo, cnt);
+                }
                 vf sa = segment_alpha(alpha, vf_load(slots.len + s * SC_W), max_len);
                 packet_over(&p, vf_blend(m_from_bits(todo), sa, zero), rgb);
                 composed += popcount(todo);
@@ -202,6 +259,11 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
         vf_store(L.first, first);
         vf_store(L.last, last);
         vf_store(L.first_g, first_g);
+        if (sh) {
+            vf_store(at_first_l, at_first);
+            vf_store(at_last_l, at_last);
+            lanes_segment_points(&L, at_first_l, at_last_l, 1);
+        }
         for (; events; events &= events - 1)
             lane_event(job, &L, __builtin_ctz(events), &q, cnt);
     }

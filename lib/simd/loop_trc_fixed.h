@@ -9,10 +9,12 @@
 /* The inner loop of render_trc_fixed: steps the packet until a lane has
  * an event; returns the events and adds the work to *cnt.  `mask`
  * (uses_brick_mask, a constant where it is inlined): empty points are
- * masked instead of events. */
+ * masked instead of events.  `sh` (NULL or not where it is inlined): the
+ * visible samples are shaded (lanes_shade.h) with the rays' vectors sr. */
 SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                                    const classifier *cl, const brick_access *ba,
-                                   int fixed, uint32_t n, int mask, sc_counters *cnt)
+                                   int fixed, uint32_t n, int mask, const shader *sh,
+                                   const shade_rays *sr, sc_counters *cnt)
 {
     const vf stride = vf_set1((float)n), one = vf_set1(1.0f);
     const vf early_stop = vf_set1(L->early_stop);
@@ -57,6 +59,9 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
         vf v = sample_cells(va, &c);
         vf rgb[3];
         vf alpha = classify(cl, v, rgb);
+        if (sh)
+            alpha = shade_lanes(sh, sr, va, p->anchor, s, &c, rgb, alpha,
+                                m_bits(vf_gt(alpha, vf_zero())) & live_bits, cnt);
         vf sa = fixed ? segment_alpha(alpha, len, n) : alpha;
         packet_over(p, sa, rgb);
         p->j = vf_add(p->j, stride);
@@ -95,15 +100,26 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     classifier_init(&cl, &job->table, job->volume);
     brick_access bricks;
     const brick_access *ba = brick_access_init(&bricks, job);
+    shader shading;
+    const shader *sh = shader_init(&shading, job);
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
-        unsigned events = L.mask_empty
-                              ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, cnt)
-                              : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, cnt);
+        unsigned events;
+        if (sh) {
+            shade_rays sr;
+            shade_rays_init(sh, p.d, &sr);
+            events = L.mask_empty
+                         ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, sh, &sr, cnt)
+                         : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, sh, &sr, cnt);
+        } else {
+            events = L.mask_empty
+                         ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, NULL, NULL, cnt)
+                         : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, NULL, NULL, cnt);
+        }
         packet_store(&p, &L);
         for (; events; events &= events - 1)
             lane_event(job, &L, __builtin_ctz(events), &q, cnt);

@@ -95,6 +95,7 @@
 #include "lanes_bricks.h"
 #include "lanes_classify.h"
 #include "lanes_rays.h"
+#include "lanes_shade.h"
 #include "loop_trc_fixed.h"
 #include "loop_src_blocks.h"
 

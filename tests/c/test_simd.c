@@ -201,6 +201,64 @@ static const config configs[] = {
      0.5, 0, 0, 1, 0, 3},
 };
 
+/* Shading (lanes_shade.h): the headlight with vtkVolumeProperty's
+ * defaults (1); a directional light, a non-integer power and gradient
+ * opacity (2); gradient opacity alone (3); ambient 1 (4: the unshaded
+ * image). */
+typedef struct lit_config {
+    config c;
+    int shade; /* light_for */
+} lit_config;
+
+static const lit_config lit_configs[] = {
+    {{"trc shade", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 1},
+    {{"trc shade no-skip perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 0, 0,
+      1, 0, 0}, 1},
+    {{"trc shade early-stop region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 0.5, 1, 1, 0,
+      1, 0}, 2},
+    {{"trc gradient-opacity clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0,
+      2}, 3},
+    {{"trc shade step 12", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0, 0}, 2},
+    {{"trc ambient 1", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 1, 0, 0}, 4},
+    {{"src shade", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 1},
+    {{"src shade first perspective", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0, 0.5, 1, 0, 1,
+      0, 0}, 2},
+    {{"src shade mean no-skip", SEGCAST_SRC, SEGCAST_REP_MEAN, 5, 3, -1, 0.8, 0.5, 0, 0, 0, 1, 0},
+     1},
+    {{"src shade gradient M=40", SEGCAST_SRC, SEGCAST_REP_LAST, 40, 3, 2.0, 0.7, 0.25, 1, 0, 0, 0,
+      0}, 2},
+    {{"src shade M=1 clip", SEGCAST_SRC, SEGCAST_REP_LAST, 1, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 3}, 1},
+    {{"src gradient-opacity region", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 0,
+      0, 0}, 3},
+    {{"fixed n=3 shade", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
+     1},
+    {{"fixed n=5 shade early-stop perspective", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1,
+      0.5, 0.5, 1, 0, 1, 1, 0}, 2},
+    {{"fixed n=4 shade clip no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 0,
+      0, 0, 0, 2}, 3},
+};
+
+/* The lighting of lit_config's `shade`. */
+static void light_for(int shade, segcast_settings *s)
+{
+    if (!shade) return;
+    s->shade = shade != 3;
+    s->gradient_opacity = shade == 2 || shade == 3;
+    if (shade == 2) {
+        s->light_directional = 1;
+        s->light[0] = 0.4;
+        s->light[1] = 0.7;
+        s->light[2] = -0.6;
+        s->ambient = 0.2;
+        s->diffuse = 0.6;
+        s->specular = 0.4;
+        s->specular_power = 7.5;
+    } else if (shade == 4) {
+        s->ambient = 1.0;
+        s->diffuse = s->specular = 0.0;
+    }
+}
+
 static void settings_for(const config *c, const scene *sc, segcast_isa isa,
                          segcast_settings *s)
 {
@@ -295,13 +353,14 @@ static double max_difference(const float *a, const float *b, size_t floats, size
 /* Renders config c of scene sc with the scalar renderer and with isa: the
  * images agree within 1e-5 per channel, the statistics as check_stats
  * says. */
-static void compare_one(const config *c, const scene *sc, segcast_isa isa,
+static void compare_one(const config *c, int shade, const scene *sc, segcast_isa isa,
                         const segcast_camera *cam)
 {
     static float ref[4 * W * H], img[4 * W * H];
     segcast_settings s;
     segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
     settings_for(c, sc, SEGCAST_ISA_SCALAR, &s);
+    light_for(shade, &s);
     segcast_status st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, ref,
                                        4 * W * H, &sa);
     CHECK(st == SEGCAST_OK, "%s %s scalar: %s", sc->name, c->name, segcast_last_error(ctx));
@@ -326,6 +385,8 @@ static void compare_one(const config *c, const scene *sc, segcast_isa isa,
           c->name, (unsigned long long)sa.samples);
     if (c->skip)
         CHECK(sa.skipped_samples > 0, "%s %s: nothing skipped", sc->name, c->name);
+    if (shade)
+        CHECK(sa.gradient_samples > 0, "%s %s: nothing shaded", sc->name, c->name);
     if (c->early_stop < 1.0)
         CHECK(sa.terminated_rays > 0, "%s %s: no ray terminated", sc->name, c->name);
     if (c->clip) { /* the planes must cut a tenth of the lattice points away */
@@ -348,7 +409,10 @@ static void compare_isa(segcast_isa isa)
         scene sc;
         if (!make_scene(types[t], &sc)) continue;
         for (size_t c = 0; c < sizeof configs / sizeof configs[0]; c++)
-            compare_one(&configs[c], &sc, isa, cams[configs[c].perspective]);
+            compare_one(&configs[c], 0, &sc, isa, cams[configs[c].perspective]);
+        for (size_t c = 0; c < sizeof lit_configs / sizeof lit_configs[0]; c++)
+            compare_one(&lit_configs[c].c, lit_configs[c].shade, &sc, isa,
+                        cams[lit_configs[c].c.perspective]);
         free_scene(&sc);
     }
     segcast_camera_destroy(cams[0]);
@@ -359,12 +423,42 @@ static void test_sse2_matches_scalar(void) { compare_isa(SEGCAST_ISA_SSE2); }
 static void test_avx2_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX2); }
 static void test_avx512_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX512); }
 
-/* Clipped TRC and fixed SRC on one ISA: the same image, bit for bit, and
- * the same counters, whatever the threads and tiles (each lane's span is
- * cut on its own, so neighbours cannot change it). */
-static void clip_threads_isa(segcast_isa isa)
+/* Config c (lit by `shade`) of scene sc on one ISA: the same image, bit
+ * for bit, and the same counters, whatever the threads and tiles. */
+static void same_across_threads(segcast_isa isa, const scene *sc, const segcast_camera *cam,
+                                const config *c, int shade)
 {
     static float one[4 * W * H], many[4 * W * H];
+    segcast_settings s;
+    segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
+    settings_for(c, sc, isa, &s);
+    light_for(shade, &s);
+    s.threads = 1;
+    s.tile_size = 64;
+    segcast_status st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, one,
+                                       4 * W * H, &sa);
+    s.threads = 3;
+    s.tile_size = 7;
+    if (st == SEGCAST_OK)
+        st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, many, 4 * W * H, &sb);
+    CHECK(st == SEGCAST_OK, "%s: %s", c->name, segcast_last_error(ctx));
+    if (st != SEGCAST_OK) return;
+    CHECK(sa.isa == isa && sb.isa == isa, "%s: stats.isa %s", c->name,
+          segcast_isa_name(sa.isa));
+    CHECK(memcmp(one, many, sizeof one) == 0, "%s %s: 1 thread and 3 threads differ",
+          c->name, segcast_isa_name(isa));
+    CHECK(sa.samples == sb.samples && sa.skipped_samples == sb.skipped_samples &&
+          sa.gradient_samples == sb.gradient_samples,
+          "%s: samples %llu vs %llu, gradient samples %llu vs %llu", c->name,
+          (unsigned long long)sa.samples, (unsigned long long)sb.samples,
+          (unsigned long long)sa.gradient_samples, (unsigned long long)sb.gradient_samples);
+}
+
+/* Clipped TRC and fixed SRC on one ISA, the same whatever the threads and
+ * tiles (each lane's span is cut on its own, so neighbours cannot change
+ * it). */
+static void clip_threads_isa(segcast_isa isa)
+{
     const config *clipped[2] = {NULL, NULL};
     for (size_t i = 0; i < sizeof configs / sizeof configs[0]; i++) {
         if (!strcmp(configs[i].name, "trc clip")) clipped[0] = &configs[i];
@@ -377,29 +471,7 @@ static void clip_threads_isa(segcast_isa isa)
     segcast_camera *cam = camera(1);
     scene sc;
     if (!cam || !make_scene(SEGCAST_UINT16, &sc)) return;
-    for (size_t i = 0; i < 2; i++) {
-        const config *c = clipped[i];
-        segcast_settings s;
-        segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
-        settings_for(c, &sc, isa, &s);
-        s.threads = 1;
-        s.tile_size = 64;
-        segcast_status st = segcast_render(ctx, sc.volume, sc.tf, cam, &s, W, H, one,
-                                           4 * W * H, &sa);
-        s.threads = 3;
-        s.tile_size = 7;
-        if (st == SEGCAST_OK)
-            st = segcast_render(ctx, sc.volume, sc.tf, cam, &s, W, H, many, 4 * W * H, &sb);
-        CHECK(st == SEGCAST_OK, "%s: %s", c->name, segcast_last_error(ctx));
-        if (st != SEGCAST_OK) continue;
-        CHECK(sa.isa == isa && sb.isa == isa, "%s: stats.isa %s", c->name,
-              segcast_isa_name(sa.isa));
-        CHECK(memcmp(one, many, sizeof one) == 0, "%s %s: 1 thread and 3 threads differ",
-              c->name, segcast_isa_name(isa));
-        CHECK(sa.samples == sb.samples && sa.skipped_samples == sb.skipped_samples,
-              "%s: samples %llu vs %llu", c->name, (unsigned long long)sa.samples,
-              (unsigned long long)sb.samples);
-    }
+    for (size_t i = 0; i < 2; i++) same_across_threads(isa, &sc, cam, clipped[i], 0);
     free_scene(&sc);
     segcast_camera_destroy(cam);
 }
@@ -407,6 +479,84 @@ static void clip_threads_isa(segcast_isa isa)
 static void test_clip_threads_sse2(void) { clip_threads_isa(SEGCAST_ISA_SSE2); }
 static void test_clip_threads_avx2(void) { clip_threads_isa(SEGCAST_ISA_AVX2); }
 static void test_clip_threads_avx512(void) { clip_threads_isa(SEGCAST_ISA_AVX512); }
+
+/* Shaded renders on one ISA, the same whatever the threads and tiles (a
+ * lane's rays' view vectors and gradients depend on its own ray only). */
+static void shade_threads_isa(segcast_isa isa)
+{
+    segcast_camera *cams[2] = {camera(0), camera(1)};
+    scene sc;
+    if (cams[0] && cams[1] && make_scene(SEGCAST_UINT8, &sc)) {
+        for (size_t i = 0; i < sizeof lit_configs / sizeof lit_configs[0]; i++)
+            same_across_threads(isa, &sc, cams[lit_configs[i].c.perspective], &lit_configs[i].c,
+                                lit_configs[i].shade);
+        free_scene(&sc);
+    }
+    segcast_camera_destroy(cams[0]);
+    segcast_camera_destroy(cams[1]);
+}
+
+static void test_shade_threads_sse2(void) { shade_threads_isa(SEGCAST_ISA_SSE2); }
+static void test_shade_threads_avx2(void) { shade_threads_isa(SEGCAST_ISA_AVX2); }
+static void test_shade_threads_avx512(void) { shade_threads_isa(SEGCAST_ISA_AVX512); }
+
+/* Shading next to the volume's faces, where the lanes take the scalar
+ * renderer's clamped differences instead of their fast form
+ * (lanes_shade.h): volumes visible up to their faces, one of them only 3
+ * voxels thick (no cell has neighbours on both sides there). */
+static void shade_faces_isa(segcast_isa isa)
+{
+    static const size_t shapes[2][3] = {{14, 11, 13}, {12, 9, 3}};
+    static const config faces[] = {
+        {"faces trc", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0},
+        {"faces trc perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 0, 0, 1, 0,
+         0},
+        {"faces src", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0},
+        {"faces fixed", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 2, -1, 1.0, 0.2, 0, 0, 0, 0, 0},
+    };
+    static float f32[14 * 11 * 13];
+    static uint8_t u8[14 * 11 * 13];
+    for (int shape = 0; shape < 2; shape++) {
+        const size_t *dims = shapes[shape];
+        for (size_t n = 0; n < dims[0] * dims[1] * dims[2]; n++) {
+            double i = (double)(n % dims[0]), j = (double)(n / dims[0] % dims[1]),
+                   k = (double)(n / dims[0] / dims[1]);
+            double v = 0.6 + 0.25 * sin(0.9 * i + 0.4 * j) * cos(0.7 * k - 0.3 * i) +
+                       0.1 * (double)((n * 7) % 11) / 11.0;
+            u8[n] = (uint8_t)(v * 255.0 + 0.5);
+            f32[n] = (float)(v * 2.0 - 1.0);
+        }
+        const double center[3] = {0.5 * (double)(dims[0] - 1), 0.5 * (double)(dims[1] - 1),
+                                  0.5 * (double)(dims[2] - 1)};
+        const double eye_o[3] = {center[0] + 30.0, center[1] - 20.0, center[2] + 25.0};
+        const double eye_p[3] = {center[0] + 14.0, center[1] + 9.0, center[2] - 11.0};
+        const double up[3] = {0.1, 0.2, 1.0}, spacing[3] = {1.0, 1.25, 0.9};
+        segcast_camera *cams[2] = {NULL, NULL};
+        segcast_camera_create_orthographic(ctx, eye_o, center, up, 22.0, &cams[0]);
+        segcast_camera_create_perspective(ctx, eye_p, center, up, 60.0, &cams[1]);
+        for (int t = 0; t < 2; t++) {
+            scene sc = {t ? "faces float32" : "faces uint8", NULL,
+                        t ? ramp_tf(-1.0, 1.0) : NULL};
+            if (!t) segcast_tf_create_preset(ctx, "mri-soft", &sc.tf);
+            segcast_status st = segcast_volume_create(ctx, t ? (const void *)f32 : u8,
+                                                      t ? SEGCAST_FLOAT32 : SEGCAST_UINT8, dims,
+                                                      spacing, SEGCAST_VOLUME_COPY, &sc.volume);
+            CHECK(st == SEGCAST_OK && sc.tf && cams[0] && cams[1], "faces scene: %s",
+                  segcast_last_error(ctx));
+            if (st == SEGCAST_OK && sc.tf && cams[0] && cams[1])
+                for (size_t c = 0; c < sizeof faces / sizeof faces[0]; c++)
+                    for (int shade = 1; shade <= 2; shade++)
+                        compare_one(&faces[c], shade, &sc, isa, cams[faces[c].perspective]);
+            free_scene(&sc);
+        }
+        segcast_camera_destroy(cams[0]);
+        segcast_camera_destroy(cams[1]);
+    }
+}
+
+static void test_shade_faces_sse2(void) { shade_faces_isa(SEGCAST_ISA_SSE2); }
+static void test_shade_faces_avx2(void) { shade_faces_isa(SEGCAST_ISA_AVX2); }
+static void test_shade_faces_avx512(void) { shade_faces_isa(SEGCAST_ISA_AVX512); }
 
 /* --- Positions on the longest ray ------------------------------------------ */
 
@@ -624,6 +774,12 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_clip_threads_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_clip_threads_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_clip_threads_avx512);
+    RUN_ON(SEGCAST_ISA_SSE2, test_shade_threads_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_shade_threads_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_shade_threads_avx512);
+    RUN_ON(SEGCAST_ISA_SSE2, test_shade_faces_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_shade_faces_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_shade_faces_avx512);
     RUN_ON(SEGCAST_ISA_SSE2, test_long_ray_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_long_ray_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_long_ray_avx512);

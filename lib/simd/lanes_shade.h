@@ -1,0 +1,257 @@
+/*
+ * lanes_shade.h -- gradient shading in float lanes: the gradient of the
+ * trilinear field (kernel/sample.h's sc_gradient_vector) and Blinn-Phong
+ * with the gradient-opacity factor (kernel/shade.h's sc_shade_sample), for
+ * the samples of a packet that the transfer function makes visible.
+ *
+ * Part of the SIMD ray caster (render_kernel.h, which includes it once per
+ * ISA after the ISA file defined the vector types and primitives).
+ *
+ * The gradient without 6 trilinear samples.  The scalar renderer takes
+ *   g_a(x) = (T(x + e_a) - T(x - e_a)) / 2,
+ * T the trilinear field.  Away from the volume's faces, x + e_a lies in
+ * the cell next to x's with the same weights (an integer shift commutes
+ * with trilinear interpolation), so g_a(x) is the trilinear interpolation,
+ * over x's cell, of the voxels' central differences
+ *   D_a(v) = (v[i + e_a] - v[i - e_a]) / 2.
+ * The 8 corners of D_x need the 4 voxels i - 1 .. i + 2 of each of the
+ * cell's 4 x rows (two pair gathers per row), which hold the cell itself
+ * too; D_y and D_z need one row more on each side in y and z (pairs of 4
+ * rows each): 16 pair gathers and 3 trilinear interpolations instead of
+ * the 24 gathers and 6 interpolations of 6 samples, and nothing
+ * precomputed (a per-voxel gradient volume would cost 4 bytes a voxel
+ * for uint8 and a pass over the volume before the first ray, and save 8
+ * of the 16 gathers).  The two forms agree up to float rounding (for
+ * integer voxels the differences are exact).  A lane whose point is within
+ * one voxel of a face (cell 0 or n - 2, where the scalar code clamps
+ * x +- e_a into the box) takes the 6 clamped samples instead, as the G
+ * criterion does (lanes_sample.h's gradient).
+ */
+
+typedef struct shader {
+    int shade;            /* Blinn-Phong; else gradient opacity alone */
+    int gradient_opacity;
+    int inner;            /* every axis has >= 4 voxels: the fast form exists */
+    int power;            /* the specular power as an integer, -1: not one */
+    float power_f;
+    vf ambient, diffuse, specular, inv_g_ref;
+    vf to_light[3], inv_spacing[3], spacing[3];
+    vf inner_hi[3];       /* n - 3: the highest cell of the fast form */
+} shader;
+
+/* The vectors of a packet's rays (sc_shade_ray): V and H per lane. */
+typedef struct shade_rays {
+    vf to_eye[3], halfway[3];
+} shade_rays;
+
+/* NULL when the job shades nothing: the loops then compile without it. */
+static const shader *shader_init(shader *sh, const sc_render_job *job)
+{
+    if (!job->lit) return NULL;
+    const sc_shade *s = &job->shade;
+    sh->shade = s->shade;
+    sh->gradient_opacity = s->gradient_opacity;
+    sh->inner = 1;
+    for (int a = 0; a < 3; a++) {
+        sh->to_light[a] = vf_set1((float)s->to_light[a]);
+        sh->inv_spacing[a] = vf_set1((float)s->inv_spacing[a]);
+        sh->spacing[a] = vf_set1((float)job->volume->spacing[a]);
+        sh->inner_hi[a] = vf_set1((float)job->volume->dims[a] - 3.0f);
+        if (job->volume->dims[a] < 4) sh->inner = 0;
+    }
+    sh->ambient = vf_set1((float)s->ambient);
+    sh->diffuse = vf_set1((float)s->diffuse);
+    sh->specular = vf_set1((float)s->specular);
+    sh->inv_g_ref = vf_set1((float)s->inv_g_ref);
+    sh->power_f = (float)s->specular_power;
+    sh->power = s->specular_power == floor(s->specular_power) && s->specular_power <= 1024.0
+                    ? (int)s->specular_power : -1;
+    return sh;
+}
+
+/* sc_shade_ray_setup for the packet's rays, from their steps d = dt dir
+ * (index units; the direction in the volume's frame is dir times the
+ * spacing, normalised: dt cancels). */
+SC_INLINE void shade_rays_init(const shader *sh, const vf d[3], shade_rays *r)
+{
+    const vf zero = vf_zero();
+    vf w[3], len2 = zero, h2 = zero;
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        w[a] = vf_mul(d[a], sh->spacing[a]);
+        len2 = vf_madd(w[a], w[a], len2);
+    }
+    /* Idle lanes have d = 0: their (unused) vectors stay finite. */
+    vm moving = vf_gt(len2, zero);
+    vf inv = vf_blend(moving, vf_div(vf_set1(-1.0f), vf_sqrt(len2)), zero);
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        r->to_eye[a] = vf_mul(w[a], inv);
+        r->halfway[a] = vf_add(sh->to_light[a], r->to_eye[a]);
+        h2 = vf_madd(r->halfway[a], r->halfway[a], h2);
+    }
+    vf hinv = vf_blend(vf_gt(h2, zero), vf_div(vf_set1(1.0f), vf_sqrt(h2)), zero);
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) r->halfway[a] = vf_mul(r->halfway[a], hinv);
+}
+
+/* The voxel pair (v[off], v[off + 1]) of each lane, off >= 2. */
+SC_INLINE void pair_at(const vol_access *va, vi off, vf *lo, vf *hi)
+{
+    switch (va->type) {
+    case SEGCAST_UINT8: pairs_u8_from2(va->data, vi_add(off, vi_set1(-2)), lo, hi); break;
+    case SEGCAST_UINT16: pairs_u16(va->data, off, lo, hi); break;
+    case SEGCAST_INT16: pairs_i16(va->data, off, lo, hi); break;
+    default: pairs_f32(va->data, off, lo, hi); break;
+    }
+}
+
+/* The fast form (see the top) at the cells c, clamped into [1, n - 3] so
+ * that every read lies in the volume (lanes outside are recomputed). */
+SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cells *c,
+                              vf g[3])
+{
+    const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
+    vi o = vi_set1(0);
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        vi ca = vf_to_vi(vf_min(vf_max(c->cf[a], one), sh->inner_hi[a]));
+        o = a == 0 ? ca : vi_add(o, vi_mullo(ca, a == 1 ? va->row : va->plane));
+    }
+    const vi row = va->row, plane = va->plane, minus_row = vi_mullo(row, vi_set1(-1));
+    const vi minus_plane = vi_mullo(plane, vi_set1(-1));
+    /* v[x][y][z] for x in -1..2 (i - 1 .. i + 2), y, z in 0..1: the x rows. */
+    vf v[4][2][2];
+    SC_UNROLL
+    for (int z = 0; z < 2; z++)
+        SC_UNROLL
+        for (int y = 0; y < 2; y++) {
+            vi r = vi_add(o, vi_add(y ? row : vi_set1(0), z ? plane : vi_set1(0)));
+            pair_at(va, vi_add(r, vi_set1(-1)), &v[0][y][z], &v[1][y][z]);
+            pair_at(va, vi_add(r, vi_set1(1)), &v[2][y][z], &v[3][y][z]);
+        }
+    /* The rows y - 1, y + 2 (at z, z + 1) and z - 1, z + 2 (at y, y + 1). */
+    vf ym[2][2], yp[2][2], zm[2][2], zp[2][2]; /* [x][other axis] */
+    SC_UNROLL
+    for (int k = 0; k < 2; k++) {
+        vi rz = vi_add(o, k ? plane : vi_set1(0)), ry = vi_add(o, k ? row : vi_set1(0));
+        pair_at(va, vi_add(rz, minus_row), &ym[0][k], &ym[1][k]);
+        pair_at(va, vi_add(rz, vi_add(row, row)), &yp[0][k], &yp[1][k]);
+        pair_at(va, vi_add(ry, minus_plane), &zm[0][k], &zm[1][k]);
+        pair_at(va, vi_add(ry, vi_add(plane, plane)), &zp[0][k], &zp[1][k]);
+    }
+    /* The central differences at the cell's corners [x][y][z]. */
+    vf dx[2][2][2], dy[2][2][2], dz[2][2][2];
+    SC_UNROLL
+    for (int x = 0; x < 2; x++)
+        SC_UNROLL
+        for (int y = 0; y < 2; y++)
+            SC_UNROLL
+            for (int z = 0; z < 2; z++) {
+                dx[x][y][z] = vf_sub(v[x + 2][y][z], v[x][y][z]);
+                dy[x][y][z] = vf_sub(y ? yp[x][z] : v[x + 1][1][z], y ? v[x + 1][0][z] : ym[x][z]);
+                dz[x][y][z] = vf_sub(z ? zp[x][y] : v[x + 1][y][1], z ? v[x + 1][y][0] : zm[x][y]);
+            }
+    const vf wx = c->w[0], wy = c->w[1], wz = c->w[2];
+#define SC_TRI(d) trilinear(d[0][0][0], d[1][0][0], d[0][1][0], d[1][1][0], d[0][0][1], \
+                            d[1][0][1], d[0][1][1], d[1][1][1], wx, wy, wz)
+    g[0] = vf_mul(half, SC_TRI(dx));
+    g[1] = vf_mul(half, SC_TRI(dy));
+    g[2] = vf_mul(half, SC_TRI(dz));
+#undef SC_TRI
+}
+
+/* sc_gradient_vector at the points anchor + s (cells c): the fast form,
+ * and the 6 clamped samples for lanes near a face among `need`. */
+SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const vf anchor[3],
+                               const vf s[3], const cells *c, unsigned need, vf g[3])
+{
+    const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
+    vm near_face = m_not(m_from_bits(0));
+    g[0] = g[1] = g[2] = vf_zero(); /* for the compiler: written below */
+    if (sh->inner) {
+        gradient_inner(sh, va, c, g);
+        near_face = m_from_bits(0);
+        SC_UNROLL
+        for (int a = 0; a < 3; a++)
+            near_face = m_or(near_face, m_or(vf_lt(c->cf[a], one), vf_gt(c->cf[a], sh->inner_hi[a])));
+        if (!(m_bits(near_face) & need)) return;
+    }
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        vf up[3] = {s[0], s[1], s[2]}, down[3] = {s[0], s[1], s[2]};
+        up[a] = vf_add(s[a], one);
+        down[a] = vf_sub(s[a], one);
+        vf clamped = vf_mul(half, vf_sub(sample(va, anchor, up), sample(va, anchor, down)));
+        g[a] = sh->inner ? vf_blend(near_face, clamped, g[a]) : clamped;
+    }
+}
+
+/* x^p for x in [0, 1]: by squaring for an integer p (as exact as pow to
+ * a few ulp), else per lane. */
+SC_INLINE vf power(const shader *sh, vf x)
+{
+    if (sh->power >= 0) {
+        vf r = vf_set1(1.0f), b = x;
+        for (int p = sh->power; p; p >>= 1) {
+            if (p & 1) r = vf_mul(r, b);
+            if (p > 1) b = vf_mul(b, b);
+        }
+        return r;
+    }
+    float xl[SC_W];
+    vf_store(xl, x);
+    for (int l = 0; l < SC_W; l++) xl[l] = powf(xl[l], sh->power_f);
+    return vf_load(xl);
+}
+
+/* sc_shade_sample on the lanes in `visible` (alpha > 0) of the points
+ * anchor + s: their gradient, then the gradient-opacity factor and
+ * Blinn-Phong; rgb becomes the lit colour; returns the opacity.  The
+ * other lanes keep theirs.  Counts 6 gradient samples per visible lane,
+ * as the scalar renderer does. */
+SC_INLINE vf shade_lanes(const shader *sh, const shade_rays *r, const vol_access *va,
+                         const vf anchor[3], const vf s[3], const cells *c, vf rgb[3],
+                         vf alpha, unsigned visible, sc_counters *cnt)
+{
+    if (!visible) return alpha;
+    cnt->gradient_samples += 6 * (uint64_t)popcount(visible);
+    const vm vis = m_from_bits(visible);
+    const vf zero = vf_zero(), one = vf_set1(1.0f);
+    vf g[3];
+    gradient_vector(sh, va, anchor, s, c, visible, g);
+    if (sh->gradient_opacity) {
+        vf m = vf_mul(vf_sqrt(vf_madd(g[0], g[0], vf_madd(g[1], g[1], vf_mul(g[2], g[2])))),
+                      sh->inv_g_ref);
+        alpha = vf_blend(m_and(vis, vf_lt(m, one)), vf_mul(alpha, m), alpha);
+    }
+    if (!sh->shade) return alpha;
+    vf n[3], len2 = zero, n_v = zero;
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        n[a] = vf_mul(g[a], sh->inv_spacing[a]);
+        len2 = vf_madd(n[a], n[a], len2);
+        n_v = vf_madd(n[a], r->to_eye[a], n_v);
+    }
+    /* Two-sided: the normal faces the viewer; a zero gradient lights
+     * nothing but the ambient term. */
+    vm has_normal = vf_gt(len2, zero);
+    vf inv = vf_div(vf_blend(vf_lt(n_v, zero), vf_set1(-1.0f), one), vf_sqrt(len2));
+    vf n_l = zero, n_h = zero;
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        vf u = vf_mul(n[a], inv);
+        n_l = vf_madd(u, sh->to_light[a], n_l);
+        n_h = vf_madd(u, r->halfway[a], n_h);
+    }
+    vm lit = m_and(has_normal, vf_gt(n_l, zero));
+    vf diffuse = vf_blend(lit, n_l, zero);
+    vm highlight = m_and(lit, vf_gt(n_h, zero));
+    vf specular = zero;
+    if (m_bits(m_and(highlight, vis))) specular = vf_blend(highlight, power(sh, vf_max(n_h, zero)), zero);
+    vf k = vf_madd(sh->diffuse, diffuse, sh->ambient), add = vf_mul(sh->specular, specular);
+    SC_UNROLL
+    for (int ch = 0; ch < 3; ch++)
+        rgb[ch] = vf_blend(vis, vf_min(vf_madd(k, rgb[ch], add), one), rgb[ch]);
+    return alpha;
+}
