@@ -722,9 +722,19 @@ typedef struct segcast_settings {
  * cut by kernel/clip.h before its lane starts: the same lattice points,
  * so TRC and fixed SRC without early termination count the same
  * stats.samples + stats.skipped_samples), on every method, within the SIMD
- * bound of "Numerics".  They do not implement the
- * others yet: with shade, gradient_opacity, back_to_front or a blend other
- * than COMPOSITE, the CPU backend renders with the scalar renderer and
+ * bound of "Numerics".  They shade too (shade and gradient_opacity, every
+ * method: lib/simd/lanes_shade.h, kernel/shade.h's formula in float
+ * lanes, the gradient only in steps where a lane's sample is visible, and
+ * stats.gradient_samples counted per visible sample as above), within the
+ * same bound: 1e-5 per channel on the shaded scenes of tests/c/test_simd.c;
+ * on ch2-anterior TRC and fixed SRC differ from the scalar renderer by
+ * what the unshaded paths do (1.5e-4), adaptive SRC by up to 5e-3 at the
+ * few pixels where a segment ends a sample earlier or later (its normal is
+ * then another point's).  For a uint8 volume the first shaded SIMD render
+ * packs the voxels' central differences, 4 bytes a voxel kept with the
+ * volume (in stats.setup_ms: 17 ms for ch2's 7.1 M voxels).  The SIMD
+ * renderers do not implement back_to_front or a blend other than COMPOSITE
+ * yet: with those the CPU backend renders with the scalar renderer and
  * stats.isa says SEGCAST_ISA_SCALAR.
  * segcast_composite (values without positions) takes blend and
  * back_to_front, and refuses shade, gradient_opacity and clipping planes.

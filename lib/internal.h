@@ -121,6 +121,7 @@ struct segcast_volume {
      * mutex makes that safe when contexts share the volume. */
     pthread_mutex_t accel_lock;
     struct sc_accel *accel;
+    uint32_t *gradients;   /* gradients.c, under accel_lock as well */
 };
 
 struct segcast_tf {
@@ -260,6 +261,7 @@ typedef struct sc_render_job {
                                     projections take every point */
     sc_shade shade;              /* sc_lighting_setup */
     sc_clip clip;                /* sc_clipping_setup */
+    const uint32_t *gradients;   /* sc_gradients_prepare; NULL: none */
 } sc_render_job;
 
 /* Fills job->kernel from the other fields (camera, volume, box, dt, view,
@@ -276,6 +278,13 @@ const sc_kjob *sc_job_kernel(const sc_render_job *job, sc_kjob *scratch);
 /* The lighting of a job (lighting.c): job->lit and job->shade from the
  * settings, the job's camera (in the volume's local frame) and the TF. */
 void sc_lighting_setup(sc_render_job *job);
+/* The packed central differences of a uint8 volume for the SIMD shading
+ * (gradients.c): job->gradients on a lit job of a uint8 volume, built once
+ * per volume; NULL where there is none (or no memory for one: the SIMD
+ * renderers then take the differences from the voxels).  Adds its time to
+ * *setup_ms. */
+#define SC_GRADIENT_BIAS 512
+void sc_gradients_prepare(sc_render_job *job, double *setup_ms);
 /* The clipping planes of the settings in the volume's index frame
  * (clipping.c). */
 void sc_clipping_setup(const segcast_volume *v, const segcast_settings *s, sc_clip *clip);

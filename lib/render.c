@@ -284,6 +284,8 @@ segcast_status segcast_render(segcast_context *ctx,
             return st;
         }
     }
+    /* Only the SIMD renderers read the packed gradients. */
+    if (run.isa != SEGCAST_ISA_SCALAR) sc_gradients_prepare(&job, &setup_ms);
     sc_job_prepare_kernel(&job);
 
     segcast_stats result;

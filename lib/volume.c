@@ -208,6 +208,7 @@ void segcast_volume_release(segcast_volume *volume)
 {
     if (!volume || sc_ref_dec(&volume->refs) != 0) return;
     sc_accel_free(volume->accel);
+    sc_free(volume->gradients);
     pthread_mutex_destroy(&volume->accel_lock);
     sc_free(volume->owned);
     sc_free(volume);

@@ -18,11 +18,14 @@
  * cell's 4 x rows (two pair gathers per row), which hold the cell itself
  * too; D_y and D_z need one row more on each side in y and z (pairs of 4
  * rows each): 16 pair gathers and 3 trilinear interpolations instead of
- * the 24 gathers and 6 interpolations of 6 samples, and nothing
- * precomputed (a per-voxel gradient volume would cost 4 bytes a voxel
- * for uint8 and a pass over the volume before the first ray, and save 8
- * of the 16 gathers).  The two forms agree up to float rounding (for
- * integer voxels the differences are exact).  A lane whose point is within
+ * the 24 gathers and 6 interpolations of 6 samples.  For uint8 volumes the
+ * differences (integers in [-255, 255]) are precomputed, three to a 32-bit
+ * word (lib/gradients.c: once per volume, 4 bytes a voxel), and the 8
+ * corners are 8 gathers: on ch2-anterior (AVX2, 1 thread) shading then
+ * costs about 0.7x the unshaded render instead of 1.4x (the gathers are
+ * what the gradient costs: with a free gradient it costs 0.15x).  The
+ * forms agree up to float rounding (for integer voxels the differences
+ * are exact, and both give the same bits).  A lane whose point is within
  * one voxel of a face (cell 0 or n - 2, where the scalar code clamps
  * x +- e_a into the box) takes the 6 clamped samples instead, as the G
  * criterion does (lanes_sample.h's gradient).
@@ -32,6 +35,7 @@ typedef struct shader {
     int shade;            /* Blinn-Phong; else gradient opacity alone */
     int gradient_opacity;
     int inner;            /* every axis has >= 4 voxels: the fast form exists */
+    const uint32_t *table; /* job->gradients, or NULL */
     int power;            /* the specular power as an integer, -1: not one */
     float power_f;
     vf ambient, diffuse, specular, inv_g_ref;
@@ -52,6 +56,7 @@ static const shader *shader_init(shader *sh, const sc_render_job *job)
     sh->shade = s->shade;
     sh->gradient_opacity = s->gradient_opacity;
     sh->inner = 1;
+    sh->table = job->gradients;
     for (int a = 0; a < 3; a++) {
         sh->to_light[a] = vf_set1((float)s->to_light[a]);
         sh->inv_spacing[a] = vf_set1((float)s->inv_spacing[a]);
@@ -106,19 +111,46 @@ SC_INLINE void pair_at(const vol_access *va, vi off, vf *lo, vf *hi)
     }
 }
 
-/* The fast form (see the top) at the cells c, clamped into [1, n - 3] so
- * that every read lies in the volume (lanes outside are recomputed). */
+/* The fast form (see the top) at the cells c; lanes near a face are
+ * recomputed by the caller.  Every read lies in the volume: the table has
+ * a word for every voxel, and the voxels are read at the cells clamped
+ * into [1, n - 3]. */
 SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cells *c,
                               vf g[3])
 {
     const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
+    const vi row = va->row, plane = va->plane;
     vi o = vi_set1(0);
     SC_UNROLL
     for (int a = 0; a < 3; a++) {
-        vi ca = vf_to_vi(vf_min(vf_max(c->cf[a], one), sh->inner_hi[a]));
-        o = a == 0 ? ca : vi_add(o, vi_mullo(ca, a == 1 ? va->row : va->plane));
+        vi ca = sh->table ? c->c[a] : vf_to_vi(vf_min(vf_max(c->cf[a], one), sh->inner_hi[a]));
+        o = a == 0 ? ca : vi_add(o, vi_mullo(ca, a == 1 ? row : plane));
     }
-    const vi row = va->row, plane = va->plane, minus_row = vi_mullo(row, vi_set1(-1));
+    const vf wx = c->w[0], wy = c->w[1], wz = c->w[2];
+#define SC_TRI(d) trilinear(d[0][0][0], d[1][0][0], d[0][1][0], d[1][1][0], d[0][0][1], \
+                            d[1][0][1], d[0][1][1], d[1][1][1], wx, wy, wz)
+    if (sh->table) { /* the packed differences at the 8 corners */
+        const vi field = vi_set1(1023);
+        const vf bias = vf_set1((float)SC_GRADIENT_BIAS);
+        vf d[3][2][2][2];
+        SC_UNROLL
+        for (int k = 0; k < 4; k++) {
+            const int y = k & 1, z = k >> 1;
+            vi w[2];
+            pairs_u32(sh->table, vi_add(o, vi_add(y ? row : vi_set1(0), z ? plane : vi_set1(0))),
+                      &w[0], &w[1]);
+            SC_UNROLL
+            for (int x = 0; x < 2; x++) {
+                d[0][x][y][z] = vf_sub(vi_to_vf(vi_and(w[x], field)), bias);
+                d[1][x][y][z] = vf_sub(vi_to_vf(vi_and(vi_srl(w[x], 10), field)), bias);
+                d[2][x][y][z] = vf_sub(vi_to_vf(vi_srl(w[x], 20)), bias);
+            }
+        }
+        SC_UNROLL
+        for (int a = 0; a < 3; a++) g[a] = vf_mul(half, SC_TRI(d[a]));
+        return;
+    }
+    const vi minus_row = vi_mullo(row, vi_set1(-1));
     const vi minus_plane = vi_mullo(plane, vi_set1(-1));
     /* v[x][y][z] for x in -1..2 (i - 1 .. i + 2), y, z in 0..1: the x rows. */
     vf v[4][2][2];
@@ -152,9 +184,6 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
                 dy[x][y][z] = vf_sub(y ? yp[x][z] : v[x + 1][1][z], y ? v[x + 1][0][z] : ym[x][z]);
                 dz[x][y][z] = vf_sub(z ? zp[x][y] : v[x + 1][y][1], z ? v[x + 1][y][0] : zm[x][y]);
             }
-    const vf wx = c->w[0], wy = c->w[1], wz = c->w[2];
-#define SC_TRI(d) trilinear(d[0][0][0], d[1][0][0], d[0][1][0], d[1][1][0], d[0][0][1], \
-                            d[1][0][1], d[0][1][1], d[1][1][1], wx, wy, wz)
     g[0] = vf_mul(half, SC_TRI(dx));
     g[1] = vf_mul(half, SC_TRI(dy));
     g[2] = vf_mul(half, SC_TRI(dz));
@@ -250,8 +279,25 @@ SC_INLINE vf shade_lanes(const shader *sh, const shade_rays *r, const vol_access
     vf specular = zero;
     if (m_bits(m_and(highlight, vis))) specular = vf_blend(highlight, power(sh, vf_max(n_h, zero)), zero);
     vf k = vf_madd(sh->diffuse, diffuse, sh->ambient), add = vf_mul(sh->specular, specular);
+    /* Lanes that are not visible get finite colours too (their gradient
+     * may be NaN, their lighting is then ambient only), which they
+     * composite with opacity 0. */
     SC_UNROLL
-    for (int ch = 0; ch < 3; ch++)
-        rgb[ch] = vf_blend(vis, vf_min(vf_madd(k, rgb[ch], add), one), rgb[ch]);
+    for (int ch = 0; ch < 3; ch++) rgb[ch] = vf_min(vf_madd(k, rgb[ch], add), one);
     return alpha;
+}
+
+/* The hook of the TRC and fixed SRC loops: shade_lanes on the live lanes
+ * of the packet's current points that are visible. */
+SC_INLINE vf shade_points(const shader *sh, const shade_rays *sr, const vol_access *va,
+                          const packet *p, vf rgb[3], vf alpha, unsigned live,
+                          sc_counters *cnt)
+{
+    const unsigned visible = m_bits(vf_gt(alpha, vf_zero())) & live;
+    if (!visible) return alpha;
+    vf s[3];
+    packet_position(p, s);
+    cells c;
+    cells_at(va, p->anchor, s, &c);
+    return shade_lanes(sh, sr, va, p->anchor, s, &c, rgb, alpha, visible, cnt);
 }

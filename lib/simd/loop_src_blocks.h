@@ -224,12 +224,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                 if (sh) { /* at the representative's point */
                     packet at = p;
                     at.j = vf_load(slots.at + s * SC_W);
-                    vf x[3];
-                    packet_position(&at, x);
-                    cells c;
-                    cells_at(&va, p.anchor, x, &c);
-                    alpha = shade_lanes(sh, &sr, &va, p.anchor, x, &c, rgb, alpha,
-                                        m_bits(vf_gt(alpha, zero)) & todo, cnt);
+                    alpha = shade_points(sh, &sr, &va, &at, rgb, alpha, todo, cnt);
                 }
                 vf sa = segment_alpha(alpha, vf_load(slots.len + s * SC_W), max_len);
                 packet_over(&p, vf_blend(m_from_bits(todo), sa, zero), rgb);

@@ -59,9 +59,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
         vf v = sample_cells(va, &c);
         vf rgb[3];
         vf alpha = classify(cl, v, rgb);
-        if (sh)
-            alpha = shade_lanes(sh, sr, va, p->anchor, s, &c, rgb, alpha,
-                                m_bits(vf_gt(alpha, vf_zero())) & live_bits, cnt);
+        if (sh) alpha = shade_points(sh, sr, va, p, rgb, alpha, live_bits, cnt);
         vf sa = fixed ? segment_alpha(alpha, len, n) : alpha;
         packet_over(p, sa, rgb);
         p->j = vf_add(p->j, stride);

@@ -58,6 +58,14 @@ static inline vi vi_add(vi a, vi b) { return _mm512_add_epi32(a, b); }
 static inline vi vi_mullo(vi a, vi b) { return _mm512_mullo_epi32(a, b); }
 static inline vi vi_srl(vi a, int n) { return _mm512_srl_epi32(a, _mm_cvtsi32_si128(n)); }
 static inline void vi_store(int32_t *p, vi a) { _mm512_storeu_si512((void *)p, a); }
+static inline vi vi_and(vi a, vi b) { return _mm512_and_si512(a, b); }
+/* The 32-bit word pairs (base[off], base[off + 1]) (lanes_shade.h's
+ * gradient table). */
+static inline void pairs_u32(const uint32_t *base, vi off, vi *lo, vi *hi)
+{
+    *lo = _mm512_i32gather_epi32(off, (const void *)base, 4);
+    *hi = _mm512_i32gather_epi32(off, (const void *)(base + 1), 4);
+}
 /* Bit l: lane l is not zero. */
 static inline unsigned vi_nonzero_bits(vi a) { return (unsigned)_mm512_test_epi32_mask(a, a); }
 /* Bit l: lane l is negative. */

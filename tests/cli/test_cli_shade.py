@@ -27,7 +27,8 @@ def test_options_reach_the_library(tmp_path):
     assert plain["gradient_samples"] == 0
     shaded, lit = render(tmp_path, "--shade", "--ambient", "0.2", "--diffuse", "0.6",
                          "--specular", "0.5", "--specular-power", "20", "--light", "1,-1,0")
-    assert shaded["shade"] is True and shaded["isa"] == "scalar"
+    # The SIMD renderers shade too: the same renderer as unshaded.
+    assert shaded["shade"] is True and shaded["isa"] == plain["isa"]
     assert shaded["gradient_samples"] > 0 and lit != image
     same, ambient_only = render(tmp_path, "--shade", "--ambient", "1", "--diffuse", "0",
                                 "--specular", "0", "--isa", "scalar")

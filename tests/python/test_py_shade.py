@@ -58,8 +58,8 @@ def test_ambient_only_equals_unshaded_on_every_method():
                                              diffuse=0.0, specular=0.0, **kw)
                     assert st["gradient_samples"] > 0
                     # Against the unshaded render of the path that shaded
-                    # (stats.isa: the CPU shades on the scalar renderer for
-                    # now, segcast.h "Backends").
+                    # (stats.isa: the SIMD renderers shade; back to front
+                    # still runs on the scalar one, segcast.h "Backends").
                     kw["isa"] = st["isa"]
                     plain, _ = segcast.render(vol, tf, cam, 40, 36, **kw)
                     assert np.abs(lit - plain).max() <= 1e-5, (perspective, kw)

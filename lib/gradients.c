@@ -1,0 +1,55 @@
+/*
+ * gradients.c -- the central differences of a uint8 volume's voxels,
+ * packed three to a 32-bit word, for the SIMD renderers' shading
+ * (lib/simd/lanes_shade.h): there the gradient of a sample away from the
+ * volume's faces is one trilinear interpolation of these words' fields,
+ * 8 gathers instead of 16 (or the 24 of 6 samples).  Built once per
+ * volume, by the first shaded SIMD render of it, under the volume's lock;
+ * 4 bytes a voxel, freed with the volume.  Timed into stats.setup_ms.
+ */
+#include "internal.h"
+
+#include <pthread.h>
+#include <stdlib.h>
+
+/* Word of voxel i: the differences v[i + e_a] - v[i - e_a] (integers in
+ * [-255, 255]) plus SC_GRADIENT_BIAS in 10 bits each, x in the lowest.  Only
+ * voxels with a neighbour on both sides along every axis have one (the
+ * others are 0 and never read: lanes_shade.h reads the corners of cells
+ * 1 .. n - 3 only). */
+static void build(const segcast_volume *v, uint32_t *out)
+{
+    const uint8_t *d = v->data;
+    const size_t nx = v->dims[0], ny = v->dims[1], nz = v->dims[2], plane = nx * ny;
+    for (size_t z = 1; z + 1 < nz; z++)
+        for (size_t y = 1; y + 1 < ny; y++) {
+            const size_t row = nx * (y + ny * z);
+            for (size_t x = 1; x + 1 < nx; x++) {
+                const size_t i = row + x;
+                const uint32_t gx = (uint32_t)(d[i + 1] - d[i - 1] + SC_GRADIENT_BIAS);
+                const uint32_t gy = (uint32_t)(d[i + nx] - d[i - nx] + SC_GRADIENT_BIAS);
+                const uint32_t gz = (uint32_t)(d[i + plane] - d[i - plane] + SC_GRADIENT_BIAS);
+                out[i] = gx | gy << 10 | gz << 20;
+            }
+        }
+}
+
+void sc_gradients_prepare(sc_render_job *job, double *setup_ms)
+{
+    const segcast_volume *v = job->volume;
+    job->gradients = NULL;
+    if (!job->lit || v->type != SEGCAST_UINT8 || !sc_simd_takes_volume(v->dims)) return;
+    for (int a = 0; a < 3; a++)
+        if (v->dims[a] < 4) return;
+    double t0 = sc_now_ms();
+    segcast_volume *shared = (segcast_volume *)v;
+    if (pthread_mutex_lock(&shared->accel_lock) != 0) return;
+    if (!shared->gradients) {
+        uint32_t *g = sc_calloc(v->dims[0] * v->dims[1] * v->dims[2], sizeof *g);
+        if (g) build(v, g);
+        shared->gradients = g;
+    }
+    job->gradients = shared->gradients;
+    pthread_mutex_unlock(&shared->accel_lock);
+    if (setup_ms) *setup_ms += sc_now_ms() - t0;
+}
