@@ -116,7 +116,7 @@ SC_INLINE void pair_at(const vol_access *va, vi off, vf *lo, vf *hi)
  * a word for every voxel, and the voxels are read at the cells clamped
  * into [1, n - 3]. */
 SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cells *c,
-                              vf g[3])
+                              vm need, vf g[3])
 {
     const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
     const vi row = va->row, plane = va->plane;
@@ -138,7 +138,7 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
             const int y = k & 1, z = k >> 1;
             vi w[2];
             pairs_u32(sh->table, vi_add(o, vi_add(y ? row : vi_set1(0), z ? plane : vi_set1(0))),
-                      &w[0], &w[1]);
+                      need, &w[0], &w[1]);
             SC_UNROLL
             for (int x = 0; x < 2; x++) {
                 d[0][x][y][z] = vf_sub(vi_to_vf(vi_and(w[x], field)), bias);
@@ -199,7 +199,7 @@ SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const vf 
     vm near_face = m_not(m_from_bits(0));
     g[0] = g[1] = g[2] = vf_zero(); /* for the compiler: written below */
     if (sh->inner) {
-        gradient_inner(sh, va, c, g);
+        gradient_inner(sh, va, c, m_from_bits(need), g);
         near_face = m_from_bits(0);
         SC_UNROLL
         for (int a = 0; a < 3; a++)

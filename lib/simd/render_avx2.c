@@ -54,18 +54,27 @@ static inline vi vi_srl(vi a, int n) { return _mm256_srl_epi32(a, _mm_cvtsi32_si
 static inline void vi_store(int32_t *p, vi a) { _mm256_storeu_si256((__m256i *)p, a); }
 static inline vi vi_and(vi a, vi b) { return _mm256_and_si256(a, b); }
 /* The 32-bit word pairs (base[off], base[off + 1]) (lanes_shade.h's
- * gradient table): two gathers of 4 64-bit pairs, which cost less than two
- * of 8 words, and a transpose. */
-static inline void pairs_u32(const uint32_t *base, vi off, vi *lo, vi *hi)
+ * gradient table), for the lanes in `need` (the others get anything).  As
+ * for table_pairs, a 64-bit load per lane and a transpose cost less than
+ * gathers: shaded TRC of ch2-anterior (1 thread, alternating runs, minima
+ * of 9) took 979 ms with masked gathers of 64-bit pairs, 877 ms so; 8
+ * gathers of words were slower still. */
+static inline void pairs_u32(const uint32_t *base, vi off, vm need, vi *lo, vi *hi)
 {
-    const long long *p = (const long long *)(const void *)base;
-    __m256 a = _mm256_castsi256_ps(_mm256_i32gather_epi64(p, _mm256_castsi256_si128(off), 4));
-    __m256 b = _mm256_castsi256_ps(_mm256_i32gather_epi64(p, _mm256_extracti128_si256(off, 1), 4));
-    /* Per 128-bit half: lanes 0 1 4 5 | 2 3 6 7, put in order. */
-    __m256i l = _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));
-    __m256i h = _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));
-    *lo = _mm256_permute4x64_epi64(l, _MM_SHUFFLE(3, 1, 2, 0));
-    *hi = _mm256_permute4x64_epi64(h, _MM_SHUFFLE(3, 1, 2, 0));
+    int32_t at[8];
+    (void)need;
+    _mm256_storeu_si256((__m256i *)at, off);
+    __m128i q[8];
+    SC_UNROLL
+    for (int l = 0; l < 8; l++) q[l] = _mm_loadl_epi64((const __m128i *)(const void *)(base + at[l]));
+    /* a = lanes 0 1 | 4 5, b = lanes 2 3 | 6 7, each as (lo, hi) pairs. */
+    __m256 a = _mm256_castsi256_ps(_mm256_inserti128_si256(
+        _mm256_castsi128_si256(_mm_unpacklo_epi64(q[0], q[1])), _mm_unpacklo_epi64(q[4], q[5]), 1));
+    __m256 b = _mm256_castsi256_ps(_mm256_inserti128_si256(
+        _mm256_castsi128_si256(_mm_unpacklo_epi64(q[2], q[3])), _mm_unpacklo_epi64(q[6], q[7]), 1));
+    /* Per 128-bit half: lanes 0 1 2 3 | 4 5 6 7. */
+    *lo = _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));
+    *hi = _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));
 }
 /* Bit l: lane l is not zero. */
 static inline unsigned vi_nonzero_bits(vi a)

@@ -61,8 +61,9 @@ static inline void vi_store(int32_t *p, vi a) { _mm512_storeu_si512((void *)p, a
 static inline vi vi_and(vi a, vi b) { return _mm512_and_si512(a, b); }
 /* The 32-bit word pairs (base[off], base[off + 1]) (lanes_shade.h's
  * gradient table). */
-static inline void pairs_u32(const uint32_t *base, vi off, vi *lo, vi *hi)
+static inline void pairs_u32(const uint32_t *base, vi off, vm need, vi *lo, vi *hi)
 {
+    (void)need;
     *lo = _mm512_i32gather_epi32(off, (const void *)base, 4);
     *hi = _mm512_i32gather_epi32(off, (const void *)(base + 1), 4);
 }

@@ -73,8 +73,9 @@ static inline void vi_store(int32_t *p, vi a) { _mm_storeu_si128((__m128i *)p, a
 static inline vi vi_and(vi a, vi b) { return _mm_and_si128(a, b); }
 /* The 32-bit word pairs (base[off], base[off + 1]) (lanes_shade.h's
  * gradient table), lane by lane. */
-static inline void pairs_u32(const uint32_t *base, vi off, vi *lo, vi *hi)
+static inline void pairs_u32(const uint32_t *base, vi off, vm need, vi *lo, vi *hi)
 {
+    (void)need;
     int32_t at[4];
     _mm_storeu_si128((__m128i *)at, off);
     *lo = _mm_setr_epi32((int)base[at[0]], (int)base[at[1]], (int)base[at[2]], (int)base[at[3]]);
