@@ -163,8 +163,7 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 
 int sc_settings_need_scalar(const segcast_settings *s)
 {
-    return s->shade || s->gradient_opacity || s->back_to_front ||
-           s->blend != SEGCAST_BLEND_COMPOSITE || s->tolerance > 0.0;
+    return s->back_to_front || s->blend != SEGCAST_BLEND_COMPOSITE || s->tolerance > 0.0;
 }
 
 /* The tolerance (segcast.h, "Tolerance mode"): -1 off, 0 exact TRC, > 0

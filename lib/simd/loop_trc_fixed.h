@@ -13,12 +13,16 @@ SC_INLINE vf point_length(const packet *p, vf stride, int fixed)
     return fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : vf_set1(1.0f);
 }
 
-/* Classifies the values v of the packet's current points and composites
- * them (eq. 2; eq. 7-9 with W(alpha, len)). */
-SC_INLINE void point_over(packet *p, const classifier *cl, vf v, vf len, int fixed, uint32_t n)
+/* Classifies the values v of the packet's current points, shades the
+ * visible ones with `sh` (NULL or not where it is inlined; lanes_shade.h)
+ * and composites them (eq. 2; eq. 7-9 with W(alpha, len)). */
+SC_INLINE void point_over(packet *p, const classifier *cl, vf v, vf len, int fixed, uint32_t n,
+                          const shader *sh, const shade_rays *sr, const vol_access *va,
+                          unsigned live, sc_counters *cnt)
 {
     vf rgb[3];
     vf alpha = classify(cl, v, rgb);
+    if (sh) alpha = shade_points(sh, sr, va, p, rgb, alpha, live, cnt);
     packet_over(p, fixed ? segment_alpha(alpha, len, n) : alpha, rgb);
 }
 
@@ -52,7 +56,8 @@ SC_INLINE unsigned stop_events(const packet *p, vf early_stop, vm live)
  * dropped, so that loop keeps the plain order. */
 SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                                    const classifier *cl, const brick_access *ba,
-                                   int fixed, uint32_t n, int mask, sc_counters *cnt)
+                                   int fixed, uint32_t n, int mask, const shader *sh,
+                                   const shade_rays *sr, sc_counters *cnt)
 {
     const vf stride = vf_set1((float)n);
     const vf early_stop = vf_set1(L->early_stop);
@@ -73,7 +78,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
             unsigned empty = empty_bits(ba, &c) & live_bits;
             empty_steps += popcount(empty);
             skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
-            point_over(p, cl, sample_cells(va, &c), len, fixed, n);
+            point_over(p, cl, sample_cells(va, &c), len, fixed, n, sh, sr, va, live_bits, cnt);
             p->j = vf_add(p->j, stride);
             steps++;
             events = stop_events(p, early_stop, live);
@@ -98,7 +103,8 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                 cells_at(va, p->anchor, s, &c);
                 const unsigned empty_next = point_empty(ba, &box, &c, fixed, live_bits);
                 const vf v_next = sample_cells(va, &c);
-                point_over(p, cl, v, point_length(p, stride, fixed), fixed, n);
+                point_over(p, cl, v, point_length(p, stride, fixed), fixed, n, sh, sr, va,
+                           live_bits, cnt);
                 p->j = j_next;
                 steps++;
                 events = stop_events(p, early_stop, live) | empty_next;
@@ -138,15 +144,26 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     classifier_init(&cl, &job->table, job->volume);
     brick_access bricks;
     const brick_access *ba = brick_access_init(&bricks, job);
+    shader shading;
+    const shader *sh = shader_init(&shading, job);
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);
     while (L.live) {
         packet p;
         packet_load(&p, &L);
-        unsigned events = L.mask_empty
-                              ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, cnt)
-                              : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, cnt);
+        unsigned events;
+        if (sh) {
+            shade_rays sr;
+            shade_rays_init(sh, p.d, &sr);
+            events = L.mask_empty
+                         ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, sh, &sr, cnt)
+                         : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, sh, &sr, cnt);
+        } else {
+            events = L.mask_empty
+                         ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, NULL, NULL, cnt)
+                         : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, NULL, NULL, cnt);
+        }
         packet_store(&p, &L);
         for (; events; events &= events - 1)
             lane_event(job, &L, __builtin_ctz(events), &q, cnt);
