@@ -580,8 +580,9 @@ segcast_status sc_accel_range_prepare(segcast_context *ctx, sc_render_job *job,
     return SEGCAST_OK;
 }
 
-int64_t sc_accel_brick_at(const sc_render_job *job, const sc_ray_span *span, int64_t k,
-                          size_t *brick)
+/* The last lattice point (<= k1) in k's brick, and in *brick its index. */
+static int64_t brick_at(const sc_render_job *job, const sc_ray_span *span, int64_t k,
+                        size_t *brick)
 {
     const struct sc_accel *g = job->range_grid;
     /* The walk's view of the grid: only the clamps and the brick counts. */
@@ -610,7 +611,7 @@ int64_t sc_accel_brick_last(const sc_render_job *job, const sc_ray_span *span, i
                             float range[2])
 {
     size_t brick;
-    int64_t last = sc_accel_brick_at(job, span, k, &brick);
+    int64_t last = brick_at(job, span, k, &brick);
     const float *r = job->range_grid->range + 2 * brick;
     /* Widened as in empty_build: a trilinear sample may pass the voxels'
      * bounds by an ulp or two. */

@@ -404,19 +404,16 @@ segcast_status sc_accel_range_prepare(segcast_context *ctx, sc_render_job *job,
                                       double *setup_ms);
 int64_t sc_accel_brick_last(const sc_render_job *job, const sc_ray_span *span, int64_t k,
                             float range[2]);
-/* The same walk for the tolerance mode (tolerance.c): the last lattice
- * point (<= k1) in k's brick, and in *brick that brick's index into the
- * grid, whose unpadded value ranges sc_accel_range_grid shows: brick
+/* The grid itself, for the tolerance mode's planner (tolerance.c): brick
  * (bx, by, bz) at bx + bricks[0] (by + bricks[1] bz) covers the cells
  * [b << log2_size, (b + 1) << log2_size) per axis; range[2 i], range[2 i +
- * 1] its min and max (+inf, -inf: NaN alone).  job->range_grid != NULL. */
+ * 1] are its unpadded min and max (+inf, -inf: NaN alone).
+ * job->range_grid != NULL. */
 typedef struct sc_accel_ranges {
     size_t bricks[3], count;
     const float *range;
     unsigned log2_size;
 } sc_accel_ranges;
-int64_t sc_accel_brick_at(const sc_render_job *job, const sc_ray_span *span, int64_t k,
-                          size_t *brick);
 void sc_accel_range_grid(const sc_render_job *job, sc_accel_ranges *out);
 /* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */
 struct sc_accel_cache;

@@ -11,7 +11,7 @@
  * on how fast the classified colour can change along the ray.  Early
  * termination is sc_over's, at the planner's early_stop.
  *
- * The includer defines what kernel/march.h asks, its sc_march with two
+ * The includer defines what kernel/march.h asks, its sc_march with three
  * more members: `const sc_tol_params *tol`, `SC_GLOBAL const
  * sc_tol_brick *tol_bricks` (the plan) and `const sc_table *tol_tables`
  * (the tables of the length classes, tol->class_count of them).
