@@ -63,32 +63,69 @@ SC_KINLINE void sc_march_gradient_vector(const sc_march *m, const sc_real p[3], 
     sc_gradient_vector_voxel(m->volume, m->job->dims, p[0], p[1], p[2], g);
 }
 
-/* Whether lattice point k lies in an empty brick: the brick of the cell
- * the sampler reads (sc_accel_get_bricks). */
-SC_KINLINE int point_empty(const sc_march *m, const sc_ray_span *s, long k)
+/* The brick of lattice point k: the brick of the cell the sampler reads
+ * there (sc_accel_get_bricks), and its index in the empty-brick table. */
+SC_KINLINE uint point_brick(const sc_march *m, const sc_ray_span *s, long k, uint brick[3])
 {
     const sc_kjob *j = m->job;
     sc_real p[3];
     sc_lattice_position(j, s, k, p);
-    ulong c[3], unused;
+    ulong c, unused;
     float w;
-    for (int a = 0; a < 3; a++) sc_axis_cell(p[a], j->dims[a], 1, &c[a], &unused, &w);
-    const uint b = j->brick_log2;
-    return m->empty[(c[0] >> b) +
-                    j->bricks[0] * ((c[1] >> b) + (ulong)j->bricks[1] * (c[2] >> b))] != 0;
+    for (int a = 0; a < 3; a++) {
+        sc_axis_cell(p[a], j->dims[a], 1, &c, &unused, &w);
+        brick[a] = (uint)c >> j->brick_log2;
+    }
+    return brick[0] + j->bricks[0] * (brick[1] + j->bricks[1] * brick[2]);
 }
 
-/* sc_accel_next and sc_accel_run_end, point by point. */
+/* The last lattice point of the span (at least k) in the brick of point k,
+ * or k itself where that is not shown.  The points of one brick are one
+ * range of k (each axis's cell is monotone in k: lib/accel.c), so when a
+ * later point lies in the brick too, so does every point between: the
+ * guess from the ray's exit through the brick's faces is checked on its
+ * own cells, never trusted.  The faces on the volume's first and last
+ * cells are no exits (the sampler clamps there). */
+SC_KINLINE long brick_last(const sc_march *m, const sc_ray_span *s, long k,
+                           const uint brick[3], uint index)
+{
+    const sc_kjob *j = m->job;
+    sc_real t = INFINITY;
+    for (int a = 0; a < 3; a++) {
+        uint lo = brick[a] << j->brick_log2, hi = lo + (1u << j->brick_log2);
+        sc_real d = s->dir[a];
+        if (d > 0 && hi + 1 < j->dims[a]) t = fmin(t, ((sc_real)hi - s->origin[a]) / d);
+        if (d < 0 && lo > 0) t = fmin(t, ((sc_real)lo - s->origin[a]) / d);
+    }
+    /* One point before the face, less one for the rounding of t. */
+    sc_real k_exit = t / j->dt;
+    long guess = k_exit < (sc_real)s->k1 ? (long)floor(k_exit) - 1 : s->k1;
+    if (guess <= k) return k;
+    uint at_guess[3];
+    return point_brick(m, s, guess, at_guess) == index ? guess : k;
+}
+
+/* sc_accel_next and sc_accel_run_end, brick by brick: the first point at
+ * or after k whose brick is (next) or is not (run_end) visible. */
+SC_KINLINE long march_to(const sc_march *m, const sc_ray_span *s, long k, uchar empty)
+{
+    while (k <= s->k1) {
+        uint brick[3];
+        uint index = point_brick(m, s, k, brick);
+        if ((m->empty[index] != 0) != empty) break;
+        k = brick_last(m, s, k, brick, index) + 1;
+    }
+    return k;
+}
+
 SC_KINLINE long sc_march_next(const sc_march *m, const sc_ray_span *s, long k)
 {
-    while (k <= s->k1 && point_empty(m, s, k)) k++;
-    return k;
+    return march_to(m, s, k, 1);
 }
 
 SC_KINLINE long sc_march_run_end(const sc_march *m, const sc_ray_span *s, long k)
 {
-    while (k <= s->k1 && !point_empty(m, s, k)) k++;
-    return k;
+    return march_to(m, s, k, 0);
 }
 
 #include "kernel/march.h"
