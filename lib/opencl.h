@@ -120,8 +120,11 @@ typedef struct sc_cl_api {
 #define SC_GROUP_SIDE 8u
 
 /* The kernels of a program: one work-item per pixel (cl/render.cl),
- * indexed by segcast_method. */
-#define SC_KERNELS 3
+ * indexed by segcast_method, then TRC for CPU devices, one work-item per
+ * packet of SC_CL_PACKET pixels along a row (sc_cl_packet_job says when). */
+#define SC_KERNELS 4
+#define SC_KERNEL_TRC_PACKET 3
+#define SC_CL_PACKET 4u
 extern const char *const sc_cl_kernel_names[SC_KERNELS];
 
 /* One compiled program: per voxel type, since the kernels read the voxels
@@ -154,6 +157,7 @@ typedef struct sc_cl_launch {
     uint32_t max_rows;        /* rows of the largest band */
     uint32_t band_rows;       /* rows of the first band */
     cl_ulong *counts;         /* the host copy of the counters */
+    uint32_t per_item;        /* pixels of a work-item: 1, or SC_CL_PACKET */
 } sc_cl_launch;
 
 struct segcast_opencl {

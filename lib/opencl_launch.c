@@ -86,6 +86,18 @@ static uint32_t band_rows_for(double rows, size_t gy, uint32_t max_rows)
     return r < max_rows ? r : max_rows;
 }
 
+/* The kernel of the job: TRC on a CPU device with the plain composite
+ * (front to back, unlit: what the packet kernel does) casts packets of rays
+ * (cl/render.cl, "Packets of rays"); everything else one ray a work-item. */
+static int kernel_index(const struct segcast_opencl *cl, const sc_render_job *job)
+{
+    const sc_kjob *k = &job->kernel;
+    if ((cl->device_type & CL_DEVICE_TYPE_CPU) && job->params.method == SEGCAST_TRC &&
+        k->blend == SC_BLEND_COMPOSITE && !k->back_to_front && !k->lit)
+        return SC_KERNEL_TRC_PACKET;
+    return (int)job->params.method;
+}
+
 /* backend.h's prepare: the device, the program, the uploads, the frame
  * buffers, the kernel's arguments and its first launch, into cl->launch;
  * its time is setup. */
@@ -109,7 +121,7 @@ static segcast_status opencl_prepare(segcast_context *ctx, const sc_render_job *
     if (st == SEGCAST_OK) st = sc_cl_upload_table(ctx, cl, &job->table);
     if (st == SEGCAST_OK) st = sc_cl_upload_empty(ctx, cl, job);
 
-    const int method = (int)job->params.method;
+    const int method = st == SEGCAST_OK ? kernel_index(cl, job) : 0;
     const size_t gx = st == SEGCAST_OK ? program->group[method][0] : 1;
     const size_t gy = st == SEGCAST_OK ? program->group[method][1] : 1;
     const uint32_t width = job->width, height = job->height;
@@ -154,7 +166,8 @@ static segcast_status opencl_prepare(segcast_context *ctx, const sc_render_job *
         program->warm[method] = 1;
     }
     stats->setup_ms += sc_now_ms() - setup_start;
-    sc_cl_launch l = {kernel, band_arg, gx, gy, max_rows, band_rows, counts};
+    const uint32_t per_item = method == SC_KERNEL_TRC_PACKET ? SC_CL_PACKET : 1;
+    sc_cl_launch l = {kernel, band_arg, gx, gy, max_rows, band_rows, counts, per_item};
     cl->launch = l;
     return SEGCAST_OK;
 }
@@ -181,7 +194,8 @@ static segcast_status opencl_render_tiles(segcast_context *ctx, const sc_render_
         rows = height - y0 < band_rows ? height - y0 : band_rows;
         double band_start = sc_now_ms();
         size_t pixels = (size_t)rows * width;
-        const size_t global[2] = {(width + gx - 1) / gx * gx, (rows + gy - 1) / gy * gy};
+        const size_t items = (width + l->per_item - 1) / l->per_item;
+        const size_t global[2] = {(items + gx - 1) / gx * gx, (rows + gy - 1) / gy * gy};
         cl_uint offset = y0;
         cl_int err = cl->api.clSetKernelArg(kernel, l->band_arg, sizeof offset, &offset);
         const char *what = "clSetKernelArg (y_offset)";

@@ -7,11 +7,9 @@
 #include <string.h>
 #include <stdlib.h>
 
-/* The kernels of a program: one work-item per pixel (cl/render.cl),
- * indexed by segcast_method. */
-#define SC_KERNELS 3
+/* The kernels of a program (opencl.h). */
 const char *const sc_cl_kernel_names[SC_KERNELS] = {
-    "sc_render_trc", "sc_render_src", "sc_render_fixed"};
+    "sc_render_trc", "sc_render_src", "sc_render_fixed", "sc_render_trc_packet"};
 
 
 
@@ -96,9 +94,9 @@ static void program_options(segcast_dtype type, int fp64, char *out, size_t size
 {
     /* Without doubles, unsuffixed literals must be float too.  The size of
      * the job struct as packed here, checked by the kernel (kernel/job.h). */
-    snprintf(out, size, "-cl-std=CL1.2 -DSC_VOXEL=%s -DSC_FP64=%d -DSC_KJOB_SIZE=%u%s",
-             voxel_cl_type(type), fp64,
-             (unsigned)(fp64 ? sizeof(sc_kjob) : sizeof(sc_kjob_f32)),
+    snprintf(out, size, "-cl-std=CL1.2 -DSC_VOXEL=%s -DSC_FP64=%d -DSC_KJOB_SIZE=%u "
+             "-DSC_PACKET=%u%s", voxel_cl_type(type), fp64,
+             (unsigned)(fp64 ? sizeof(sc_kjob) : sizeof(sc_kjob_f32)), SC_CL_PACKET,
              fp64 ? "" : " -cl-single-precision-constant");
 }
 
@@ -123,7 +121,7 @@ const char *sc_opencl_source_name(unsigned index)
 const char *sc_opencl_kernel_name(unsigned index, int *per_pixel)
 {
     if (index >= SC_KERNELS) return NULL;
-    if (per_pixel) *per_pixel = 1;
+    if (per_pixel) *per_pixel = index != SC_KERNEL_TRC_PACKET;
     return sc_cl_kernel_names[index];
 }
 
@@ -216,12 +214,17 @@ segcast_status sc_cl_get_program(segcast_context *ctx, struct segcast_opencl *cl
                         break;
                     }
                     /* 8 x 8 unless the device cannot run that many at once
-                     * (never seen: OpenCL devices allow 64 or more). */
+                     * (never seen: OpenCL devices allow 64 or more).  The
+                     * packet kernel: one work-item a group, whose arrays
+                     * then stay in the first-level cache (PoCL keeps a copy
+                     * per work-item of a group; on ch2-anterior 1 x 1 took
+                     * 965 CPU ms a render, 4 x 1 1026, 8 x 8 1067). */
                     size_t most = 0;
                     cl->api.clGetKernelWorkGroupInfo(p->kernels[m], cl->device,
                                                      CL_KERNEL_WORK_GROUP_SIZE,
                                                      sizeof most, &most, NULL);
                     size_t side = most >= SC_GROUP_SIDE * SC_GROUP_SIDE ? SC_GROUP_SIDE : 1;
+                    if (m == SC_KERNEL_TRC_PACKET) side = 1;
                     p->group[m][0] = p->group[m][1] = side;
                 }
                 if (st == SEGCAST_OK) p->key = key;

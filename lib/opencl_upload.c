@@ -95,12 +95,22 @@ static segcast_status upload_by_content(segcast_context *ctx, struct segcast_ope
 }
 
 /* The job's corrected table whenever its content differs from the last
- * upload (a new TF or a new step). */
+ * upload (a new TF or a new step), channel by channel: the kernels read it
+ * with SC_TABLE_PLANAR (kernel/classify.h). */
 segcast_status sc_cl_upload_table(segcast_context *ctx, struct segcast_opencl *cl,
                                   const sc_table *t)
 {
-    return upload_by_content(ctx, cl, &cl->table, t->rgba,
-                             (size_t)t->entries * 4 * sizeof(float), "table");
+    const size_t entries = t->entries;
+    float *planar = sc_malloc(entries * 4 * sizeof(float));
+    if (!planar)
+        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: opencl: table "
+                       "of %zu entries: out of memory", entries);
+    for (size_t e = 0; e < entries; e++)
+        for (size_t c = 0; c < 4; c++) planar[c * entries + e] = t->rgba[4 * e + c];
+    segcast_status st = upload_by_content(ctx, cl, &cl->table, planar,
+                                          entries * 4 * sizeof(float), "table");
+    sc_free(planar);
+    return st;
 }
 
 /* The job's empty-brick table, when it has one (else 4 zero bytes that the

@@ -18,6 +18,18 @@ typedef struct sc_table {
     sc_real dt_over_unit;        /* what it was corrected for (host) */
 } sc_table;
 
+/* Channel c (r, g, b, alpha) of entry i.  The host's table interleaves
+ * the channels; an includer may store them apart (SC_TABLE_PLANAR: all
+ * reds, then all greens ...), as cl/render.cl's packet kernels do: there
+ * the four reads of an entry are not adjacent, so the compiler does not
+ * pack them into a vector, which would keep it from vectorising across
+ * rays.  The same values either way. */
+#if defined(SC_TABLE_PLANAR) && SC_TABLE_PLANAR
+#define SC_TABLE_AT(t, i, c) ((t)->rgba[(uint64_t)(c) * (t)->entries + (i)])
+#else
+#define SC_TABLE_AT(t, i, c) ((t)->rgba[4 * (uint64_t)(i) + (c)])
+#endif
+
 /* Linear interpolation in the corrected table; returns the per-sample
  * opacity alpha and writes the non-premultiplied colour.  NaN is
  * transparent. */
@@ -33,11 +45,10 @@ SC_KINLINE float sc_classify(const sc_table *t, float v, float rgb[3])
     uint32_t i = (uint32_t)f;
     if (i > t->entries - 2) i = t->entries - 2;
     float w = f - (float)i;
-    SC_GLOBAL const float *e = t->rgba + 4 * (uint64_t)i;
-    rgb[0] = e[0] + w * (e[4] - e[0]);
-    rgb[1] = e[1] + w * (e[5] - e[1]);
-    rgb[2] = e[2] + w * (e[6] - e[2]);
-    return e[3] + w * (e[7] - e[3]);
+    SC_UNROLL_LOOP
+    for (int c = 0; c < 3; c++)
+        rgb[c] = SC_TABLE_AT(t, i, c) + w * (SC_TABLE_AT(t, i + 1, c) - SC_TABLE_AT(t, i, c));
+    return SC_TABLE_AT(t, i, 3) + w * (SC_TABLE_AT(t, i + 1, 3) - SC_TABLE_AT(t, i, 3));
 }
 
 #endif /* SC_KERNEL_CLASSIFY_H */

@@ -112,6 +112,18 @@ SC_KINLINE int64_t sc_march_skip(const sc_march *m, const sc_ray_span *span, int
     return next;
 }
 
+/* The visible lattice point i of a TRC ray (eq. 2), of sample value v:
+ * counted and pushed; 1 once the ray has stopped.  sc_march_trc takes its
+ * points through it, and so does cl/render.cl's packet kernel, which steps
+ * several rays in lockstep and samples every lane. */
+SC_KINLINE int sc_march_trc_take(const sc_march *m, sc_ray *ray, int64_t i, float v,
+                                 sc_counters *c)
+{
+    c->samples++;
+    ray->at = i;
+    return sc_trc_push(ray, m->params, v, c);
+}
+
 /* TRC (eq. 2): every lattice sample is classified and composited. */
 SC_KINLINE void sc_march_trc(const sc_march *m, const sc_ray_span *span, sc_ray *ray,
                             sc_counters *c)
@@ -125,10 +137,7 @@ SC_KINLINE void sc_march_trc(const sc_march *m, const sc_ray_span *span, sc_ray 
             i = sc_march_skip(m, span, i, &run_end, c);
             if (i > span->k1) break;
         }
-        float v = sc_march_sample_at(m, span, i);
-        c->samples++;
-        ray->at = i;
-        if (sc_trc_push(ray, m->params, v, c)) break;
+        if (sc_march_trc_take(m, ray, i, sc_march_sample_at(m, span, i), c)) break;
     }
 }
 

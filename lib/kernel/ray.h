@@ -38,6 +38,7 @@ SC_KINLINE sc_real sc_lattice_coord(const sc_kjob *job, const sc_ray_span *span,
 SC_KINLINE void sc_lattice_position(const sc_kjob *job, const sc_ray_span *span, int64_t k,
                                    sc_real pos[3])
 {
+    SC_UNROLL_LOOP
     for (int a = 0; a < 3; a++) pos[a] = sc_lattice_coord(job, span, a, k);
 }
 

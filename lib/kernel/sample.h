@@ -35,10 +35,11 @@ SC_KINLINE void sc_axis_cell(sc_real x, uint32_t n, uint64_t stride, uint64_t *i
     sc_real last = (sc_real)(n - 1);
     if (!(x >= 0.0)) x = 0.0;
     if (x > last) x = last;
-    /* Through a signed integer: the same value for x in [0, n - 1], and one
-     * instruction on x86-64, where the conversion to an unsigned 64-bit
-     * integer is a compare and two paths. */
-    uint64_t i = (uint64_t)(int64_t)x;
+    /* Through a 32-bit integer: the same value for x in [0, n - 1], one
+     * instruction on x86-64 (the conversion to an unsigned 64-bit integer
+     * is a compare and two paths), and in vectors of floats (PoCL's packet
+     * kernels) a vector instruction rather than one per lane. */
+    uint32_t i = (uint32_t)x;
     sc_real f = (sc_real)i;
     if (f > last - 1.0) {
         f = last - 1.0;

@@ -80,6 +80,17 @@ typedef double sc_real;
 #define SC_KINLINE static inline
 #endif
 
+/* Before a loop over the three axes (or another short constant count):
+ * unrolled in OpenCL.  PoCL builds with unrolling off, and a private array
+ * indexed in a loop then stays in memory, which keeps the compiler from
+ * vectorising the loop over rays around it (cl/render.cl's packet kernel).
+ * C compilers unroll these loops unasked. */
+#if SC_OPENCL
+#define SC_UNROLL_LOOP _Pragma("unroll")
+#else
+#define SC_UNROLL_LOOP
+#endif
+
 /* A compile-time check in both languages (C99 has no _Static_assert). */
 #define SC_STATIC_CHECK(name, cond) typedef char name[(cond) ? 1 : -1]
 
