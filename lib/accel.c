@@ -356,7 +356,8 @@ segcast_status sc_accel_prepare(segcast_context *ctx, sc_render_job *job,
         /* 3 bytes more, zero: vector renderers read 32 bits per brick. */
         uint8_t *empty = fresh ? sc_calloc(g->count + 3, 1) : NULL;
         uint8_t *reach = empty ? sc_calloc(g->count + 3, 1) : NULL;
-        uint8_t *run = reach ? sc_malloc_array(g->count, 6) : NULL;
+        /* 3 bytes more here too. */
+        uint8_t *run = reach ? sc_calloc(6 * g->count + 3, 1) : NULL;
         if (!run) {
             sc_free(reach);
             sc_free(empty);
@@ -547,6 +548,7 @@ void sc_accel_get_bricks(const sc_render_job *job, sc_accel_bricks *out)
     const struct sc_accel_cache *c = job->accel;
     out->empty = c->empty;
     out->reach = c->reach;
+    out->run = c->run;
     for (int a = 0; a < 3; a++) out->bricks[a] = c->bricks[a];
     out->log2_size = SC_BRICK_LOG2;
 }

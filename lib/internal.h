@@ -379,6 +379,10 @@ void sc_accel_cache_free(struct sc_accel_cache *cache);
 typedef struct sc_accel_bricks {
     const uint8_t *empty;
     const uint8_t *reach;
+    /* 6 per brick, [6 b + 2 axis + (down the axis)]: the bricks of its
+     * kind in a row from it along that axis direction, itself included;
+     * 3 readable bytes past the end. */
+    const uint8_t *run;
     size_t bricks[3];
     unsigned log2_size;
 } sc_accel_bricks;

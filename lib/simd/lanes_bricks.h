@@ -10,7 +10,7 @@
  * whose sample lies in an empty brick leaves the inner loop before it is
  * taken, and settle() skips the run with sc_accel_next. */
 typedef struct brick_access {
-    const uint8_t *empty, *reach;
+    const uint8_t *empty, *reach, *run;
     int shift;       /* log2 of the brick size in cells */
     vi stride_y, stride_z;
     vf size, inv_size; /* the brick size in cells, and its inverse (exact) */
@@ -24,6 +24,7 @@ static const brick_access *brick_access_init(brick_access *ba, const sc_render_j
     sc_accel_get_bricks(job, &b);
     ba->empty = b.empty;
     ba->reach = b.reach;
+    ba->run = b.run;
     ba->shift = (int)b.log2_size;
     ba->stride_y = vi_set1((int32_t)b.bricks[0]);
     ba->stride_z = vi_set1((int32_t)(b.bricks[0] * b.bricks[1]));
@@ -55,17 +56,55 @@ SC_INLINE unsigned brick_box_left(const brick_box *b, const cells *c)
     return m_bits(out);
 }
 
-/* Every lane's box becomes the one around the (visible) brick its cell
- * lies in, whose table index is `index`. */
-SC_INLINE void brick_box_set(brick_box *b, const brick_access *ba, const cells *c, vi index)
+/* Every lane's box becomes one around the (visible) brick its cell lies
+ * in, whose table index is `index`: the cube of the bricks closer than its
+ * reach, or, where the lane's ray (step d) follows it farther, the column
+ * of the run of visible bricks ahead along the ray's main axis (accel.c's
+ * walk makes the same choice in empty space).  On views along an axis the
+ * rays run in their columns until the run ends: on ch2-anterior at step
+ * 0.5 TRC reads the table at 4.3 % of its steps instead of 16.6 %.  d NULL:
+ * cubes only (adaptive SRC's sampling pass, whose tight loop the longer
+ * code slowed by 5 % for 2.8 % instead of 5.7 % of its steps). */
+SC_INLINE void brick_box_set(brick_box *b, const brick_access *ba, const cells *c, vi index,
+                             const vf *d)
 {
+    const vf one = vf_set1(1.0f), zero = vf_zero();
     const vf reach = vi_to_vf(gather_bytes(ba->reach, index));
-    const vf below = vf_sub(reach, vf_set1(1.0f));
+    const vf below = vf_sub(reach, one);
+    vm column = m_from_bits(0), down = column, is_m[3] = {column, column, column};
+    vf ahead = zero;
+    if (d) {
+        /* The main axis m (is_m[a]), the direction along it, the largest
+         * component across; then the run ahead (run[6 b + 2 m + down]). */
+        const vf ax = vf_abs(d[0]), ay = vf_abs(d[1]), az = vf_abs(d[2]);
+        is_m[0] = m_and(vf_ge(ax, ay), vf_ge(ax, az));
+        is_m[1] = m_andnot(is_m[0], vf_ge(ay, az));
+        is_m[2] = m_not(m_or(is_m[0], is_m[1]));
+        const vf along = vf_max(ax, vf_max(ay, az));
+        const vf across = vf_blend(is_m[0], vf_max(ay, az),
+                                   vf_blend(is_m[1], vf_max(ax, az), vf_max(ax, ay)));
+        down = vf_lt(vf_blend(is_m[0], d[0], vf_blend(is_m[1], d[1], d[2])), zero);
+        const vf dir = vf_add(vf_blend(is_m[0], zero, vf_blend(is_m[1], vf_set1(2.0f),
+                                                               vf_set1(4.0f))),
+                              vf_blend(down, one, zero));
+        const vi at = vi_add(vi_mullo(index, vi_set1(6)), vf_to_vi(dir));
+        ahead = vf_sub(vi_to_vf(gather_bytes(ba->run, at)), one);
+        column = m_and(vf_gt(ahead, below),
+                       vf_gt(vf_mul(vf_set1(0.5f), along), vf_mul(below, across)));
+    }
     SC_UNROLL
     for (int a = 0; a < 3; a++) {
         vf brick = vf_floor(vf_mul(c->cf[a], ba->inv_size));
-        b->lo[a] = vf_mul(vf_sub(brick, below), ba->size);
-        b->hi[a] = vf_mul(vf_add(brick, reach), ba->size);
+        vf lo = vf_sub(brick, below), hi = vf_add(brick, reach);
+        if (d) { /* column: the brick across m; along m, the run ahead */
+            vf col_lo = vf_blend(m_and(is_m[a], down), vf_sub(brick, ahead), brick);
+            vf col_hi = vf_add(vf_blend(m_andnot(down, is_m[a]), vf_add(brick, ahead), brick),
+                               one);
+            lo = vf_blend(column, col_lo, lo);
+            hi = vf_blend(column, col_hi, hi);
+        }
+        b->lo[a] = vf_mul(lo, ba->size);
+        b->hi[a] = vf_mul(hi, ba->size);
     }
 }
 
@@ -89,7 +128,7 @@ SC_INLINE unsigned empty_bits(const brick_access *ba, const cells *c)
  * lane's box around its (visible) brick.  The table is read only when a
  * live lane left its box. */
 SC_INLINE unsigned point_empty(const brick_access *ba, brick_box *box, const cells *c,
-                               int fixed, unsigned live_bits)
+                               const vf *d, int fixed, unsigned live_bits)
 {
     /* Fixed SRC steps n points at a time, out of its box too often for
      * the box to pay (measured at n = 3): it reads the table at every
@@ -97,6 +136,6 @@ SC_INLINE unsigned point_empty(const brick_access *ba, brick_box *box, const cel
     if (!ba || !(fixed || (brick_box_left(box, c) & live_bits))) return 0;
     vi index = brick_index(ba, c);
     unsigned empty = vi_nonzero_bits(gather_bytes(ba->empty, index)) & live_bits;
-    if (!empty && !fixed) brick_box_set(box, ba, c, index);
+    if (!empty && !fixed) brick_box_set(box, ba, c, index, d);
     return empty;
 }

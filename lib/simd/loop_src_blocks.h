@@ -112,7 +112,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                 cells c;
                 cells_at(&va, p.anchor, s, &c);
                 /* Lanes in empty space leave before they sample. */
-                events = point_empty(ba, &box, &c, 0, live_bits);
+                events = point_empty(ba, &box, &c, NULL, 0, live_bits);
                 if (events) break;
                 vf_store(values[steps], sample_cells(&va, &c));
                 if (use_g) vf_store(grads[steps], gradient(&va, p.anchor, s));

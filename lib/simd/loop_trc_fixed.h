@@ -88,7 +88,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
         }
         packet_position(p, s);
         cells_at(va, p->anchor, s, &c);
-        events = point_empty(ba, &box, &c, fixed, live_bits);
+        events = point_empty(ba, &box, &c, p->d, fixed, live_bits);
         if (!events) {
             vf v = sample_cells(va, &c);
             for (;;) {
@@ -96,7 +96,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                 SC_UNROLL
                 for (int a = 0; a < 3; a++) s[a] = vf_madd(j_next, p->d[a], p->f[a]);
                 cells_at(va, p->anchor, s, &c);
-                const unsigned empty_next = point_empty(ba, &box, &c, fixed, live_bits);
+                const unsigned empty_next = point_empty(ba, &box, &c, p->d, fixed, live_bits);
                 const vf v_next = sample_cells(va, &c);
                 point_over(p, cl, v, point_length(p, stride, fixed), fixed, n);
                 p->j = j_next;

@@ -50,7 +50,8 @@
  * once, and a finished ray's output comes from its lane's floats.
  * Empty bricks are found in accel.c's brick table, read only when a lane's
  * cell leaves the box of visible bricks around the last one it looked up
- * (brick_box; on ch2-anterior at step 0.5, 17 % of the steps).  At fine steps a lane whose next point lies in one leaves the
+ * (brick_box: a cube of bricks or a column along the ray's axis; on
+ * ch2-anterior at step 0.5, 4.3 % of the steps).  At fine steps a lane whose next point lies in one leaves the
  * loop and sc_accel_next crosses the run, whole boxes of bricks per
  * lookup; at steps of a brick or more (uses_brick_mask) it stays: the
  * point composites nothing and counts as skipped.  The float brick test
