@@ -732,10 +732,14 @@ typedef struct segcast_settings {
  * few pixels where a segment ends a sample earlier or later (its normal is
  * then another point's).  For a uint8 volume the first shaded SIMD render
  * packs the voxels' central differences, 4 bytes a voxel kept with the
- * volume (in stats.setup_ms: 17 ms for ch2's 7.1 M voxels).  The SIMD
- * renderers do not implement back_to_front or a blend other than COMPOSITE
- * yet: with those the CPU backend renders with the scalar renderer and
- * stats.isa says SEGCAST_ISA_SCALAR.
+ * volume (in stats.setup_ms: 17 ms for ch2's 7.1 M voxels).  They project
+ * TRC (MIP, MinIP, average: lib/simd/loop_blend.h) taking every lattice
+ * point, as OpenCL does (stats.skipped_samples 0, stats.samples the scalar
+ * renderer's samples + skipped_samples; on ch2-anterior still 2.2x faster
+ * than the scalar renderer with its skipping, within 1.5e-7).  They do not
+ * implement back_to_front, nor a blend other than COMPOSITE with SRC: with
+ * those the CPU backend renders with the scalar renderer and stats.isa
+ * says SEGCAST_ISA_SCALAR.
  * segcast_composite (values without positions) takes blend and
  * back_to_front, and refuses shade, gradient_opacity and clipping planes.
  * ------------------------------------------------------------------------- */

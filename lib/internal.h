@@ -180,8 +180,9 @@ void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
  * (segcast.h, "Blend modes"). */
 double sc_table_exponent(const segcast_settings *s, double dt_over_unit);
 /* Whether the settings ask for what only the scalar renderer implements
- * (segcast.h, "Backends"): shading, gradient opacity, back to front or
- * a blend mode (clipping planes the SIMD renderers take too). */
+ * (segcast.h, "Backends"): back to front, or a blend mode other than
+ * composite with SRC (shading, clipping and TRC's projections the SIMD
+ * renderers take too). */
 int sc_settings_need_scalar(const segcast_settings *s);
 /* Validates public settings (shared by render and composite); the caller
  * name goes into the message. */

@@ -162,7 +162,9 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 
 int sc_settings_need_scalar(const segcast_settings *s)
 {
-    return s->back_to_front || s->blend != SEGCAST_BLEND_COMPOSITE;
+    /* The SIMD renderers project TRC only (lib/simd/loop_blend.h). */
+    return s->back_to_front ||
+           (s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC);
 }
 
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,

@@ -19,6 +19,8 @@ typedef struct lanes {
     float len[SC_W], sum[SC_W];           /* adaptive SRC's open segment */
     float first[SC_W], last[SC_W], first_g[SC_W];
     int64_t at_first[SC_W], at_last[SC_W]; /* its lattice points (shading) */
+    double reduced[SC_W], weight[SC_W];    /* sc_reduce (loop_blend.h) */
+    float comp[SC_W];                      /* its sum's compensation */
     float box_lo[3][SC_W], box_hi[3][SC_W]; /* brick_box */
     int64_t k_anchor[SC_W];
     int64_t reach[SC_W];  /* R: lattice steps from one anchor to the next */
@@ -138,6 +140,8 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
     ray->sum = L->sum[l];
     ray->at_first = L->at_first[l];
     ray->at_last = L->at_last[l];
+    ray->reduce.value = L->reduced[l] - (double)L->comp[l];
+    ray->reduce.weight = L->weight[l];
 }
 
 static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
@@ -152,6 +156,9 @@ static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
     L->sum[l] = (float)ray->sum;
     L->at_first[l] = ray->at_first;
     L->at_last[l] = ray->at_last;
+    L->reduced[l] = ray->reduce.value;
+    L->comp[l] = 0.0f;
+    L->weight[l] = ray->reduce.weight;
 }
 
 /* The lattice index of lane l. */
@@ -267,8 +274,9 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         out[1] = out[2] = out[3] = 0.0f;
         return;
     }
-    if (job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) {
-        sc_ray ray; /* an open segment to composite first */
+    if ((job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) ||
+        job->params.blend != SC_BLEND_COMPOSITE) {
+        sc_ray ray; /* an open segment, or the reduced value, to composite first */
         lane_to_ray(L, l, &ray);
         sc_ray_finish_job(job, &L->span[l], &ray, cnt);
         sc_ray_output(&ray, &job->params, out);
@@ -294,6 +302,8 @@ static void lane_fresh(lanes *L, int l)
     for (int c = 0; c < 3; c++) L->c[c][l] = 0.0f;
     L->a[l] = L->len[l] = L->sum[l] = 0.0f;
     L->first[l] = L->first_g[l] = L->last[l] = 0.0f;
+    L->reduced[l] = L->weight[l] = 0.0;
+    L->comp[l] = 0.0f;
     L->done[l] = 0;
 }
 

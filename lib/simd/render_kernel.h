@@ -98,6 +98,7 @@
 #include "lanes_shade.h"
 #include "loop_trc_fixed.h"
 #include "loop_src_blocks.h"
+#include "loop_blend.h"
 
 /* --- Exported -------------------------------------------------------------- */
 
@@ -114,6 +115,10 @@ void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
 {
     if (!volume_fits(job->volume)) {
         sc_render_tile_scalar(job, x0, y0, x1, y1, k);
+        return;
+    }
+    if (job->params.blend != SC_BLEND_COMPOSITE) { /* TRC (settings.c) */
+        render_blend(job, x0, y0, x1, y1, k);
         return;
     }
     switch (job->params.method) {

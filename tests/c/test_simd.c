@@ -204,38 +204,50 @@ static const config configs[] = {
 /* Shading (lanes_shade.h): the headlight with vtkVolumeProperty's
  * defaults (1); a directional light, a non-integer power and gradient
  * opacity (2); gradient opacity alone (3); ambient 1 (4: the unshaded
- * image). */
+ * image).  Then TRC's projections (loop_blend.h), without skipping, so
+ * that both renderers take every point. */
 typedef struct lit_config {
     config c;
     int shade; /* light_for */
+    segcast_blend blend;
 } lit_config;
 
 static const lit_config lit_configs[] = {
-    {{"trc shade", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 1},
+    {{"trc shade", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 1, SEGCAST_BLEND_COMPOSITE},
     {{"trc shade no-skip perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 0, 0,
-      1, 0, 0}, 1},
+      1, 0, 0}, 1, SEGCAST_BLEND_COMPOSITE},
     {{"trc shade early-stop region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 0.5, 1, 1, 0,
-      1, 0}, 2},
+      1, 0}, 2, SEGCAST_BLEND_COMPOSITE},
     {{"trc gradient-opacity clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0,
-      2}, 3},
-    {{"trc shade step 12", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0, 0}, 2},
-    {{"trc ambient 1", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 1, 0, 0}, 4},
-    {{"src shade", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 1},
+      2}, 3, SEGCAST_BLEND_COMPOSITE},
+    {{"trc shade step 12", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0, 0}, 2, SEGCAST_BLEND_COMPOSITE},
+    {{"trc ambient 1", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 1, 0, 0}, 4, SEGCAST_BLEND_COMPOSITE},
+    {{"src shade", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 1, SEGCAST_BLEND_COMPOSITE},
     {{"src shade first perspective", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0, 0.5, 1, 0, 1,
-      0, 0}, 2},
+      0, 0}, 2, SEGCAST_BLEND_COMPOSITE},
     {{"src shade mean no-skip", SEGCAST_SRC, SEGCAST_REP_MEAN, 5, 3, -1, 0.8, 0.5, 0, 0, 0, 1, 0},
-     1},
+     1, SEGCAST_BLEND_COMPOSITE},
     {{"src shade gradient M=40", SEGCAST_SRC, SEGCAST_REP_LAST, 40, 3, 2.0, 0.7, 0.25, 1, 0, 0, 0,
-      0}, 2},
-    {{"src shade M=1 clip", SEGCAST_SRC, SEGCAST_REP_LAST, 1, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 3}, 1},
+      0}, 2, SEGCAST_BLEND_COMPOSITE},
+    {{"src shade M=1 clip", SEGCAST_SRC, SEGCAST_REP_LAST, 1, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 3}, 1, SEGCAST_BLEND_COMPOSITE},
     {{"src gradient-opacity region", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 0,
-      0, 0}, 3},
+      0, 0}, 3, SEGCAST_BLEND_COMPOSITE},
     {{"fixed n=3 shade", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
-     1},
+     1, SEGCAST_BLEND_COMPOSITE},
     {{"fixed n=5 shade early-stop perspective", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1,
-      0.5, 0.5, 1, 0, 1, 1, 0}, 2},
+      0.5, 0.5, 1, 0, 1, 1, 0}, 2, SEGCAST_BLEND_COMPOSITE},
     {{"fixed n=4 shade clip no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 0,
-      0, 0, 0, 2}, 3},
+      0, 0, 0, 2}, 3, SEGCAST_BLEND_COMPOSITE},
+    {{"trc mip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_MIP},
+    {{"trc mip perspective region clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 0,
+      1, 1, 1, 2}, 0, SEGCAST_BLEND_MIP},
+    {{"trc minip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 1, 0, 0}, 0,
+     SEGCAST_BLEND_MINIP},
+    {{"trc average", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_AVERAGE},
+    {{"trc average perspective clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.25, 0, 0,
+      1, 1, 3}, 0, SEGCAST_BLEND_AVERAGE},
 };
 
 /* The lighting of lit_config's `shade`. */
@@ -353,14 +365,15 @@ static double max_difference(const float *a, const float *b, size_t floats, size
 /* Renders config c of scene sc with the scalar renderer and with isa: the
  * images agree within 1e-5 per channel, the statistics as check_stats
  * says. */
-static void compare_one(const config *c, int shade, const scene *sc, segcast_isa isa,
-                        const segcast_camera *cam)
+static void compare_one(const config *c, int shade, segcast_blend blend, const scene *sc,
+                        segcast_isa isa, const segcast_camera *cam)
 {
     static float ref[4 * W * H], img[4 * W * H];
     segcast_settings s;
     segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
     settings_for(c, sc, SEGCAST_ISA_SCALAR, &s);
     light_for(shade, &s);
+    s.blend = blend;
     segcast_status st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, ref,
                                        4 * W * H, &sa);
     CHECK(st == SEGCAST_OK, "%s %s scalar: %s", sc->name, c->name, segcast_last_error(ctx));
@@ -409,9 +422,10 @@ static void compare_isa(segcast_isa isa)
         scene sc;
         if (!make_scene(types[t], &sc)) continue;
         for (size_t c = 0; c < sizeof configs / sizeof configs[0]; c++)
-            compare_one(&configs[c], 0, &sc, isa, cams[configs[c].perspective]);
+            compare_one(&configs[c], 0, SEGCAST_BLEND_COMPOSITE, &sc, isa,
+                        cams[configs[c].perspective]);
         for (size_t c = 0; c < sizeof lit_configs / sizeof lit_configs[0]; c++)
-            compare_one(&lit_configs[c].c, lit_configs[c].shade, &sc, isa,
+            compare_one(&lit_configs[c].c, lit_configs[c].shade, lit_configs[c].blend, &sc, isa,
                         cams[lit_configs[c].c.perspective]);
         free_scene(&sc);
     }
@@ -426,13 +440,14 @@ static void test_avx512_matches_scalar(void) { compare_isa(SEGCAST_ISA_AVX512); 
 /* Config c (lit by `shade`) of scene sc on one ISA: the same image, bit
  * for bit, and the same counters, whatever the threads and tiles. */
 static void same_across_threads(segcast_isa isa, const scene *sc, const segcast_camera *cam,
-                                const config *c, int shade)
+                                const config *c, int shade, segcast_blend blend)
 {
     static float one[4 * W * H], many[4 * W * H];
     segcast_settings s;
     segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
     settings_for(c, sc, isa, &s);
     light_for(shade, &s);
+    s.blend = blend;
     s.threads = 1;
     s.tile_size = 64;
     segcast_status st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, one,
@@ -471,7 +486,7 @@ static void clip_threads_isa(segcast_isa isa)
     segcast_camera *cam = camera(1);
     scene sc;
     if (!cam || !make_scene(SEGCAST_UINT16, &sc)) return;
-    for (size_t i = 0; i < 2; i++) same_across_threads(isa, &sc, cam, clipped[i], 0);
+    for (size_t i = 0; i < 2; i++) same_across_threads(isa, &sc, cam, clipped[i], 0, SEGCAST_BLEND_COMPOSITE);
     free_scene(&sc);
     segcast_camera_destroy(cam);
 }
@@ -489,7 +504,7 @@ static void shade_threads_isa(segcast_isa isa)
     if (cams[0] && cams[1] && make_scene(SEGCAST_UINT8, &sc)) {
         for (size_t i = 0; i < sizeof lit_configs / sizeof lit_configs[0]; i++)
             same_across_threads(isa, &sc, cams[lit_configs[i].c.perspective], &lit_configs[i].c,
-                                lit_configs[i].shade);
+                                lit_configs[i].shade, lit_configs[i].blend);
         free_scene(&sc);
     }
     segcast_camera_destroy(cams[0]);
@@ -546,7 +561,8 @@ static void shade_faces_isa(segcast_isa isa)
             if (st == SEGCAST_OK && sc.tf && cams[0] && cams[1])
                 for (size_t c = 0; c < sizeof faces / sizeof faces[0]; c++)
                     for (int shade = 1; shade <= 2; shade++)
-                        compare_one(&faces[c], shade, &sc, isa, cams[faces[c].perspective]);
+                        compare_one(&faces[c], shade, SEGCAST_BLEND_COMPOSITE, &sc, isa,
+                                    cams[faces[c].perspective]);
             free_scene(&sc);
         }
         segcast_camera_destroy(cams[0]);

@@ -66,7 +66,14 @@ def test_mip_of_ch2_equals_the_maximum_of_the_same_samples():
     eye = center - diag * d
     w = h = 40
     cam = segcast.Camera.orthographic(eye, center, (0, 0, 1), diag)
-    image, _ = segcast.render(vol, tf, cam, w, h, method="trc", step=1.0, blend="mip")
+    # The definition, on the oracle (double positions); the SIMD renderers
+    # (float lanes, lib/simd/loop_blend.h) agree with it within segcast.h's
+    # SIMD bound, 1e-5 per channel.
+    image, st = segcast.render(vol, tf, cam, w, h, method="trc", step=1.0, blend="mip",
+                               isa="scalar")
+    assert st["isa"] == "scalar"
+    simd, st = segcast.render(vol, tf, cam, w, h, method="trc", step=1.0, blend="mip")
+    assert np.abs(simd - image).max() <= 1e-5, st["isa"]
     origins, dirs = ref.camera_rays(eye, center, (0, 0, 1), w, h, view_height=diag)
     want = np.zeros((h, w))
     hit = np.zeros((h, w), bool)
@@ -152,9 +159,12 @@ def test_mip_skips_bricks_below_the_running_maximum_exactly():
     for look, up in (("-y", "+z"), ("+x", "+z")):
         cam = segcast.Camera.looking(vol, look, up)
         for blend in ("mip", "minip"):
+            # The brick-range skipping is the scalar renderer's (the SIMD
+            # renderers and OpenCL take every point, segcast.h "Backends").
             full, a = segcast.render(vol, tf, cam, 48, 40, method="trc", blend=blend,
-                                     skip=False)
-            fast, b = segcast.render(vol, tf, cam, 48, 40, method="trc", blend=blend)
+                                     skip=False, isa="scalar")
+            fast, b = segcast.render(vol, tf, cam, 48, 40, method="trc", blend=blend,
+                                     isa="scalar")
             assert np.array_equal(full, fast), (look, blend)
             assert b["skipped_samples"] > 0 and a["skipped_samples"] == 0
             assert b["samples"] + b["skipped_samples"] == a["samples"]
@@ -165,6 +175,7 @@ def test_mip_skips_bricks_below_the_running_maximum_exactly():
     vol = segcast.Volume(f)
     c = np.array(vol.center)
     cam = segcast.Camera.perspective(c + (3, -5, 2), c, (0, 0, 1), 100.0)
-    full, _ = segcast.render(vol, tf, cam, 40, 40, method="trc", blend="mip", skip=False)
-    fast, st = segcast.render(vol, tf, cam, 40, 40, method="trc", blend="mip")
+    full, _ = segcast.render(vol, tf, cam, 40, 40, method="trc", blend="mip", skip=False,
+                             isa="scalar")
+    fast, st = segcast.render(vol, tf, cam, 40, 40, method="trc", blend="mip", isa="scalar")
     assert np.array_equal(full, fast) and st["skipped_samples"] > 0
