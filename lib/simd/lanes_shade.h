@@ -21,11 +21,16 @@
  * the 24 gathers and 6 interpolations of 6 samples.  For uint8 volumes the
  * differences (integers in [-255, 255]) are precomputed, three to a 32-bit
  * word (lib/gradients.c: once per volume, 4 bytes a voxel), and the 8
- * corners are 8 gathers: on ch2-anterior (AVX2, 1 thread) shading then
- * costs about 0.7x the unshaded render instead of 1.4x (the gathers are
- * what the gradient costs: with a free gradient it costs 0.15x).  The
- * forms agree up to float rounding (for integer voxels the differences
- * are exact, and both give the same bits).  A lane whose point is within
+ * corners are 4 pairs of words (render_*.c's pairs_u32).  Measured on
+ * ch2-anterior TRC (AVX2, 1 thread, alternating runs, before the
+ * pipelined loop of FAST1): shaded / unshaded 2.40 with the 16 pair
+ * gathers, 2.12 with 8 gathers of table words, 2.06 with 4 gathers of
+ * 64-bit pairs, and with a gradient for free (a stub) 1.12-1.27: loading
+ * the differences is most of the cost.  The forms agree up to float
+ * rounding (for integer voxels the differences are exact, and both give
+ * the same bits).  A gradient is taken for the whole packet when any of
+ * its live lanes is visible; on ch2-anterior 21 % of TRC's samples are,
+ * so most steps of 8 lanes take one.  A lane whose point is within
  * one voxel of a face (cell 0 or n - 2, where the scalar code clamps
  * x +- e_a into the box) takes the 6 clamped samples instead, as the G
  * criterion does (lanes_sample.h's gradient).
