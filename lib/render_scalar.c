@@ -112,23 +112,29 @@ int64_t sc_fixed_first_segment(const sc_render_job *job, const sc_ray_span *span
     return next;
 }
 
-int sc_src_close_job(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
-                     sc_counters *k)
+/* sc_src_close (finish 0) or sc_ray_finish (finish 1) on a lit ray. */
+static int host_close(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
+                      int finish, sc_counters *k)
 {
     SC_HOST_MARCH(job, m);
     sc_march_light(&m, span, ray);
-    int done = sc_src_close(ray, &job->params, k);
+    int done = 0;
+    if (finish) sc_ray_finish(ray, &job->params, k);
+    else done = sc_src_close(ray, &job->params, k);
     ray->lit = 0;
     return done;
+}
+
+int sc_src_close_job(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
+                     sc_counters *k)
+{
+    return host_close(job, span, ray, 0, k);
 }
 
 void sc_ray_finish_job(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray,
                        sc_counters *k)
 {
-    SC_HOST_MARCH(job, m);
-    sc_march_light(&m, span, ray);
-    sc_ray_finish(ray, &job->params, k);
-    ray->lit = 0;
+    host_close(job, span, ray, 1, k);
 }
 
 void sc_render_tile_scalar(const sc_render_job *job, uint32_t x0, uint32_t y0,

@@ -126,19 +126,28 @@ SC_INLINE vf sample(const vol_access *va, const vf anchor[3], const vf s[3])
     return sample_cells(va, &c);
 }
 
-/* sc_gradient_magnitude: central differences one voxel apart. */
-SC_INLINE vf gradient(const vol_access *va, const vf anchor[3], const vf s[3])
+/* sc_gradient_vector: central differences one voxel apart, the points
+ * clamped into the box as the scalar sampler clamps them. */
+SC_INLINE void gradient_vector_clamped(const vol_access *va, const vf anchor[3], const vf s[3],
+                                       vf g[3])
 {
     const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
-    vf sq = vf_zero();
     SC_UNROLL
     for (int a = 0; a < 3; a++) {
         vf up[3] = {s[0], s[1], s[2]}, down[3] = {s[0], s[1], s[2]};
         up[a] = vf_add(s[a], one);
         down[a] = vf_sub(s[a], one);
-        vf g = vf_mul(half, vf_sub(sample(va, anchor, up), sample(va, anchor, down)));
-        sq = vf_madd(g, g, sq);
+        g[a] = vf_mul(half, vf_sub(sample(va, anchor, up), sample(va, anchor, down)));
     }
+}
+
+/* sc_gradient_magnitude. */
+SC_INLINE vf gradient(const vol_access *va, const vf anchor[3], const vf s[3])
+{
+    vf g[3], sq = vf_zero();
+    gradient_vector_clamped(va, anchor, s, g);
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) sq = vf_madd(g[a], g[a], sq);
     return vf_sqrt(sq);
 }
 

@@ -200,25 +200,21 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
 SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const vf anchor[3],
                                const vf s[3], const cells *c, unsigned need, vf g[3])
 {
-    const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
-    vm near_face = m_not(m_from_bits(0));
-    g[0] = g[1] = g[2] = vf_zero(); /* for the compiler: written below */
-    if (sh->inner) {
-        gradient_inner(sh, va, c, m_from_bits(need), g);
-        near_face = m_from_bits(0);
-        SC_UNROLL
-        for (int a = 0; a < 3; a++)
-            near_face = m_or(near_face, m_or(vf_lt(c->cf[a], one), vf_gt(c->cf[a], sh->inner_hi[a])));
-        if (!(m_bits(near_face) & need)) return;
+    if (!sh->inner) {
+        gradient_vector_clamped(va, anchor, s, g);
+        return;
     }
+    const vf one = vf_set1(1.0f);
+    gradient_inner(sh, va, c, m_from_bits(need), g);
+    vm near_face = m_from_bits(0);
     SC_UNROLL
-    for (int a = 0; a < 3; a++) {
-        vf up[3] = {s[0], s[1], s[2]}, down[3] = {s[0], s[1], s[2]};
-        up[a] = vf_add(s[a], one);
-        down[a] = vf_sub(s[a], one);
-        vf clamped = vf_mul(half, vf_sub(sample(va, anchor, up), sample(va, anchor, down)));
-        g[a] = sh->inner ? vf_blend(near_face, clamped, g[a]) : clamped;
-    }
+    for (int a = 0; a < 3; a++)
+        near_face = m_or(near_face, m_or(vf_lt(c->cf[a], one), vf_gt(c->cf[a], sh->inner_hi[a])));
+    if (!(m_bits(near_face) & need)) return;
+    vf clamped[3];
+    gradient_vector_clamped(va, anchor, s, clamped);
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) g[a] = vf_blend(near_face, clamped[a], g[a]);
 }
 
 /* x^p for x in [0, 1]: by squaring for an integer p (as exact as pow to
