@@ -121,6 +121,7 @@ struct segcast_volume {
      * mutex makes that safe when contexts share the volume. */
     pthread_mutex_t accel_lock;
     struct sc_accel *accel;
+    uint32_t *gradients;   /* gradients.c, under accel_lock as well */
 };
 
 struct segcast_tf {
@@ -179,8 +180,9 @@ void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
  * (segcast.h, "Blend modes"). */
 double sc_table_exponent(const segcast_settings *s, double dt_over_unit);
 /* Whether the settings ask for what only the scalar renderer implements
- * (segcast.h, "Backends"): shading, gradient opacity, back to front or
- * a blend mode (clipping planes the SIMD renderers take too). */
+ * (segcast.h, "Backends"): back to front, or a blend mode other than
+ * composite with SRC (shading, clipping and TRC's projections the SIMD
+ * renderers take too). */
 int sc_settings_need_scalar(const segcast_settings *s);
 /* Validates public settings (shared by render and composite); the caller
  * name goes into the message. */
@@ -260,6 +262,7 @@ typedef struct sc_render_job {
                                     projections take every point */
     sc_shade shade;              /* sc_lighting_setup */
     sc_clip clip;                /* sc_clipping_setup */
+    const uint32_t *gradients;   /* sc_gradients_prepare; NULL: none */
 } sc_render_job;
 
 /* Fills job->kernel from the other fields (camera, volume, box, dt, view,
@@ -276,6 +279,13 @@ const sc_kjob *sc_job_kernel(const sc_render_job *job, sc_kjob *scratch);
 /* The lighting of a job (lighting.c): job->lit and job->shade from the
  * settings, the job's camera (in the volume's local frame) and the TF. */
 void sc_lighting_setup(sc_render_job *job);
+/* The packed central differences of a uint8 volume for the SIMD shading
+ * (gradients.c): job->gradients on a lit job of a uint8 volume, built once
+ * per volume; NULL where there is none (or no memory for one: the SIMD
+ * renderers then take the differences from the voxels).  Adds its time to
+ * *setup_ms. */
+#define SC_GRADIENT_BIAS 512
+void sc_gradients_prepare(sc_render_job *job, double *setup_ms);
 /* The clipping planes of the settings in the volume's index frame
  * (clipping.c). */
 void sc_clipping_setup(const segcast_volume *v, const segcast_settings *s, sc_clip *clip);
@@ -379,6 +389,10 @@ void sc_accel_cache_free(struct sc_accel_cache *cache);
 typedef struct sc_accel_bricks {
     const uint8_t *empty;
     const uint8_t *reach;
+    /* 6 per brick, [6 b + 2 axis + (down the axis)]: the bricks of its
+     * kind in a row from it along that axis direction, itself included;
+     * 3 readable bytes past the end. */
+    const uint8_t *run;
     size_t bricks[3];
     unsigned log2_size;
 } sc_accel_bricks;

@@ -50,7 +50,8 @@
  * once, and a finished ray's output comes from its lane's floats.
  * Empty bricks are found in accel.c's brick table, read only when a lane's
  * cell leaves the box of visible bricks around the last one it looked up
- * (brick_box; on ch2-anterior at step 0.5, 17 % of the steps).  At fine steps a lane whose next point lies in one leaves the
+ * (brick_box: a cube of bricks or a column along the ray's axis; on
+ * ch2-anterior at step 0.5, 4.3 % of the steps).  At fine steps a lane whose next point lies in one leaves the
  * loop and sc_accel_next crosses the run, whole boxes of bricks per
  * lookup; at steps of a brick or more (uses_brick_mask) it stays: the
  * point composites nothing and counts as skipped.  The float brick test
@@ -95,8 +96,10 @@
 #include "lanes_bricks.h"
 #include "lanes_classify.h"
 #include "lanes_rays.h"
+#include "lanes_shade.h"
 #include "loop_trc_fixed.h"
 #include "loop_src_blocks.h"
+#include "loop_blend.h"
 
 /* --- Exported -------------------------------------------------------------- */
 
@@ -113,6 +116,10 @@ void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
 {
     if (!volume_fits(job->volume)) {
         sc_render_tile_scalar(job, x0, y0, x1, y1, k);
+        return;
+    }
+    if (job->params.blend != SC_BLEND_COMPOSITE) { /* TRC (settings.c) */
+        render_blend(job, x0, y0, x1, y1, k);
         return;
     }
     switch (job->params.method) {
