@@ -183,8 +183,9 @@ void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
  * (segcast.h, "Blend modes"). */
 double sc_table_exponent(const segcast_settings *s, double dt_over_unit);
 /* Whether the settings ask for what only the scalar renderer implements
- * (segcast.h, "Backends"): shading, gradient opacity, back to front or
- * a blend mode (clipping planes the SIMD renderers take too). */
+ * (segcast.h, "Backends"): back to front, or a blend mode other than
+ * composite with SRC (shading, clipping and TRC's projections the SIMD
+ * renderers take too). */
 int sc_settings_need_scalar(const segcast_settings *s);
 /* Validates public settings (shared by render and composite); the caller
  * name goes into the message. */
@@ -429,6 +430,10 @@ void sc_accel_cache_free(struct sc_accel_cache *cache);
 typedef struct sc_accel_bricks {
     const uint8_t *empty;
     const uint8_t *reach;
+    /* 6 per brick, [6 b + 2 axis + (down the axis)]: the bricks of its
+     * kind in a row from it along that axis direction, itself included;
+     * 3 readable bytes past the end. */
+    const uint8_t *run;
     size_t bricks[3];
     unsigned log2_size;
 } sc_accel_bricks;

@@ -21,11 +21,16 @@
  * the 24 gathers and 6 interpolations of 6 samples.  For uint8 volumes the
  * differences (integers in [-255, 255]) are precomputed, three to a 32-bit
  * word (lib/gradients.c: once per volume, 4 bytes a voxel), and the 8
- * corners are 8 gathers: on ch2-anterior (AVX2, 1 thread) shading then
- * costs about 0.7x the unshaded render instead of 1.4x (the gathers are
- * what the gradient costs: with a free gradient it costs 0.15x).  The
- * forms agree up to float rounding (for integer voxels the differences
- * are exact, and both give the same bits).  A lane whose point is within
+ * corners are 4 pairs of words (render_*.c's pairs_u32).  Measured on
+ * ch2-anterior TRC (AVX2, 1 thread, alternating runs, before the
+ * pipelined loop of FAST1): shaded / unshaded 2.40 with the 16 pair
+ * gathers, 2.12 with 8 gathers of table words, 2.06 with 4 gathers of
+ * 64-bit pairs, and with a gradient for free (a stub) 1.12-1.27: loading
+ * the differences is most of the cost.  The forms agree up to float
+ * rounding (for integer voxels the differences are exact, and both give
+ * the same bits).  A gradient is taken for the whole packet when any of
+ * its live lanes is visible; on ch2-anterior 21 % of TRC's samples are,
+ * so most steps of 8 lanes take one.  A lane whose point is within
  * one voxel of a face (cell 0 or n - 2, where the scalar code clamps
  * x +- e_a into the box) takes the 6 clamped samples instead, as the G
  * criterion does (lanes_sample.h's gradient).
@@ -195,25 +200,21 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
 SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const vf anchor[3],
                                const vf s[3], const cells *c, unsigned need, vf g[3])
 {
-    const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
-    vm near_face = m_not(m_from_bits(0));
-    g[0] = g[1] = g[2] = vf_zero(); /* for the compiler: written below */
-    if (sh->inner) {
-        gradient_inner(sh, va, c, m_from_bits(need), g);
-        near_face = m_from_bits(0);
-        SC_UNROLL
-        for (int a = 0; a < 3; a++)
-            near_face = m_or(near_face, m_or(vf_lt(c->cf[a], one), vf_gt(c->cf[a], sh->inner_hi[a])));
-        if (!(m_bits(near_face) & need)) return;
+    if (!sh->inner) {
+        gradient_vector_clamped(va, anchor, s, g);
+        return;
     }
+    const vf one = vf_set1(1.0f);
+    gradient_inner(sh, va, c, m_from_bits(need), g);
+    vm near_face = m_from_bits(0);
     SC_UNROLL
-    for (int a = 0; a < 3; a++) {
-        vf up[3] = {s[0], s[1], s[2]}, down[3] = {s[0], s[1], s[2]};
-        up[a] = vf_add(s[a], one);
-        down[a] = vf_sub(s[a], one);
-        vf clamped = vf_mul(half, vf_sub(sample(va, anchor, up), sample(va, anchor, down)));
-        g[a] = sh->inner ? vf_blend(near_face, clamped, g[a]) : clamped;
-    }
+    for (int a = 0; a < 3; a++)
+        near_face = m_or(near_face, m_or(vf_lt(c->cf[a], one), vf_gt(c->cf[a], sh->inner_hi[a])));
+    if (!(m_bits(near_face) & need)) return;
+    vf clamped[3];
+    gradient_vector_clamped(va, anchor, s, clamped);
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) g[a] = vf_blend(near_face, clamped[a], g[a]);
 }
 
 /* x^p for x in [0, 1]: by squaring for an integer p (as exact as pow to
