@@ -163,9 +163,10 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 
 int sc_settings_need_scalar(const segcast_settings *s)
 {
-    /* The SIMD renderers project TRC only (lib/simd/loop_blend.h); the
-     * tolerance mode is the scalar renderer's (segcast.h). */
-    return s->back_to_front ||
+    /* The SIMD renderers project TRC only (lib/simd/loop_blend.h) and
+     * composite back to front TRC only (lanes_rays.h); the tolerance mode
+     * is the scalar renderer's (segcast.h). */
+    return (s->back_to_front && s->method != SEGCAST_TRC) ||
            (s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC) ||
            s->tolerance > 0.0;
 }

@@ -32,6 +32,11 @@ typedef struct lanes {
     /* Coarse steps (uses_brick_mask): a point in an empty brick stays in
      * the vector loop, masked, and rays start at k0 unsettled. */
     int mask_empty;
+    /* Back to front (eq. 3, TRC): each lane marches its span from k1 down
+     * to k0 over the same lattice points, k = k_anchor - j, with d = -dt dir
+     * and anchors at k1 - m R; it composites under what it holds and never
+     * stops early (early_stop is infinite). */
+    int reverse;
     float early_stop;
 } lanes;
 
@@ -41,6 +46,7 @@ typedef struct pixel_queue {
     uint32_t x0, x1, y1, x, y;
     int count, next;
     int clip; /* clipping planes to cut the spans to (not when sampling) */
+    int reverse; /* lanes.reverse */
     uint32_t px[SC_SETUP], py[SC_SETUP];
     int hit[SC_SETUP];
     sc_ray_span span[SC_SETUP];
@@ -50,18 +56,20 @@ typedef struct pixel_queue {
     double reach[SC_SETUP];
 } pixel_queue;
 
-/* lane_direction and lane_anchor at k0 for the rays of a batch, in loops
- * that vectorise: the same expressions (see those) with the integers as
- * doubles (exact, below 2^53). */
+/* lane_direction and lane_anchor at the first index (k0; k1 back to
+ * front) for the rays of a batch, in loops that vectorise: the same
+ * expressions (see those) with the integers as doubles (exact, below
+ * 2^53). */
 static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixel_queue *q)
 {
     const double dt = job->dt, reach_max = (double)((int64_t)1 << 22);
+    const int reverse = q->reverse;
     float d_max[SC_SETUP];
     for (int l = 0; l < SC_SETUP; l++) d_max[l] = 0.0f;
     for (int a = 0; a < 3; a++)
         for (int l = 0; l < SC_SETUP; l++) {
             float d = (float)(dt * b->dir[a][l]);
-            q->d[a][l] = d;
+            q->d[a][l] = reverse ? -d : d;
             d = d < 0.0f ? -d : d;
             d_max[l] = d > d_max[l] ? d : d_max[l];
         }
@@ -72,13 +80,15 @@ static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixe
         q->reach[l] = r;
         const double k0 = b->k0[l], k1 = b->k1[l];
         const double last = k1 < k0 + r - 1.0 ? k1 : k0 + r - 1.0;
+        const double first = k0 > k1 - r + 1.0 ? k0 : k1 - r + 1.0;
         const double end = k1 + 1.0 - k0 < 0x1p24 ? k1 + 1.0 - k0 : 0x1p24;
-        q->jstop[l] = (float)(last - k0);
+        q->jstop[l] = (float)(reverse ? k1 - first : last - k0);
         q->jend[l] = (float)end;
     }
     for (int a = 0; a < 3; a++)
         for (int l = 0; l < SC_SETUP; l++) {
-            const double p = b->origin[a][l] + (b->k0[l] * dt) * b->dir[a][l];
+            const double k = reverse ? b->k1[l] : b->k0[l];
+            const double p = b->origin[a][l] + (k * dt) * b->dir[a][l];
             const double cell = floor(p);
             q->anchor[a][l] = (float)cell;
             q->f[a][l] = (float)(p - cell);
@@ -162,7 +172,16 @@ static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
 }
 
 /* The lattice index of lane l. */
-static int64_t lane_k(const lanes *L, int l) { return L->k_anchor[l] + (int64_t)L->j[l]; }
+static int64_t lane_k(const lanes *L, int l)
+{
+    return L->reverse ? L->k_anchor[l] - (int64_t)L->j[l] : L->k_anchor[l] + (int64_t)L->j[l];
+}
+
+/* Whether lattice index k lies before lane l's end (k1; k0 back to front). */
+static int lane_before_end(const lanes *L, int l, int64_t k)
+{
+    return L->reverse ? k >= L->span[l].k0 : k <= L->span[l].k1;
+}
 
 /* Gives lane l its ray's step dt dir and its anchors' spacing R (in
  * lattice steps), once per ray; the first anchor is set by lane_anchor. */
@@ -172,7 +191,7 @@ static void lane_direction(const sc_render_job *job, lanes *L, int l)
     float d_max = 0.0f;
     for (int a = 0; a < 3; a++) {
         float d = (float)(job->dt * span->dir[a]);
-        L->d[a][l] = d;
+        L->d[a][l] = L->reverse ? -d : d;
         d = d < 0.0f ? -d : d;
         d_max = d > d_max ? d : d_max;
     }
@@ -184,14 +203,17 @@ static void lane_direction(const sc_render_job *job, lanes *L, int l)
 }
 
 /* Puts lane l at lattice index k of its span, with the anchor of k's
- * block (see the top): the current one while k is in its block. */
+ * block (see the top; back to front the blocks count down from k1): the
+ * current one while k is in its block. */
 static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
 {
     const sc_ray_span *span = &L->span[l];
     const int64_t reach = L->reach[l];
+    const int reverse = L->reverse;
     int64_t ka = L->k_anchor[l];
-    if (ka == INT64_MIN || k < ka || k - ka >= reach) {
-        ka = span->k0 + (k - span->k0) / reach * reach;
+    if (ka == INT64_MIN || (reverse ? k > ka || ka - k >= reach : k < ka || k - ka >= reach)) {
+        ka = reverse ? span->k1 - (span->k1 - k) / reach * reach
+                     : span->k0 + (k - span->k0) / reach * reach;
         double t = (double)ka * job->dt;
         for (int a = 0; a < 3; a++) {
             double p = span->origin[a] + t * span->dir[a], cell = floor(p);
@@ -201,9 +223,10 @@ static void lane_anchor(const sc_render_job *job, lanes *L, int l, int64_t k)
         L->k_anchor[l] = ka;
     }
     int64_t last = span->k1 < ka + reach - 1 ? span->k1 : ka + reach - 1;
+    int64_t first = span->k0 > ka - reach + 1 ? span->k0 : ka - reach + 1;
     int64_t end = span->k1 + 1 - ka < ((int64_t)1 << 24) ? span->k1 + 1 - ka : (int64_t)1 << 24;
-    L->j[l] = (float)(k - ka);
-    L->jstop[l] = (float)(last - ka);
+    L->j[l] = (float)(reverse ? ka - k : k - ka);
+    L->jstop[l] = (float)(reverse ? ka - first : last - ka);
     L->jend[l] = (float)end;
 }
 
@@ -326,7 +349,8 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
         }
         const sc_ray_span *span = &q->span[i];
         L->span[l] = *span;
-        int64_t k = span->k0;
+        const int64_t start = L->reverse ? span->k1 : span->k0;
+        int64_t k = start;
         int on;
         if (!L->sums_only && job->params.method == SEGCAST_SRC_FIXED) {
             /* Fixed SRC's first segment may start before k0 or take kv
@@ -343,7 +367,7 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             lane_fresh(L, l);
         }
         if (on) {
-            if (k == span->k0) { /* as computed for the batch */
+            if (k == start) { /* as computed for the batch */
                 for (int a = 0; a < 3; a++) {
                     L->d[a][l] = q->d[a][i];
                     L->anchor[a][l] = q->anchor[a][i];
@@ -391,8 +415,12 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
-    L->mask_empty = !sums_only && uses_brick_mask(job);
-    L->early_stop = (float)job->params.early_stop;
+    /* Back to front there is no backward walk (accel.c's runs forward):
+     * lanes stay in the masked loop, whose per-point brick test is the
+     * same in either direction. */
+    L->reverse = q->reverse = !sums_only && job->params.back_to_front;
+    L->mask_empty = !sums_only && (uses_brick_mask(job) || (L->reverse && job->accel));
+    L->early_stop = L->reverse ? INFINITY : (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
     q->y1 = y1;
@@ -415,7 +443,7 @@ static void lane_event(const sc_render_job *job, lanes *L, int l, pixel_queue *q
         cnt->terminated_rays++;
     } else if (L->j[l] > L->jstop[l]) {
         int64_t k = lane_k(L, l);
-        if (k <= L->span[l].k1) {
+        if (lane_before_end(L, l, k)) {
             lane_anchor(job, L, l, k);
             return;
         }
@@ -474,5 +502,17 @@ SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
     SC_UNROLL
     for (int c = 0; c < 3; c++) p->c[c] = vf_madd(w, rgb[c], p->c[c]);
     p->a = vf_add(p->a, w);
+}
+
+/* Eq. 3 (back to front, the packet's points taken from the back): the
+ * point's contribution goes over what lies behind it, C = SA rgb + (1 - SA)
+ * C, A = SA + (1 - SA) A -- kernel/blend.h's sc_btf_fold, one contribution
+ * at a time. */
+SC_INLINE void packet_under(packet *p, vf sa, const vf rgb[3])
+{
+    vf t = vf_sub(vf_set1(1.0f), sa);
+    SC_UNROLL
+    for (int c = 0; c < 3; c++) p->c[c] = vf_madd(t, p->c[c], vf_mul(sa, rgb[c]));
+    p->a = vf_madd(t, p->a, sa);
 }
 

@@ -15,15 +15,18 @@ SC_INLINE vf point_length(const packet *p, vf stride, int fixed)
 
 /* Classifies the values v of the packet's current points, shades the
  * visible ones with `sh` (NULL or not where it is inlined; lanes_shade.h)
- * and composites them (eq. 2; eq. 7-9 with W(alpha, len)). */
+ * and composites them (eq. 2; eq. 7-9 with W(alpha, len); `under`, a
+ * constant where it is inlined: back to front, eq. 3). */
 SC_INLINE void point_over(packet *p, const classifier *cl, vf v, vf len, int fixed, uint32_t n,
                           const shader *sh, const shade_rays *sr, const vol_access *va,
-                          unsigned live, sc_counters *cnt)
+                          unsigned live, int under, sc_counters *cnt)
 {
     vf rgb[3];
     vf alpha = classify(cl, v, rgb);
     if (sh) alpha = shade_points(sh, sr, va, p, rgb, alpha, live, cnt);
-    packet_over(p, fixed ? segment_alpha(alpha, len, n) : alpha, rgb);
+    const vf sa = fixed ? segment_alpha(alpha, len, n) : alpha;
+    if (under) packet_under(p, sa, rgb);
+    else packet_over(p, sa, rgb);
 }
 
 /* Bit l: lane l terminated or passed its stop step. */
@@ -57,7 +60,7 @@ SC_INLINE unsigned stop_events(const packet *p, vf early_stop, vm live)
 SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                                    const classifier *cl, const brick_access *ba,
                                    int fixed, uint32_t n, int mask, const shader *sh,
-                                   const shade_rays *sr, sc_counters *cnt)
+                                   const shade_rays *sr, int under, sc_counters *cnt)
 {
     const vf stride = vf_set1((float)n);
     const vf early_stop = vf_set1(L->early_stop);
@@ -78,7 +81,8 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
             unsigned empty = empty_bits(ba, &c) & live_bits;
             empty_steps += popcount(empty);
             skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
-            point_over(p, cl, sample_cells(va, &c), len, fixed, n, sh, sr, va, live_bits, cnt);
+            point_over(p, cl, sample_cells(va, &c), len, fixed, n, sh, sr, va, live_bits, under,
+                       cnt);
             p->j = vf_add(p->j, stride);
             steps++;
             events = stop_events(p, early_stop, live);
@@ -104,7 +108,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                 const unsigned empty_next = point_empty(ba, &box, &c, p->d, fixed, live_bits);
                 const vf v_next = sample_cells(va, &c);
                 point_over(p, cl, v, point_length(p, stride, fixed), fixed, n, sh, sr, va,
-                           live_bits, cnt);
+                           live_bits, under, cnt);
                 p->j = j_next;
                 steps++;
                 events = stop_events(p, early_stop, live) | empty_next;
@@ -128,6 +132,22 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
         for (int l = 0; l < SC_W; l++) cnt->skipped_samples += (uint64_t)sk[l];
     }
     return events;
+}
+
+/* trc_fixed_steps in the lanes' mode (masked or not, back to front or
+ * not), each a loop of its own.  Back to front is TRC's only (settings.c
+ * sends fixed SRC's to the scalar renderer: its first segment and lattice
+ * starts are set from k0). */
+SC_INLINE unsigned trc_fixed_loop(packet *p, lanes *L, const vol_access *va,
+                                  const classifier *cl, const brick_access *ba, int fixed,
+                                  uint32_t n, const shader *sh, const shade_rays *sr,
+                                  sc_counters *cnt)
+{
+    if (L->reverse)
+        return L->mask_empty ? trc_fixed_steps(p, L, va, cl, ba, fixed, n, 1, sh, sr, 1, cnt)
+                             : trc_fixed_steps(p, L, va, cl, ba, fixed, n, 0, sh, sr, 1, cnt);
+    return L->mask_empty ? trc_fixed_steps(p, L, va, cl, ba, fixed, n, 1, sh, sr, 0, cnt)
+                         : trc_fixed_steps(p, L, va, cl, ba, fixed, n, 0, sh, sr, 0, cnt);
 }
 
 /* TRC (eq. 2) and fixed SRC (eq. 7-9 with W(alpha, len), one sample per
@@ -154,15 +174,15 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
         packet_load(&p, &L);
         unsigned events;
         if (sh) {
+            /* The view direction is the ray's, also where the lanes step
+             * back to front (d = -dt dir). */
+            vf dir[3];
+            for (int a = 0; a < 3; a++) dir[a] = L.reverse ? vf_sub(vf_zero(), p.d[a]) : p.d[a];
             shade_rays sr;
-            shade_rays_init(sh, p.d, &sr);
-            events = L.mask_empty
-                         ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, sh, &sr, cnt)
-                         : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, sh, &sr, cnt);
+            shade_rays_init(sh, dir, &sr);
+            events = trc_fixed_loop(&p, &L, &va, &cl, ba, fixed, n, sh, &sr, cnt);
         } else {
-            events = L.mask_empty
-                         ? trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 1, NULL, NULL, cnt)
-                         : trc_fixed_steps(&p, &L, &va, &cl, ba, fixed, n, 0, NULL, NULL, cnt);
+            events = trc_fixed_loop(&p, &L, &va, &cl, ba, fixed, n, NULL, NULL, cnt);
         }
         packet_store(&p, &L);
         for (; events; events &= events - 1)

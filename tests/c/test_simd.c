@@ -271,10 +271,14 @@ static void light_for(int shade, segcast_settings *s)
     }
 }
 
+/* settings.back_to_front of every render below (test_back_to_front_*). */
+static int back_to_front;
+
 static void settings_for(const config *c, const scene *sc, segcast_isa isa,
                          segcast_settings *s)
 {
     segcast_settings_default(s);
+    s->back_to_front = back_to_front;
     s->method = c->method;
     s->representative = c->rep;
     s->max_length = c->max_length;
@@ -767,6 +771,93 @@ static void test_unsupported_isa(void)
     }
 }
 
+/* Back to front (eq. 3) on the SIMD renderers: TRC, unlit and shaded,
+ * skipping (the masked loop) or not, orthographic and perspective, regions,
+ * clipping planes, steps of a brick or more.  No early-stop configs: back
+ * to front never terminates early. */
+static const lit_config btf_configs[] = {
+    {{"btf trc", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc no-skip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 1, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 1, 0, 1, 0, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 0, 0, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc step 12", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 1, 0, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 2}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc clip no-skip perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.37, 0,
+      0, 1, 1, 3}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc shade", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 1, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc shade perspective region", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1,
+      1, 1, 0, 0}, 2, SEGCAST_BLEND_COMPOSITE},
+    {{"btf trc gradient-opacity clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0,
+      0, 0, 2}, 3, SEGCAST_BLEND_COMPOSITE},
+};
+
+/* Config c back to front on isa against front to back on isa: equal
+ * within float rounding, that of the sums in the other order and of the
+ * positions (the lanes reach a point from an anchor at the other end, so
+ * its float position differs within the bound of render_kernel.h): the
+ * 1e-5 of the SIMD paths; and no ray terminates. */
+static void btf_against_ftb(const config *c, int shade, const scene *sc, segcast_isa isa,
+                            const segcast_camera *cam)
+{
+    static float ftb[4 * W * H], btf[4 * W * H];
+    segcast_settings s;
+    segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT;
+    back_to_front = 0;
+    settings_for(c, sc, isa, &s);
+    light_for(shade, &s);
+    segcast_status st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, ftb,
+                                       4 * W * H, &sa);
+    s.back_to_front = back_to_front = 1;
+    if (st == SEGCAST_OK)
+        st = segcast_render(ctx, sc->volume, sc->tf, cam, &s, W, H, btf, 4 * W * H, &sb);
+    CHECK(st == SEGCAST_OK, "%s %s: %s", sc->name, c->name, segcast_last_error(ctx));
+    if (st != SEGCAST_OK) return;
+    size_t at;
+    double max_diff = max_difference(ftb, btf, 4 * W * H, &at);
+    CHECK(max_diff <= 1e-5, "%s %s %s: back to front differs from front to back by %.3g "
+          "(channel %zu: %.9g vs %.9g)", sc->name, c->name, segcast_isa_name(isa), max_diff,
+          at, (double)ftb[at], (double)btf[at]);
+    CHECK(sb.isa == isa && sb.terminated_rays == 0, "%s %s: stats.isa %s, %llu rays "
+          "terminated", sc->name, c->name, segcast_isa_name(sb.isa),
+          (unsigned long long)sb.terminated_rays);
+    CHECK(sa.samples + sa.skipped_samples == sb.samples + sb.skipped_samples,
+          "%s %s: samples + skipped %llu vs %llu", sc->name, c->name,
+          (unsigned long long)(sa.samples + sa.skipped_samples),
+          (unsigned long long)(sb.samples + sb.skipped_samples));
+}
+
+/* Back to front on isa: the scalar renderer's image within 1e-5 on every
+ * dtype, front to back's within float rounding, bit for bit the same
+ * whatever the threads and tiles. */
+static void back_to_front_isa(segcast_isa isa)
+{
+    const segcast_dtype types[] = {SEGCAST_UINT8, SEGCAST_UINT16, SEGCAST_INT16,
+                                   SEGCAST_FLOAT32};
+    const size_t n = sizeof btf_configs / sizeof btf_configs[0];
+    segcast_camera *cams[2] = {camera(0), camera(1)};
+    for (size_t t = 0; t < sizeof types / sizeof types[0]; t++) {
+        scene sc;
+        if (!cams[0] || !cams[1] || !make_scene(types[t], &sc)) continue;
+        for (size_t c = 0; c < n; c++) {
+            const lit_config *lc = &btf_configs[c];
+            back_to_front = 1;
+            compare_one(&lc->c, lc->shade, lc->blend, &sc, isa, cams[lc->c.perspective]);
+            btf_against_ftb(&lc->c, lc->shade, &sc, isa, cams[lc->c.perspective]);
+            if (types[t] == SEGCAST_UINT16)
+                same_across_threads(isa, &sc, cams[lc->c.perspective], &lc->c, lc->shade,
+                                    lc->blend);
+        }
+        back_to_front = 0;
+        free_scene(&sc);
+    }
+    segcast_camera_destroy(cams[0]);
+    segcast_camera_destroy(cams[1]);
+}
+
+static void test_back_to_front_sse2(void) { back_to_front_isa(SEGCAST_ISA_SSE2); }
+static void test_back_to_front_avx2(void) { back_to_front_isa(SEGCAST_ISA_AVX2); }
+static void test_back_to_front_avx512(void) { back_to_front_isa(SEGCAST_ISA_AVX512); }
+
 /* Runs fn when the machine runs isa, else counts it skipped with why. */
 #define RUN_ON(isa, fn)                                                      \
     do {                                                                     \
@@ -802,6 +893,9 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_sample_fn_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_sample_fn_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_sample_fn_avx512);
+    RUN_ON(SEGCAST_ISA_SSE2, test_back_to_front_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_back_to_front_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_back_to_front_avx512);
     RUN(test_environment_override);
     RUN(test_settings_isa);
     int all = 1;
