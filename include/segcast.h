@@ -814,10 +814,16 @@ typedef struct segcast_settings {
  * TRC (MIP, MinIP, average: lib/simd/loop_blend.h) taking every lattice
  * point, as OpenCL does (stats.skipped_samples 0, stats.samples the scalar
  * renderer's samples + skipped_samples; on ch2-anterior still 2.2x faster
- * than the scalar renderer with its skipping, within 1.5e-7).  They do not
- * implement back_to_front, nor a blend other than COMPOSITE with SRC: with
- * those the CPU backend renders with the scalar renderer and stats.isa
- * says SEGCAST_ISA_SCALAR.
+ * than the scalar renderer with its skipping, within 1.5e-7).  They
+ * composite TRC back to front (lanes_rays.h: each ray marched from k1 down
+ * over the same lattice points, eq. 3 one sample at a time, the same
+ * empty-space skipping run backwards, no early termination), within the
+ * SIMD bound of the scalar renderer and of their own front to back (1e-5
+ * per channel on the scenes of tests/c/test_simd.c); on ch2-anterior at
+ * step 0.5 (AVX2) it costs about 2x front to back with early_stop 1.
+ * They do not implement back_to_front with fixed or adaptive SRC, nor a
+ * blend other than COMPOSITE with SRC: with those the CPU backend renders
+ * with the scalar renderer and stats.isa says SEGCAST_ISA_SCALAR.
  * segcast_composite (values without positions) takes blend and
  * back_to_front, and refuses shade, gradient_opacity and clipping planes.
  * ------------------------------------------------------------------------- */

@@ -273,6 +273,32 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
     return at <= span->k1;
 }
 
+/* settle() back to front (TRC): brings a ray at *k to the last point at or
+ * before it that it samples.  accel.c's walk runs forward; on the mirrored
+ * span (dir -> -dir, k -> -k) it runs backward over the same points, bit
+ * for bit: origin + (-k dt)(-dir) is origin + (k dt) dir, negation being
+ * exact.  So back to front skips exactly what front to back does. */
+static int settle_back(const sc_render_job *job, const sc_ray_span *span, int64_t *k,
+                       int empty, sc_counters *cnt)
+{
+    int64_t at = *k;
+    if (at < span->k0) return 0;
+    if (!job->accel) return 1;
+    sc_ray_span mirror = *span;
+    for (int a = 0; a < 3; a++) {
+        mirror.dir[a] = -span->dir[a];
+        mirror.inv_dir[a] = -span->inv_dir[a];
+    }
+    mirror.k0 = -span->k1;
+    mirror.k1 = -span->k0;
+    int64_t next = -sc_accel_next(job, &mirror, -at);
+    if (next == at && empty) next = -sc_accel_next(job, &mirror, -(at - 1));
+    if (next < at)
+        cnt->skipped_samples += (uint64_t)(at - (next >= span->k0 ? next : span->k0 - 1));
+    *k = next;
+    return next >= span->k0;
+}
+
 /* settle() on lane l, and a new anchor where the ray goes on. */
 static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
                        sc_counters *cnt)
@@ -282,7 +308,8 @@ static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
     const int src = job->params.method == SEGCAST_SRC;
     if (src) lane_to_ray(L, l, &ray);
     int64_t k = lane_k(L, l);
-    int on = settle(job, &L->span[l], src ? &ray : NULL, &k, empty, cnt);
+    int on = L->reverse ? settle_back(job, &L->span[l], &k, empty, cnt)
+                        : settle(job, &L->span[l], src ? &ray : NULL, &k, empty, cnt);
     if (src) ray_to_lane(&ray, L, l);
     if (on) lane_anchor(job, L, l, k);
     return on;
@@ -362,8 +389,9 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             on = L->mask_empty ? k <= span->k1 : settle(job, span, NULL, &k, 0, cnt);
             ray_to_lane(&ray, L, l);
         } else {
-            on = L->sums_only ||
-                 (L->mask_empty ? k <= span->k1 : settle(job, span, NULL, &k, 0, cnt));
+            on = L->sums_only || (L->mask_empty ? k <= span->k1
+                                  : L->reverse ? settle_back(job, span, &k, 0, cnt)
+                                               : settle(job, span, NULL, &k, 0, cnt));
             lane_fresh(L, l);
         }
         if (on) {
@@ -415,11 +443,8 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
-    /* Back to front there is no backward walk (accel.c's runs forward):
-     * lanes stay in the masked loop, whose per-point brick test is the
-     * same in either direction. */
     L->reverse = q->reverse = !sums_only && job->params.back_to_front;
-    L->mask_empty = !sums_only && (uses_brick_mask(job) || (L->reverse && job->accel));
+    L->mask_empty = !sums_only && uses_brick_mask(job);
     L->early_stop = L->reverse ? INFINITY : (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
