@@ -811,10 +811,13 @@ typedef struct segcast_settings {
  * then another point's).  For a uint8 volume the first shaded SIMD render
  * packs the voxels' central differences, 4 bytes a voxel kept with the
  * volume (in stats.setup_ms: 17 ms for ch2's 7.1 M voxels).  They project
- * TRC (MIP, MinIP, average: lib/simd/loop_blend.h) taking every lattice
- * point, as OpenCL does (stats.skipped_samples 0, stats.samples the scalar
- * renderer's samples + skipped_samples; on ch2-anterior still 2.2x faster
- * than the scalar renderer with its skipping, within 1.5e-7).  They do not
+ * TRC (MIP, MinIP, average: lib/simd/loop_blend.h), MIP and MinIP with the
+ * scalar renderer's brick-range skipping decided per point against the
+ * running extreme (bit for bit the image without skipping; they skip a
+ * little more than the scalar renderer, which decides per brick, and
+ * stats.samples + stats.skipped_samples is the same; on ch2-anterior at
+ * step 0.5 75 % of the points are skipped, 2.0x faster than without
+ * skipping on AVX2).  They do not
  * implement back_to_front, nor a blend other than COMPOSITE with SRC: with
  * those the CPU backend renders with the scalar renderer and stats.isa
  * says SEGCAST_ISA_SCALAR.

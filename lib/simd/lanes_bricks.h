@@ -139,3 +139,56 @@ SC_INLINE unsigned point_empty(const brick_access *ba, brick_box *box, const cel
     if (!empty && !fixed) brick_box_set(box, ba, c, index, d);
     return empty;
 }
+
+/* accel.c's min/max brick grid (sc_accel_range_grid) for MIP and MinIP
+ * (loop_blend.h): each lane's brick of cells and the bounds of every
+ * sample in it.  The bricks are those of the table above (same size and
+ * layout). */
+typedef struct range_access {
+    const float *range; /* min, max per brick */
+    int shift;
+    vi stride_y, stride_z;
+    vf size, inv_size;
+} range_access;
+
+/* NULL when the job has no grid (skipping off, or a flat volume). */
+static const range_access *range_access_init(range_access *ra, const sc_render_job *job)
+{
+    if (!job->range_grid) return NULL;
+    sc_accel_ranges g;
+    sc_accel_range_grid(job, &g);
+    ra->range = g.range;
+    ra->shift = (int)g.log2_size;
+    ra->stride_y = vi_set1((int32_t)g.bricks[0]);
+    ra->stride_z = vi_set1((int32_t)(g.bricks[0] * g.bricks[1]));
+    ra->size = vf_set1((float)(1u << g.log2_size));
+    ra->inv_size = vf_set1(1.0f / (float)(1u << g.log2_size));
+    return ra;
+}
+
+/* Every lane's box becomes the one brick its cell lies in, and *lo, *hi
+ * that brick's value range widened as sc_accel_brick_last widens it (a
+ * trilinear sample may pass its voxels' bounds by an ulp or two; +inf,
+ * -inf for a brick of NaN alone).  The lane's sample reads the 8 voxels
+ * of that very cell, so it lies in [*lo, *hi] whatever rounding put the
+ * lane's point in the cell. */
+SC_INLINE void range_brick(const range_access *ra, const cells *c, brick_box *box, vf *lo,
+                           vf *hi)
+{
+    vi bx = vi_srl(c->c[0], ra->shift), by = vi_srl(c->c[1], ra->shift);
+    vi bz = vi_srl(c->c[2], ra->shift);
+    vi index = vi_add(bx, vi_add(vi_mullo(by, ra->stride_y), vi_mullo(bz, ra->stride_z)));
+    vf mn, mx;
+    pairs_f32(ra->range, vi_add(index, index), &mn, &mx);
+    const vf mag = vf_max(vf_abs(mn), vf_abs(mx));
+    const vf pad = vf_blend(vf_lt(mn, mx),
+                            vf_add(vf_mul(mag, vf_set1(0x1p-20f)), vf_set1(0x1p-126f)),
+                            vf_zero());
+    *lo = vf_sub(mn, pad);
+    *hi = vf_add(mx, pad);
+    SC_UNROLL
+    for (int a = 0; a < 3; a++) {
+        box->lo[a] = vf_mul(vf_floor(vf_mul(c->cf[a], ra->inv_size)), ra->size);
+        box->hi[a] = vf_add(box->lo[a], ra->size);
+    }
+}

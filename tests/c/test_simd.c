@@ -780,6 +780,87 @@ static void test_unsupported_isa(void)
         }                                                                    \
     } while (0)
 
+/* --- MIP and MinIP skipping (loop_blend.h) -------------------------------- */
+
+/* TRC's MIP and MinIP on one ISA with the range grid's skipping, on every
+ * voxel type (NaN voxels in float32), both cameras, a region and clipping
+ * planes: the image is bit for bit the one without skipping (only points
+ * that cannot change the extreme are left out), points are skipped, every
+ * lattice point is counted once as taken or skipped, the image agrees with
+ * the scalar renderer's within 1e-5, and it is the same, counters too,
+ * whatever the threads and tiles. */
+static void mip_skip_isa(segcast_isa isa)
+{
+    static const config skip_configs[] = {
+        {"trc mip skip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
+        {"trc mip skip perspective region clip", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0,
+         0.37, 1, 1, 1, 1, 2},
+    };
+    static const segcast_blend blends[] = {SEGCAST_BLEND_MIP, SEGCAST_BLEND_MINIP};
+    static const segcast_dtype types[] = {SEGCAST_UINT8, SEGCAST_UINT16, SEGCAST_INT16,
+                                          SEGCAST_FLOAT32};
+    static float on[4 * W * H], off[4 * W * H], ref[4 * W * H];
+    segcast_camera *cams[2] = {camera(0), camera(1)};
+    for (size_t t = 0; cams[0] && cams[1] && t < sizeof types / sizeof types[0]; t++) {
+        scene sc;
+        if (!make_scene(types[t], &sc)) continue;
+        for (size_t c = 0; c < sizeof skip_configs / sizeof skip_configs[0]; c++)
+            for (size_t b = 0; b < 2; b++) {
+                const config *cf = &skip_configs[c];
+                const segcast_camera *cam = cams[cf->perspective];
+                segcast_settings s;
+                segcast_stats sa = SEGCAST_STATS_INIT, sb = SEGCAST_STATS_INIT,
+                              sr = SEGCAST_STATS_INIT;
+                settings_for(cf, &sc, isa, &s);
+                s.blend = blends[b];
+                segcast_status st =
+                    segcast_render(ctx, sc.volume, sc.tf, cam, &s, W, H, on, 4 * W * H, &sa);
+                s.empty_space_skipping = 0;
+                if (st == SEGCAST_OK)
+                    st = segcast_render(ctx, sc.volume, sc.tf, cam, &s, W, H, off, 4 * W * H,
+                                        &sb);
+                s.empty_space_skipping = 1;
+                s.isa = SEGCAST_ISA_SCALAR;
+                if (st == SEGCAST_OK)
+                    st = segcast_render(ctx, sc.volume, sc.tf, cam, &s, W, H, ref, 4 * W * H,
+                                        &sr);
+                CHECK(st == SEGCAST_OK, "%s %s %s: %s", sc.name, cf->name,
+                      segcast_isa_name(isa), segcast_last_error(ctx));
+                if (st != SEGCAST_OK) continue;
+                const char *what = blends[b] == SEGCAST_BLEND_MIP ? "mip" : "minip";
+                CHECK(sa.isa == isa, "%s: stats.isa %s", cf->name, segcast_isa_name(sa.isa));
+                CHECK(memcmp(on, off, sizeof on) == 0, "%s %s %s %s: skipping changes the image",
+                      sc.name, cf->name, what, segcast_isa_name(isa));
+                /* The whole ball skips a tenth at least; the small region
+                 * with planes, something. */
+                CHECK(sa.skipped_samples > 0 && (c > 0 || sa.skipped_samples > sa.samples / 10),
+                      "%s %s %s %s: skipped %llu of %llu", sc.name, cf->name, what,
+                      segcast_isa_name(isa), (unsigned long long)sa.skipped_samples,
+                      (unsigned long long)(sa.samples + sa.skipped_samples));
+                CHECK(sb.skipped_samples == 0 &&
+                          sa.samples + sa.skipped_samples == sb.samples &&
+                          sb.samples == sr.samples + sr.skipped_samples,
+                      "%s %s %s %s: lattice points %llu + %llu, %llu without skipping, %llu "
+                      "scalar", sc.name, cf->name, what, segcast_isa_name(isa),
+                      (unsigned long long)sa.samples, (unsigned long long)sa.skipped_samples,
+                      (unsigned long long)sb.samples,
+                      (unsigned long long)(sr.samples + sr.skipped_samples));
+                size_t at;
+                double diff = max_difference(ref, on, 4 * W * H, &at);
+                CHECK(diff <= 1e-5, "%s %s %s %s: differs from scalar by %.3g", sc.name,
+                      cf->name, what, segcast_isa_name(isa), diff);
+                same_across_threads(isa, &sc, cam, cf, 0, blends[b]);
+            }
+        free_scene(&sc);
+    }
+    segcast_camera_destroy(cams[0]);
+    segcast_camera_destroy(cams[1]);
+}
+
+static void test_mip_skip_sse2(void) { mip_skip_isa(SEGCAST_ISA_SSE2); }
+static void test_mip_skip_avx2(void) { mip_skip_isa(SEGCAST_ISA_AVX2); }
+static void test_mip_skip_avx512(void) { mip_skip_isa(SEGCAST_ISA_AVX512); }
+
 int main(void)
 {
     unsetenv("SEGCAST_ISA");
@@ -802,6 +883,9 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_sample_fn_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_sample_fn_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_sample_fn_avx512);
+    RUN_ON(SEGCAST_ISA_SSE2, test_mip_skip_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_mip_skip_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_mip_skip_avx512);
     RUN(test_environment_override);
     RUN(test_settings_isa);
     int all = 1;
