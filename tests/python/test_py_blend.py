@@ -159,8 +159,8 @@ def test_mip_skips_bricks_below_the_running_maximum_exactly():
     for look, up in (("-y", "+z"), ("+x", "+z")):
         cam = segcast.Camera.looking(vol, look, up)
         for blend in ("mip", "minip"):
-            # The brick-range skipping is the scalar renderer's (the SIMD
-            # renderers and OpenCL take every point, segcast.h "Backends").
+            # The scalar renderer's brick-range skipping (the SIMD ones skip
+            # per point, tests/c/test_simd.c; OpenCL takes every point).
             full, a = segcast.render(vol, tf, cam, 48, 40, method="trc", blend=blend,
                                      skip=False, isa="scalar")
             fast, b = segcast.render(vol, tf, cam, 48, 40, method="trc", blend=blend,
