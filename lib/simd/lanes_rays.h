@@ -532,13 +532,12 @@ SC_INLINE void packet_over(packet *p, vf sa, const vf rgb[3])
 /* Eq. 3 (back to front, the packet's points taken from the back): the
  * point's contribution goes over what lies behind it, C = SA rgb + (1 - SA)
  * C, A = SA + (1 - SA) A -- kernel/blend.h's sc_btf_fold, one contribution
- * at a time -- written C + SA (rgb - C), A + SA (1 - A): the same in exact
- * arithmetic, and the loop runs at front to back's speed on ch2-anterior,
- * where the form t C + SA rgb (t = 1 - SA) ran it at half (AVX2, GCC). */
+ * at a time. */
 SC_INLINE void packet_under(packet *p, vf sa, const vf rgb[3])
 {
+    vf t = vf_sub(vf_set1(1.0f), sa);
     SC_UNROLL
-    for (int c = 0; c < 3; c++) p->c[c] = vf_madd(sa, vf_sub(rgb[c], p->c[c]), p->c[c]);
-    p->a = vf_madd(sa, vf_sub(vf_set1(1.0f), p->a), p->a);
+    for (int c = 0; c < 3; c++) p->c[c] = vf_madd(t, p->c[c], vf_mul(sa, rgb[c]));
+    p->a = vf_madd(t, p->a, sa);
 }
 
