@@ -13,7 +13,9 @@
 #include <stdlib.h>
 
 /* Word of voxel i: the differences v[i + e_a] - v[i - e_a] (integers in
- * [-255, 255]) plus SC_GRADIENT_BIAS in 10 bits each, x in the lowest.  Only
+ * [-255, 255]) as two's complement fields, x in bits 0-9, y in 10-19 and z
+ * in 20-31 (sign-extended): lanes_shade.h takes each with one or two
+ * shifts, the last arithmetic, and no mask or bias.  Only
  * voxels with a neighbour on both sides along every axis have one (the
  * others are 0 and never read: lanes_shade.h reads the corners of cells
  * 1 .. n - 3 only). */
@@ -26,9 +28,9 @@ static void build(const segcast_volume *v, uint32_t *out)
             const size_t row = nx * (y + ny * z);
             for (size_t x = 1; x + 1 < nx; x++) {
                 const size_t i = row + x;
-                const uint32_t gx = (uint32_t)(d[i + 1] - d[i - 1] + SC_GRADIENT_BIAS);
-                const uint32_t gy = (uint32_t)(d[i + nx] - d[i - nx] + SC_GRADIENT_BIAS);
-                const uint32_t gz = (uint32_t)(d[i + plane] - d[i - plane] + SC_GRADIENT_BIAS);
+                const uint32_t gx = (uint32_t)(d[i + 1] - d[i - 1]) & 1023u;
+                const uint32_t gy = (uint32_t)(d[i + nx] - d[i - nx]) & 1023u;
+                const uint32_t gz = (uint32_t)(d[i + plane] - d[i - plane]);
                 out[i] = gx | gy << 10 | gz << 20;
             }
         }

@@ -289,7 +289,6 @@ void sc_lighting_setup(sc_render_job *job);
  * per volume; NULL where there is none (or no memory for one: the SIMD
  * renderers then take the differences from the voxels).  Adds its time to
  * *setup_ms. */
-#define SC_GRADIENT_BIAS 512
 void sc_gradients_prepare(sc_render_job *job, double *setup_ms);
 /* The clipping planes of the settings in the volume's index frame
  * (clipping.c). */

@@ -41,6 +41,7 @@ typedef struct shader {
     int gradient_opacity;
     int inner;            /* every axis has >= 4 voxels: the fast form exists */
     const uint32_t *table; /* job->gradients, or NULL */
+    ptrdiff_t row, plane; /* nx, nx ny */
     int power;            /* the specular power as an integer, -1: not one */
     float power_f;
     vf ambient, diffuse, specular, inv_g_ref;
@@ -62,6 +63,8 @@ static const shader *shader_init(shader *sh, const sc_render_job *job)
     sh->gradient_opacity = s->gradient_opacity;
     sh->inner = 1;
     sh->table = job->gradients;
+    sh->row = (ptrdiff_t)job->volume->dims[0];
+    sh->plane = (ptrdiff_t)job->volume->dims[0] * (ptrdiff_t)job->volume->dims[1];
     for (int a = 0; a < 3; a++) {
         sh->to_light[a] = vf_set1((float)s->to_light[a]);
         sh->inv_spacing[a] = vf_set1((float)s->inv_spacing[a]);
@@ -135,20 +138,27 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
 #define SC_TRI(d) trilinear(d[0][0][0], d[1][0][0], d[0][1][0], d[1][1][0], d[0][0][1], \
                             d[1][0][1], d[0][1][1], d[1][1][1], wx, wy, wz)
     if (sh->table) { /* the packed differences at the 8 corners */
-        const vi field = vi_set1(1023);
-        const vf bias = vf_set1((float)SC_GRADIENT_BIAS);
         vf d[3][2][2][2];
+        vi lo[4], hi[4];
+#ifdef SC_HAS_CELL_WORDS_U32
+        (void)need;
+        cell_words_u32(sh->table, o, sh->row, sh->plane, lo, hi);
+#else
+        SC_UNROLL
+        for (int k = 0; k < 4; k++)
+            pairs_u32(sh->table, vi_add(o, vi_add(k & 1 ? row : vi_set1(0), k & 2 ? plane : vi_set1(0))),
+                      need, &lo[k], &hi[k]);
+#endif
         SC_UNROLL
         for (int k = 0; k < 4; k++) {
             const int y = k & 1, z = k >> 1;
-            vi w[2];
-            pairs_u32(sh->table, vi_add(o, vi_add(y ? row : vi_set1(0), z ? plane : vi_set1(0))),
-                      need, &w[0], &w[1]);
+            const vi w[2] = {lo[k], hi[k]};
             SC_UNROLL
             for (int x = 0; x < 2; x++) {
-                d[0][x][y][z] = vf_sub(vi_to_vf(vi_and(w[x], field)), bias);
-                d[1][x][y][z] = vf_sub(vi_to_vf(vi_and(vi_srl(w[x], 10), field)), bias);
-                d[2][x][y][z] = vf_sub(vi_to_vf(vi_srl(w[x], 20)), bias);
+                /* Each field to the top, then sign-extended down. */
+                d[0][x][y][z] = vi_to_vf(vi_sra(vi_sll(w[x], 22), 22));
+                d[1][x][y][z] = vi_to_vf(vi_sra(vi_sll(w[x], 12), 22));
+                d[2][x][y][z] = vi_to_vf(vi_sra(w[x], 20));
             }
         }
         SC_UNROLL
@@ -289,16 +299,28 @@ SC_INLINE vf shade_lanes(const shader *sh, const shade_rays *r, const vol_access
 }
 
 /* The hook of the TRC and fixed SRC loops: shade_lanes on the live lanes
- * of the packet's current points that are visible. */
-SC_INLINE vf shade_points(const shader *sh, const shade_rays *sr, const vol_access *va,
-                          const packet *p, vf rgb[3], vf alpha, unsigned live,
-                          sc_counters *cnt)
+ * of the packet's current points that are visible; c: their cells, which
+ * the loop has at hand from the sample (no second cells_at). */
+SC_INLINE vf shade_points_at(const shader *sh, const shade_rays *sr, const vol_access *va,
+                             const packet *p, const cells *c, vf rgb[3], vf alpha,
+                             unsigned live, sc_counters *cnt)
 {
     const unsigned visible = m_bits(vf_gt(alpha, vf_zero())) & live;
     if (!visible) return alpha;
     vf s[3];
     packet_position(p, s);
+    return shade_lanes(sh, sr, va, p->anchor, s, c, rgb, alpha, visible, cnt);
+}
+
+/* shade_points_at where the cells are not at hand (SRC's blocks). */
+SC_INLINE vf shade_points(const shader *sh, const shade_rays *sr, const vol_access *va,
+                          const packet *p, vf rgb[3], vf alpha, unsigned live,
+                          sc_counters *cnt)
+{
+    if (!(m_bits(vf_gt(alpha, vf_zero())) & live)) return alpha;
+    vf s[3];
+    packet_position(p, s);
     cells c;
     cells_at(va, p->anchor, s, &c);
-    return shade_lanes(sh, sr, va, p->anchor, s, &c, rgb, alpha, visible, cnt);
+    return shade_points_at(sh, sr, va, p, &c, rgb, alpha, live, cnt);
 }

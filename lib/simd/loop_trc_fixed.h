@@ -13,16 +13,16 @@ SC_INLINE vf point_length(const packet *p, vf stride, int fixed)
     return fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : vf_set1(1.0f);
 }
 
-/* Classifies the values v of the packet's current points, shades the
- * visible ones with `sh` (NULL or not where it is inlined; lanes_shade.h)
- * and composites them (eq. 2; eq. 7-9 with W(alpha, len)). */
-SC_INLINE void point_over(packet *p, const classifier *cl, vf v, vf len, int fixed, uint32_t n,
-                          const shader *sh, const shade_rays *sr, const vol_access *va,
-                          unsigned live, sc_counters *cnt)
+/* Classifies the values v of the packet's current points (cells c),
+ * shades the visible ones with `sh` (NULL or not where it is inlined;
+ * lanes_shade.h) and composites them (eq. 2; eq. 7-9 with W(alpha, len)). */
+SC_INLINE void point_over(packet *p, const classifier *cl, vf v, const cells *c, vf len,
+                          int fixed, uint32_t n, const shader *sh, const shade_rays *sr,
+                          const vol_access *va, unsigned live, sc_counters *cnt)
 {
     vf rgb[3];
     vf alpha = classify(cl, v, rgb);
-    if (sh) alpha = shade_points(sh, sr, va, p, rgb, alpha, live, cnt);
+    if (sh) alpha = shade_points_at(sh, sr, va, p, c, rgb, alpha, live, cnt);
     packet_over(p, fixed ? segment_alpha(alpha, len, n) : alpha, rgb);
 }
 
@@ -78,7 +78,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
             unsigned empty = empty_bits(ba, &c) & live_bits;
             empty_steps += popcount(empty);
             skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
-            point_over(p, cl, sample_cells(va, &c), len, fixed, n, sh, sr, va, live_bits, cnt);
+            point_over(p, cl, sample_cells(va, &c), &c, len, fixed, n, sh, sr, va, live_bits, cnt);
             p->j = vf_add(p->j, stride);
             steps++;
             events = stop_events(p, early_stop, live);
@@ -97,13 +97,16 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
         if (!events) {
             vf v = sample_cells(va, &c);
             for (;;) {
+                /* The current point's cells, for the shading hook (dead,
+                 * and gone, without one). */
+                const cells here = c;
                 const vf j_next = vf_add(p->j, stride);
                 SC_UNROLL
                 for (int a = 0; a < 3; a++) s[a] = vf_madd(j_next, p->d[a], p->f[a]);
                 cells_at(va, p->anchor, s, &c);
                 const unsigned empty_next = point_empty(ba, &box, &c, p->d, fixed, live_bits);
                 const vf v_next = sample_cells(va, &c);
-                point_over(p, cl, v, point_length(p, stride, fixed), fixed, n, sh, sr, va,
+                point_over(p, cl, v, &here, point_length(p, stride, fixed), fixed, n, sh, sr, va,
                            live_bits, cnt);
                 p->j = j_next;
                 steps++;

@@ -51,6 +51,8 @@ static inline vi vi_set1(int32_t x) { return _mm256_set1_epi32(x); }
 static inline vi vi_add(vi a, vi b) { return _mm256_add_epi32(a, b); }
 static inline vi vi_mullo(vi a, vi b) { return _mm256_mullo_epi32(a, b); }
 static inline vi vi_srl(vi a, int n) { return _mm256_srl_epi32(a, _mm_cvtsi32_si128(n)); }
+static inline vi vi_sll(vi a, int n) { return _mm256_sll_epi32(a, _mm_cvtsi32_si128(n)); }
+static inline vi vi_sra(vi a, int n) { return _mm256_sra_epi32(a, _mm_cvtsi32_si128(n)); }
 static inline void vi_store(int32_t *p, vi a) { _mm256_storeu_si256((__m256i *)p, a); }
 static inline vi vi_and(vi a, vi b) { return _mm256_and_si256(a, b); }
 /* The 32-bit word pairs (base[off], base[off + 1]) (lanes_shade.h's
@@ -75,6 +77,33 @@ static inline void pairs_u32(const uint32_t *base, vi off, vm need, vi *lo, vi *
     /* Per 128-bit half: lanes 0 1 2 3 | 4 5 6 7. */
     *lo = _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));
     *hi = _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));
+}
+/* The word pairs of a cell's 4 x rows, (base[off + r], base[off + r + 1])
+ * for r = 0, row, plane, row + plane, into lo[k], hi[k] (k = y + 2 z): the
+ * lanes' offsets are read back once and each lane's 4 loads share its
+ * address (pairs_u32 four times reads them back 4 times). */
+#define SC_HAS_CELL_WORDS_U32 1
+static inline void cell_words_u32(const uint32_t *base, vi off, ptrdiff_t row, ptrdiff_t plane,
+                                  vi lo[4], vi hi[4])
+{
+    int32_t at[8];
+    _mm256_storeu_si256((__m256i *)at, off);
+    const uint32_t *p[8];
+    SC_UNROLL
+    for (int l = 0; l < 8; l++) p[l] = base + at[l];
+    const ptrdiff_t r[4] = {0, row, plane, row + plane};
+    SC_UNROLL
+    for (int k = 0; k < 4; k++) {
+        __m128i q[8];
+        SC_UNROLL
+        for (int l = 0; l < 8; l++) q[l] = _mm_loadl_epi64((const __m128i *)(const void *)(p[l] + r[k]));
+        __m256 a = _mm256_castsi256_ps(_mm256_inserti128_si256(
+            _mm256_castsi128_si256(_mm_unpacklo_epi64(q[0], q[1])), _mm_unpacklo_epi64(q[4], q[5]), 1));
+        __m256 b = _mm256_castsi256_ps(_mm256_inserti128_si256(
+            _mm256_castsi128_si256(_mm_unpacklo_epi64(q[2], q[3])), _mm_unpacklo_epi64(q[6], q[7]), 1));
+        lo[k] = _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));
+        hi[k] = _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));
+    }
 }
 /* Bit l: lane l is not zero. */
 static inline unsigned vi_nonzero_bits(vi a)
