@@ -14,8 +14,9 @@
 
 /* Word of voxel i: the differences v[i + e_a] - v[i - e_a] (integers in
  * [-255, 255]) as two's complement fields, x in bits 0-9, y in 10-19 and z
- * in 20-31 (sign-extended): lanes_shade.h takes each with one or two
- * shifts, the last arithmetic, and no mask or bias.  Only
+ * in 20-31 (sign-extended): lanes_shade.h moves each to the top of a lane
+ * and clears the bits below it (a shift, a mask or both), with no bias to
+ * subtract.  Only
  * voxels with a neighbour on both sides along every axis have one (the
  * others are 0 and never read: lanes_shade.h reads the corners of cells
  * 1 .. n - 3 only). */

@@ -138,6 +138,7 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
 #define SC_TRI(d) trilinear(d[0][0][0], d[1][0][0], d[0][1][0], d[1][1][0], d[0][0][1], \
                             d[1][0][1], d[0][1][1], d[1][1][1], wx, wy, wz)
     if (sh->table) { /* the packed differences at the 8 corners */
+        const vi top10 = vi_set1((int32_t)0xffc00000u), top12 = vi_set1((int32_t)0xfff00000u);
         vf d[3][2][2][2];
         vi lo[4], hi[4];
 #ifdef SC_HAS_CELL_WORDS_U32
@@ -155,14 +156,20 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
             const vi w[2] = {lo[k], hi[k]};
             SC_UNROLL
             for (int x = 0; x < 2; x++) {
-                /* Each field to the top, then sign-extended down. */
-                d[0][x][y][z] = vi_to_vf(vi_sra(vi_sll(w[x], 22), 22));
-                d[1][x][y][z] = vi_to_vf(vi_sra(vi_sll(w[x], 12), 22));
-                d[2][x][y][z] = vi_to_vf(vi_sra(w[x], 20));
+                /* Each field at the top of its lane, the bits below it
+                 * cleared: 2^22 D_x, 2^22 D_y and 2^20 D_z, exact as
+                 * floats (10 and 12 significant bits). */
+                d[0][x][y][z] = vi_to_vf(vi_sll(w[x], 22));
+                d[1][x][y][z] = vi_to_vf(vi_and(vi_sll(w[x], 12), top10));
+                d[2][x][y][z] = vi_to_vf(vi_and(w[x], top12));
             }
         }
+        /* Scaling by a power of 2 commutes exactly with the trilinear
+         * interpolation (no overflow or subnormal here), so these are the
+         * bits of 1/2 times the interpolated differences. */
+        const vf unscale[3] = {vf_set1(0x1p-23f), vf_set1(0x1p-23f), vf_set1(0x1p-21f)};
         SC_UNROLL
-        for (int a = 0; a < 3; a++) g[a] = vf_mul(half, SC_TRI(d[a]));
+        for (int a = 0; a < 3; a++) g[a] = vf_mul(unscale[a], SC_TRI(d[a]));
         return;
     }
     const vi minus_row = vi_mullo(row, vi_set1(-1));
