@@ -26,7 +26,15 @@
  * pipelined loop of FAST1): shaded / unshaded 2.40 with the 16 pair
  * gathers, 2.12 with 8 gathers of table words, 2.06 with 4 gathers of
  * 64-bit pairs, and with a gradient for free (a stub) 1.12-1.27: loading
- * the differences is most of the cost.  The forms agree up to float
+ * the differences is most of the cost.  With the pipelined loop (user CPU
+ * time, 1 thread, 4 renders a run, medians of 10 runs alternating, AMD
+ * EPYC, 2 shared cores): 2.28 with 8 64-bit loads per pair of rows, 2.11
+ * with a cell's 4 row pairs loaded per lane from one address
+ * (cell_words_u32), 2.01 with the loop's cells passed to the hook instead
+ * of a second cells_at, 1.99 with fields scaled in place (no shift down);
+ * a later quieter set of 5 runs: 2.31 before, 2.07 after (bench medians
+ * 580 / 243 ms before, 521 / 250 ms after): at the 2x bound, not under it.
+ * The forms agree up to float
  * rounding (for integer voxels the differences are exact, and both give
  * the same bits).  A gradient is taken for the whole packet when any of
  * its live lanes is visible; on ch2-anterior 21 % of TRC's samples are,
