@@ -26,7 +26,15 @@
  * pipelined loop of FAST1): shaded / unshaded 2.40 with the 16 pair
  * gathers, 2.12 with 8 gathers of table words, 2.06 with 4 gathers of
  * 64-bit pairs, and with a gradient for free (a stub) 1.12-1.27: loading
- * the differences is most of the cost.  The forms agree up to float
+ * the differences is most of the cost.  With the pipelined loop (user CPU
+ * time, 1 thread, 4 renders a run, medians of 10 runs alternating, AMD
+ * EPYC, 2 shared cores): 2.28 with 8 64-bit loads per pair of rows, 2.11
+ * with a cell's 4 row pairs loaded per lane from one address
+ * (cell_words_u32), 2.01 with the loop's cells passed to the hook instead
+ * of a second cells_at, 1.99 with fields scaled in place (no shift down);
+ * a later quieter set of 5 runs: 2.31 before, 2.07 after (bench medians
+ * 580 / 243 ms before, 521 / 250 ms after): at the 2x bound, not under it.
+ * The forms agree up to float
  * rounding (for integer voxels the differences are exact, and both give
  * the same bits).  A gradient is taken for the whole packet when any of
  * its live lanes is visible; on ch2-anterior 21 % of TRC's samples are,
@@ -41,6 +49,7 @@ typedef struct shader {
     int gradient_opacity;
     int inner;            /* every axis has >= 4 voxels: the fast form exists */
     const uint32_t *table; /* job->gradients, or NULL */
+    ptrdiff_t row, plane; /* nx, nx ny */
     int power;            /* the specular power as an integer, -1: not one */
     float power_f;
     vf ambient, diffuse, specular, inv_g_ref;
@@ -62,6 +71,8 @@ static const shader *shader_init(shader *sh, const sc_render_job *job)
     sh->gradient_opacity = s->gradient_opacity;
     sh->inner = 1;
     sh->table = job->gradients;
+    sh->row = (ptrdiff_t)job->volume->dims[0];
+    sh->plane = (ptrdiff_t)job->volume->dims[0] * (ptrdiff_t)job->volume->dims[1];
     for (int a = 0; a < 3; a++) {
         sh->to_light[a] = vf_set1((float)s->to_light[a]);
         sh->inv_spacing[a] = vf_set1((float)s->inv_spacing[a]);
@@ -135,24 +146,38 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
 #define SC_TRI(d) trilinear(d[0][0][0], d[1][0][0], d[0][1][0], d[1][1][0], d[0][0][1], \
                             d[1][0][1], d[0][1][1], d[1][1][1], wx, wy, wz)
     if (sh->table) { /* the packed differences at the 8 corners */
-        const vi field = vi_set1(1023);
-        const vf bias = vf_set1((float)SC_GRADIENT_BIAS);
+        const vi top10 = vi_set1((int32_t)0xffc00000u), top12 = vi_set1((int32_t)0xfff00000u);
         vf d[3][2][2][2];
+        vi lo[4], hi[4];
+#ifdef SC_HAS_CELL_WORDS_U32
+        (void)need;
+        cell_words_u32(sh->table, o, sh->row, sh->plane, lo, hi);
+#else
+        SC_UNROLL
+        for (int k = 0; k < 4; k++)
+            pairs_u32(sh->table, vi_add(o, vi_add(k & 1 ? row : vi_set1(0), k & 2 ? plane : vi_set1(0))),
+                      need, &lo[k], &hi[k]);
+#endif
         SC_UNROLL
         for (int k = 0; k < 4; k++) {
             const int y = k & 1, z = k >> 1;
-            vi w[2];
-            pairs_u32(sh->table, vi_add(o, vi_add(y ? row : vi_set1(0), z ? plane : vi_set1(0))),
-                      need, &w[0], &w[1]);
+            const vi w[2] = {lo[k], hi[k]};
             SC_UNROLL
             for (int x = 0; x < 2; x++) {
-                d[0][x][y][z] = vf_sub(vi_to_vf(vi_and(w[x], field)), bias);
-                d[1][x][y][z] = vf_sub(vi_to_vf(vi_and(vi_srl(w[x], 10), field)), bias);
-                d[2][x][y][z] = vf_sub(vi_to_vf(vi_srl(w[x], 20)), bias);
+                /* Each field at the top of its lane, the bits below it
+                 * cleared: 2^22 D_x, 2^22 D_y and 2^20 D_z, exact as
+                 * floats (10 and 12 significant bits). */
+                d[0][x][y][z] = vi_to_vf(vi_sll(w[x], 22));
+                d[1][x][y][z] = vi_to_vf(vi_and(vi_sll(w[x], 12), top10));
+                d[2][x][y][z] = vi_to_vf(vi_and(w[x], top12));
             }
         }
+        /* Scaling by a power of 2 commutes exactly with the trilinear
+         * interpolation (no overflow or subnormal here), so these are the
+         * bits of 1/2 times the interpolated differences. */
+        const vf unscale[3] = {vf_set1(0x1p-23f), vf_set1(0x1p-23f), vf_set1(0x1p-21f)};
         SC_UNROLL
-        for (int a = 0; a < 3; a++) g[a] = vf_mul(half, SC_TRI(d[a]));
+        for (int a = 0; a < 3; a++) g[a] = vf_mul(unscale[a], SC_TRI(d[a]));
         return;
     }
     const vi minus_row = vi_mullo(row, vi_set1(-1));
@@ -289,16 +314,28 @@ SC_INLINE vf shade_lanes(const shader *sh, const shade_rays *r, const vol_access
 }
 
 /* The hook of the TRC and fixed SRC loops: shade_lanes on the live lanes
- * of the packet's current points that are visible. */
-SC_INLINE vf shade_points(const shader *sh, const shade_rays *sr, const vol_access *va,
-                          const packet *p, vf rgb[3], vf alpha, unsigned live,
-                          sc_counters *cnt)
+ * of the packet's current points that are visible; c: their cells, which
+ * the loop has at hand from the sample (no second cells_at). */
+SC_INLINE vf shade_points_at(const shader *sh, const shade_rays *sr, const vol_access *va,
+                             const packet *p, const cells *c, vf rgb[3], vf alpha,
+                             unsigned live, sc_counters *cnt)
 {
     const unsigned visible = m_bits(vf_gt(alpha, vf_zero())) & live;
     if (!visible) return alpha;
     vf s[3];
     packet_position(p, s);
+    return shade_lanes(sh, sr, va, p->anchor, s, c, rgb, alpha, visible, cnt);
+}
+
+/* shade_points_at where the cells are not at hand (SRC's blocks). */
+SC_INLINE vf shade_points(const shader *sh, const shade_rays *sr, const vol_access *va,
+                          const packet *p, vf rgb[3], vf alpha, unsigned live,
+                          sc_counters *cnt)
+{
+    if (!(m_bits(vf_gt(alpha, vf_zero())) & live)) return alpha;
+    vf s[3];
+    packet_position(p, s);
     cells c;
     cells_at(va, p->anchor, s, &c);
-    return shade_lanes(sh, sr, va, p->anchor, s, &c, rgb, alpha, visible, cnt);
+    return shade_points_at(sh, sr, va, p, &c, rgb, alpha, live, cnt);
 }
