@@ -822,9 +822,8 @@ typedef struct segcast_settings {
  * at a time, the same empty-space skipping run backwards, no early
  * termination), within the SIMD bound of the scalar renderer and of their
  * own front to back (1e-5 per channel on the scenes of tests/c/test_simd.c);
- * on ch2-anterior at step 0.5 (AVX2, 2 threads) it took 1.95x the time of
- * front to back with early_stop 1 on a quiet machine (356 vs 182 ms), the
- * same (372 vs 363 ms) with the machine loaded.  They do not implement back_to_front with fixed or
+ * on ch2-anterior at step 0.5 (AVX2, 2 threads) it takes 1.03x the time of
+ * front to back with early_stop 1 (189 vs 183 ms, medians of 5).  They do not implement back_to_front with fixed or
  * adaptive SRC, nor a blend other than COMPOSITE with SRC: with those the
  * CPU backend renders with the scalar renderer and stats.isa says
  * SEGCAST_ISA_SCALAR.
