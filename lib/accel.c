@@ -154,17 +154,6 @@ static segcast_status grid_build(segcast_context *ctx, const segcast_volume *v,
 
 /* --- Which bricks are empty (once per volume, TF and step) ----------------- */
 
-/* The table position of value v, as sc_classify computes it (float), with
- * NaN sent to `nan_to` so that the caller's bound stays conservative. */
-static float table_position(const sc_table *t, float v, float nan_to)
-{
-    float f = (v - t->lo) * t->scale;
-    if (f != f) return nan_to;
-    if (f < 0.0f) f = 0.0f;
-    if (f > t->last) f = t->last;
-    return f;
-}
-
 /* Fills cache->empty from the grid and the table.  A brick is empty when
  * every table entry that a value in its [min, max] can read has alpha 0:
  * sc_classify at position f reads entries floor(f) and floor(f) + 1 with
@@ -196,8 +185,8 @@ static segcast_status empty_build(segcast_context *ctx, const struct sc_accel *g
             /* A brick of one value has only that value: a + w (a - a) = a. */
             float mag = fmaxf(fabsf(mn), fabsf(mx));
             float pad = mn < mx ? mag * 0x1p-20f + 0x1p-126f : 0.0f;
-            float f_lo = table_position(t, mn - pad, 0.0f);
-            float f_hi = table_position(t, mx + pad, t->last);
+            float f_lo = sc_table_position(t, mn - pad, 0.0f);
+            float f_hi = sc_table_position(t, mx + pad, t->last);
             uint32_t e_lo = (uint32_t)floorf(f_lo), e_hi = (uint32_t)ceilf(f_hi);
             if (e_lo > entries - 2) e_lo = entries - 2; /* the lookup's clamp */
             if (e_hi > entries - 1) e_hi = entries - 1;

@@ -67,3 +67,12 @@ void sc_table_free(sc_table *table)
     table->rgba = NULL;
     table->entries = 0;
 }
+
+float sc_table_position(const sc_table *t, float v, float nan_to)
+{
+    float f = (v - t->lo) * t->scale;
+    if (f != f) return nan_to;
+    if (f < 0.0f) f = 0.0f;
+    if (f > t->last) f = t->last;
+    return f;
+}

@@ -167,6 +167,11 @@ void sc_camera_to_local(const segcast_volume *v, const segcast_camera *world,
 segcast_status sc_table_build(segcast_context *ctx, const segcast_tf *tf,
                               double dt_over_unit, sc_table *out);
 void sc_table_free(sc_table *table);
+/* The table position of value v, as sc_classify computes it (float),
+ * clamped to the table, with NaN sent to `nan_to` so that a caller's bound
+ * over a value range (accel.c's empty bricks, tolerance.c's plan) stays
+ * conservative. */
+float sc_table_position(const sc_table *t, float v, float nan_to);
 
 /* --- Composition (compose.h) ---------------------------------------------- */
 

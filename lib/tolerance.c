@@ -289,15 +289,6 @@ static void extent_of(const sc_table *t, const tf_extent *blocks, float bright, 
     }
 }
 
-/* The table position of v as sc_classify computes it, clamped. */
-static float table_position(const sc_table *t, float v, float nan_to)
-{
-    float f = (v - t->lo) * t->scale;
-    if (f != f) return nan_to;
-    if (f < 0.0f) f = 0.0f;
-    if (f > t->last) f = t->last;
-    return f;
-}
 
 /* One brick's plan from its value range [mn, mx] and neighbour slope. */
 static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright, float mn,
@@ -310,7 +301,8 @@ static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright,
      * voxels' bounds by an ulp or two. */
     float mag = sc_tol_max(fabsf(mn), fabsf(mx));
     float pad = mn < mx ? mag * 0x1p-20f + 0x1p-126f : 0.0f;
-    float f_lo = table_position(t, mn - pad, 0.0f), f_hi = table_position(t, mx + pad, t->last);
+    float f_lo = sc_table_position(t, mn - pad, 0.0f);
+    float f_hi = sc_table_position(t, mx + pad, t->last);
     uint32_t e_lo = (uint32_t)floorf(f_lo), e_hi = (uint32_t)ceilf(f_hi);
     if (e_lo > t->entries - 2) e_lo = t->entries - 2;
     if (e_hi > t->entries - 1) e_hi = t->entries - 1;
