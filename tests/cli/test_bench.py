@@ -202,7 +202,7 @@ def test_help_and_list():
                 "--backend", "--isa", "--threads", "--repeat", "--size", "--no-skip", "--json",
                 "--save-images", "--cache-dir", "--no-cache", "--no-reference",
                 "--against-cpu", "--list", "--shade", "--ambient", "--diffuse", "--specular",
-                "--specular-power", "--blend", "--back-to-front"):
+                "--specular-power", "--blend", "--back-to-front", "--shading"):
         assert "\n  %s " % opt in p.stdout, opt
     p = run("demo", "--help")
     assert p.returncode == 0 and "usage: segcast demo" in p.stdout
@@ -351,3 +351,27 @@ def test_blend_and_back_to_front_reach_the_render(tmp_path):
     ftb, _ = bench_image(tmp_path, "ftb", "--early-stop", "1")
     assert btf["psnr"] is not None and ftb["psnr"] is not None
     assert abs(btf["psnr"] - ftb["psnr"]) < 0.01 and abs(btf["max_error"] - ftb["max_error"]) < 1e-4
+
+
+def test_shading_off_on_in_one_run(tmp_path):
+    """--shading off,on: each method unshaded and shaded in one run (their
+    frames alternate round by round, which make bench's shading line pairs
+    through round_ms), the same images and errors as separate runs."""
+    d = tmp_path / "both"
+    _, rows = bench(d, "--method", "trc,src", "--shading", "off,on", "--repeat", "3",
+                    "--save-images", str(d), "--no-cache", *SHADE_ARGS[1:])
+    assert [(r["method"], r["parameters"]["shade"]) for r in rows] == \
+        [("trc", False), ("trc", True), ("src", False), ("src", True)]
+    for r in rows:
+        assert len(r["round_ms"]) == 3 and all(t > 0 for t in r["round_ms"])
+        assert sorted(r["round_ms"])[1] == pytest.approx(r["median_ms"], abs=1e-3)
+        shaded = r["parameters"]["shade"]
+        assert (r["gradient_samples"] > 0) == shaded
+        assert (r["psnr"] is None) == shaded and (r["reference"] is None) == shaded
+    plain, plain_img = bench_image(tmp_path, "plain")
+    shaded, shaded_img = bench_image(tmp_path, "shaded", *SHADE_ARGS)
+    assert png_pixels(d / f"{SCENE}-trc-{rows[0]['isa']}.png") == plain_img
+    assert png_pixels(d / f"{SCENE}-trc-{rows[1]['isa']}-shaded.png") == shaded_img
+    assert rows[0]["psnr"] == plain["psnr"]
+    usage_fails("bench", "--shading", "off,maybe")
+    usage_fails("bench", "--shading", "on", "--blend", "mip")

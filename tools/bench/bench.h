@@ -41,6 +41,7 @@ typedef struct bench_result {
     const scene *sc;
     bench_config config;
     frame_times times;
+    double round_ms[TIMING_MAX_REPEAT]; /* the timed frames' render_ms, round by round */
     segcast_stats stats;
     int have_error;
     double rmse, psnr, max_error;
@@ -60,6 +61,8 @@ typedef struct bench_options {
     int early_stop_count;
     double tolerances[BENCH_MAX_CHOICES]; /* --tolerance, for BENCH_TOLERANCE */
     int tolerance_count;
+    int shades[BENCH_MAX_CHOICES];        /* --shading: settings.shade of each */
+    int shade_count;                      /* 0: --shade's (or the default's) only */
     segcast_settings base;      /* what every configuration shares */
     int repeat;
     uint32_t width, height;

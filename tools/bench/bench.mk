@@ -21,8 +21,10 @@
 #   the baseline: the segcast of git revision BENCH_BASELINE (before the
 #     float32 SIMD path), built into build/bench-baseline, its TRC timed in
 #     rounds alternating with this build's (tools/bench/paired.py).
-#   ch2-anterior, best ISA: TRC and SRC shaded (--shade, vtkVolumeProperty's
-#     defaults) right after unshaded; a MIP (TRC) with and without skipping;
+#   ch2-anterior, best ISA: TRC and SRC unshaded and shaded (vtkVolumeProperty's
+#     defaults) in one run (--shading off,on: their frames alternate round by
+#     round, the cost is the median of the rounds' ratios); a MIP (TRC) with
+#     and without skipping;
 #     back to front right after front to back, both early_stop 1.
 #   the other scenes: TRC and SRC on the best ISA.
 
@@ -56,10 +58,11 @@ BENCH_JSON     = $(BENCH_DIR)/ch2-isa.json $(BENCH_DIR)/ch2-fixed.json \
                  $(BENCH_DIR)/ch2-step50.json $(BENCH_DIR)/paired.json \
                  $(BENCH_DIR)/ch2-opencl.json $(BENCH_DIR)/scenes.json $(BENCH_DIR)/vtk.json \
                  $(BENCH_MODES_JSON) $(BENCH_DIR)/tolerance.json
-# Shading, MIP and back to front, each run right after its pair (the ratios
-# in bench.md's "Shading, MIP, back to front").  Best ISA: the stats say
+# Shading in one run with its pair (--shading off,on), MIP and back to
+# front each run right after its pair (the ratios in bench.md's "Shading,
+# MIP, back to front").  Best ISA: the stats say
 # which ran (SIMD falls back to scalar for what it does not do).
-BENCH_MODES_JSON = $(foreach f,shade-off shade-on mip mip-noskip ftb btf,$(BENCH_DIR)/ch2-$(f).json)
+BENCH_MODES_JSON = $(foreach f,shade mip mip-noskip ftb btf,$(BENCH_DIR)/ch2-$(f).json)
 # The baseline of the goal "TRC >= 2.5x today's exact TRC": main before the
 # float32 SIMD path (issue 11).  Built from `git archive`, once per revision.
 BENCH_BASELINE ?= 2b1fe6d
@@ -74,8 +77,8 @@ bench: $(B)/.deps-ok
 	  --save-images $(BENCH_DIR) --json $(BENCH_DIR)/ch2-isa.json
 	$(BENCH_RUN) --scene ch2-anterior --method src-fixed --early-stop default,1 \
 	  --json $(BENCH_DIR)/ch2-fixed.json
-	$(BENCH_RUN) --scene ch2-anterior --method trc,src --json $(BENCH_DIR)/ch2-shade-off.json
-	$(BENCH_RUN) --scene ch2-anterior --method trc,src --shade --json $(BENCH_DIR)/ch2-shade-on.json
+	$(BENCH_RUN) --scene ch2-anterior --method trc,src --shading off,on \
+	  --json $(BENCH_DIR)/ch2-shade.json
 	$(BENCH_RUN) --scene ch2-anterior --method trc --blend mip --json $(BENCH_DIR)/ch2-mip.json
 	$(BENCH_RUN) --scene ch2-anterior --method trc --blend mip --no-skip \
 	  --json $(BENCH_DIR)/ch2-mip-noskip.json

@@ -128,17 +128,30 @@ def modes(results):
            and (r.get("parameters") or {}).get("step") == 0.5 and r.get("backend") == "cpu"
            and not r.get("build")]
 
-    def row(source, method):
-        return next((r for r in ch2 if r.get("source") == source and r["method"] == method), None)
+    def row(source, method, shade=None):
+        return next((r for r in ch2 if r.get("source") == source and r["method"] == method
+                     and (shade is None or bool((r.get("parameters") or {}).get("shade")) == shade)),
+                    None)
 
     lines = []
     for method in ("trc", "src"):
-        on, off = row("ch2-shade-on.json", method), row("ch2-shade-off.json", method)
+        # One run, --shading off,on: the two rows' frames alternate, so
+        # round r of each ran under the same load; the cost is the median of
+        # the per-round ratios (the ratio of the medians beside it).
+        on, off = row("ch2-shade.json", method, True), row("ch2-shade.json", method, False)
         if on and off:
-            lines.append(f"- shading costs {on['median_ms'] / off['median_ms']:.2f} x unshaded "
-                         f"({method.upper()}: shaded {fmt(on['median_ms'])} ms on {on['isa']}, "
-                         f"unshaded {fmt(off['median_ms'])} ms on {off['isa']}; "
-                         f"{on.get('gradient_samples')} gradient samples of {on.get('samples')})")
+            pairs = list(zip(on.get("round_ms") or [], off.get("round_ms") or []))
+            ratios = sorted(a / b for a, b in pairs if b > 0)
+            paired = (ratios[len(ratios) // 2] if len(ratios) % 2
+                      else (ratios[len(ratios) // 2 - 1] + ratios[len(ratios) // 2]) / 2) \
+                if ratios else on["median_ms"] / off["median_ms"]
+            lines.append(f"- shading costs {paired:.2f} x unshaded, the median of {len(ratios)} "
+                         f"paired rounds' ratios ({method.upper()}: shaded "
+                         f"{fmt(on['median_ms'])} ms on {on['isa']}, unshaded "
+                         f"{fmt(off['median_ms'])} ms on {off['isa']}, ratio of the medians "
+                         f"{on['median_ms'] / off['median_ms']:.2f}; unshaded PSNR "
+                         f"{fmt(off.get('psnr'))} dB; {on.get('gradient_samples')} gradient "
+                         f"samples of {on.get('samples')})")
     skip, noskip = row("ch2-mip.json", "trc"), row("ch2-mip-noskip.json", "trc")
     if skip and noskip:
         lines.append(f"- MIP: skipping {fmt(skip['median_ms'])} ms vs --no-skip "

@@ -191,6 +191,22 @@ static int set_tolerance(bench_options *o, const bench_option *opt, const char *
     return 0;
 }
 
+/* --shading: off and on, a configuration each (their frames alternate, so
+ * the shading cost is a ratio of rows measured in the same rounds). */
+static int set_shading(bench_options *o, const bench_option *opt, const char *v)
+{
+    (void)opt;
+    const char *items[BENCH_MAX_CHOICES];
+    int n = split_list(v, o->list_buf, sizeof o->list_buf, items, BENCH_MAX_CHOICES);
+    if (n < 0) return -1;
+    o->shade_count = 0;
+    for (int i = 0; i < n; i++) {
+        if (strcmp(items[i], "off") != 0 && strcmp(items[i], "on") != 0) return -1;
+        o->shades[o->shade_count++] = strcmp(items[i], "on") == 0;
+    }
+    return 0;
+}
+
 static int set_repeat(bench_options *o, const bench_option *opt, const char *v)
 {
     (void)opt;
@@ -337,6 +353,9 @@ static const bench_option options[] = {
     /* Shading, blend and composition order: segcast render's names and ranges. */
     {"--shade", NULL, set_int, NULL, "Blinn-Phong gradient shading (no error columns:\n"
      "the reference is unshaded)", FIELD(shade), 1, 0},
+    {"--shading", "LIST", set_shading, "a comma list of off and on",
+     "off,on: each configuration unshaded and shaded, their\n"
+     "frames in the same rounds (default: --shade's)", 0, 0, 0},
     {"--ambient", "K", set_double, "a number in 0..1e6", "ambient coefficient (default 0.1)",
      FIELD(ambient), 0.0, 1e6},
     {"--diffuse", "K", set_double, "a number in 0..1e6", "diffuse coefficient (default 0.7)",
@@ -462,12 +481,20 @@ int bench_parse(int argc, char **argv, bench_options *o)
         o->backends[0] = SEGCAST_BACKEND_CPU;
         o->use_reference = 0;
     }
-    if (o->base.blend != SEGCAST_BLEND_COMPOSITE && (o->base.shade || o->base.back_to_front))
+    /* --shading off,on overrides --shade; without it, --shade's value. */
+    int any_shade = 0, all_shade = 1;
+    if (o->shade_count == 0) o->shades[o->shade_count++] = o->base.shade != 0;
+    for (int i = 0; i < o->shade_count; i++) {
+        any_shade |= o->shades[i];
+        all_shade &= o->shades[i];
+    }
+    if (o->base.blend != SEGCAST_BLEND_COMPOSITE && (any_shade || o->base.back_to_front))
         return cli_usage(NULL, "--%s: applies to --blend composite only",
-                         o->base.shade ? "shade" : "back-to-front");
+                         any_shade ? "shade" : "back-to-front");
     /* The cached reference is the unshaded composite: it is no reference
-     * for a shaded image or a projection (back to front it still is). */
-    if (o->base.shade || o->base.blend != SEGCAST_BLEND_COMPOSITE) o->use_reference = 0;
+     * for a shaded image (those rows get no error columns) or a projection
+     * (back to front it still is). */
+    if (all_shade || o->base.blend != SEGCAST_BLEND_COMPOSITE) o->use_reference = 0;
     for (int s = 0; s < o->scene_count; s++)
         if (!scene_find(o->scene_names[s]))
             return cli_usage(NULL, "--scene %s: unknown scene (segcast-bench --list)",

@@ -174,6 +174,11 @@ static void json_result(FILE *f, const bench_result *r, const reference *ref)
                "\"call_median_ms\": %.4f, \"setup_ms\": %.4f, \"load_ms\": %.4f,\n",
             r->times.median_ms, r->times.min_ms, r->times.max_ms, r->times.call_median_ms,
             r->times.setup_ms, r->sc->load_ms);
+    /* The frames in round order: rows of one run pair up round by round. */
+    fprintf(f, "     \"round_ms\": [");
+    for (int i = 0; i < r->times.repeat; i++)
+        fprintf(f, "%s%.4f", i ? ", " : "", r->round_ms[i]);
+    fprintf(f, "],\n");
     fprintf(f, "     \"ns_per_ray\": %.4f,\n", result_ns_per_ray(r));
     fprintf(f, "     \"msamples_per_s\": %.4f, \"rays\": %llu, \"samples\": %llu, "
                "\"tf_lookups\": %llu, \"composites\": %llu, \"skipped_samples\": %llu, "

@@ -25,10 +25,11 @@
 /* early_stop is the tolerance for BENCH_TOLERANCE, whose renders choose
  * their own termination. */
 static void config_init(const bench_options *o, bench_method method, segcast_backend backend,
-                        segcast_isa isa, double early_stop, bench_config *c)
+                        segcast_isa isa, double early_stop, int shade, bench_config *c)
 {
     c->method = method;
     c->settings = o->base;
+    c->settings.shade = shade;
     c->settings.method = method == BENCH_SRC ? SEGCAST_SRC
                        : method == BENCH_SRC_FIXED ? SEGCAST_SRC_FIXED : SEGCAST_TRC;
     c->settings.backend = backend;
@@ -152,9 +153,15 @@ static int scene_configs(const bench_options *o, bench_slot *slots, int max)
                 int tol = o->methods[m] == BENCH_TOLERANCE;
                 int stops = o->methods[m] == BENCH_SAMPLE ? 1
                           : tol ? o->tolerance_count : o->early_stop_count;
-                for (int e = 0; e < stops && n < max; e++)
-                    config_init(o, o->methods[m], o->backends[b], o->isas[a],
-                                tol ? o->tolerances[e] : o->early_stops[e], &slots[n++].c);
+                /* The sampling benchmark and the tolerance mode do not
+                 * shade: their unshaded configuration only. */
+                int shades = o->methods[m] == BENCH_SAMPLE || tol ? 1 : o->shade_count;
+                for (int e = 0; e < stops; e++)
+                    for (int h = 0; h < shades && n < max; h++)
+                        config_init(o, o->methods[m], o->backends[b], o->isas[a],
+                                    tol ? o->tolerances[e] : o->early_stops[e],
+                                    shades == 1 && o->shade_count > 1 ? 0 : o->shades[h],
+                                    &slots[n++].c);
             }
     }
     return n;
@@ -171,7 +178,7 @@ static int run_scene(bench_run *run, const scene *sc, int s)
     const reference *ref = o->use_reference ? &run->refs[s] : NULL;
     const int choices = o->early_stop_count > o->tolerance_count ? o->early_stop_count
                                                                  : o->tolerance_count;
-    const int max = o->backend_count * o->isa_count * o->method_count * choices;
+    const int max = o->backend_count * o->isa_count * o->method_count * choices * o->shade_count;
     bench_slot *slots = calloc((size_t)max + 1, sizeof *slots);
     if (!slots) {
         cli_error(sc->def->name, "out of memory for the configurations");
@@ -213,10 +220,12 @@ static int run_scene(bench_run *run, const scene *sc, int s)
         r->sc = sc;
         r->config = *c;
         r->stats = sl->stats;
+        memcpy(r->round_ms, sl->render_ms, sizeof r->round_ms); /* before they get sorted */
         timing_summarise(sl->render_ms, sl->call_ms, sl->setup_ms, repeat, &r->times);
         r->reference = -1;
         /* The microbenchmark's image is sums of samples, not colours. */
-        if (ref && ref->rgba && c->method != BENCH_SAMPLE) {
+        const int unshaded = !c->settings.shade;
+        if (ref && ref->rgba && c->method != BENCH_SAMPLE && unshaded) {
             segcast_image_compare(sl->rgba, ref->rgba, sc->width, sc->height, &r->rmse,
                                   &r->psnr, &r->max_error);
             r->have_error = 1;
@@ -228,17 +237,18 @@ static int run_scene(bench_run *run, const scene *sc, int s)
             rc = -1;
             break;
         }
-        r->reference = ref ? s : -1;
+        r->reference = ref && unshaded ? s : -1;
         run->count++;
         if (!run->table_started) bench_table_header();
         run->table_started = 1;
         bench_table_row(r);
         if (o->images_dir && c->method != BENCH_SAMPLE) {
             char what[160];
-            snprintf(what, sizeof what, "%s-%s%s", bench_method_names[c->method],
+            snprintf(what, sizeof what, "%s-%s%s%s", bench_method_names[c->method],
                      r->stats.backend == SEGCAST_BACKEND_OPENCL
                          ? "opencl" : segcast_isa_name(r->stats.isa),
-                     c->settings.early_stop >= 1.0 && o->early_stop_count > 1 ? "-exact" : "");
+                     c->settings.early_stop >= 1.0 && o->early_stop_count > 1 ? "-exact" : "",
+                     c->settings.shade && o->shade_count > 1 ? "-shaded" : "");
             if (save_png(o->images_dir, sc->def->name, what, sl->rgba, sc->width,
                          sc->height) != 0)
                 rc = -1;
@@ -321,7 +331,8 @@ int main(int argc, char **argv)
     run.o = &o;
     int choices = o.early_stop_count > o.tolerance_count ? o.early_stop_count
                                                          : o.tolerance_count;
-    int max_results = ndefs * o.method_count * o.backend_count * o.isa_count * choices;
+    int max_results =
+        ndefs * o.method_count * o.backend_count * o.isa_count * choices * o.shade_count;
     run.results = calloc((size_t)max_results + 1, sizeof *run.results);
     run.refs = calloc((size_t)ndefs + 1, sizeof *run.refs);
     scene *scenes = calloc((size_t)ndefs + 1, sizeof *scenes);
