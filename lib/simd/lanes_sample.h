@@ -64,19 +64,21 @@ typedef struct cells {
     vf cf[3];  /* the cells as floats (exact) */
     vi c[3];
     vf w[3];
+    vi o;      /* c[0] + c[1] nx + c[2] nx ny: the cell's voxel offset */
 } cells;
 
 SC_INLINE void cells_at(const vol_access *va, const vf anchor[3], const vf s[3], cells *c)
 {
     SC_UNROLL
     for (int a = 0; a < 3; a++) axis_cell(anchor[a], s[a], va->cell_max[a], &c->cf[a], &c->c[a], &c->w[a]);
+    c->o = vi_add(c->c[0], vi_add(vi_mullo(c->c[1], va->row), vi_mullo(c->c[2], va->plane)));
 }
 
 /* sc_sample_trilinear of the points of c. */
 SC_INLINE vf sample_cells(const vol_access *va, const cells *c)
 {
     const vf wx = c->w[0], wy = c->w[1], wz = c->w[2];
-    vi o00 = vi_add(c->c[0], vi_add(vi_mullo(c->c[1], va->row), vi_mullo(c->c[2], va->plane)));
+    const vi o00 = c->o;
     vf c000, c100, c010, c110, c001, c101, c011, c111;
     if (va->type == SEGCAST_UINT8) {
         /* 8-bit pairs are read as the upper half of the 32 bits that end

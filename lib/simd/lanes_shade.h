@@ -136,11 +136,14 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
 {
     const vf one = vf_set1(1.0f), half = vf_set1(0.5f);
     const vi row = va->row, plane = va->plane;
-    vi o = vi_set1(0);
-    SC_UNROLL
-    for (int a = 0; a < 3; a++) {
-        vi ca = sh->table ? c->c[a] : vf_to_vi(vf_min(vf_max(c->cf[a], one), sh->inner_hi[a]));
-        o = a == 0 ? ca : vi_add(o, vi_mullo(ca, a == 1 ? row : plane));
+    /* The table is read at the cell's own offset (the sampler's). */
+    vi o = c->o;
+    if (!sh->table) {
+        SC_UNROLL
+        for (int a = 0; a < 3; a++) {
+            vi ca = vf_to_vi(vf_min(vf_max(c->cf[a], one), sh->inner_hi[a]));
+            o = a == 0 ? ca : vi_add(o, vi_mullo(ca, a == 1 ? row : plane));
+        }
     }
     const vf wx = c->w[0], wy = c->w[1], wz = c->w[2];
 #define SC_TRI(d) trilinear(d[0][0][0], d[1][0][0], d[0][1][0], d[1][1][0], d[0][0][1], \
@@ -220,13 +223,16 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
 #undef SC_TRI
 }
 
-/* sc_gradient_vector at the points anchor + s (cells c): the fast form,
- * and the 6 clamped samples for lanes near a face among `need`. */
-SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const vf anchor[3],
-                               const vf s[3], const cells *c, unsigned need, vf g[3])
+/* sc_gradient_vector at the packet's current points (cells c): the fast
+ * form, and the 6 clamped samples for lanes near a face among `need` (the
+ * points' positions are worked out only for those). */
+SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const packet *p,
+                               const cells *c, unsigned need, vf g[3])
 {
+    vf s[3];
     if (!sh->inner) {
-        gradient_vector_clamped(va, anchor, s, g);
+        packet_position(p, s);
+        gradient_vector_clamped(va, p->anchor, s, g);
         return;
     }
     const vf one = vf_set1(1.0f);
@@ -237,7 +243,8 @@ SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const vf 
         near_face = m_or(near_face, m_or(vf_lt(c->cf[a], one), vf_gt(c->cf[a], sh->inner_hi[a])));
     if (!(m_bits(near_face) & need)) return;
     vf clamped[3];
-    gradient_vector_clamped(va, anchor, s, clamped);
+    packet_position(p, s);
+    gradient_vector_clamped(va, p->anchor, s, clamped);
     SC_UNROLL
     for (int a = 0; a < 3; a++) g[a] = vf_blend(near_face, clamped[a], g[a]);
 }
@@ -260,21 +267,21 @@ SC_INLINE vf power(const shader *sh, vf x)
     return vf_load(xl);
 }
 
-/* sc_shade_sample on the lanes in `visible` (alpha > 0) of the points
- * anchor + s: their gradient, then the gradient-opacity factor and
+/* sc_shade_sample on the lanes in `visible` (alpha > 0) of the packet's
+ * current points: their gradient, then the gradient-opacity factor and
  * Blinn-Phong; rgb becomes the lit colour; returns the opacity.  The
  * other lanes keep theirs.  Counts 6 gradient samples per visible lane,
  * as the scalar renderer does. */
 SC_INLINE vf shade_lanes(const shader *sh, const shade_rays *r, const vol_access *va,
-                         const vf anchor[3], const vf s[3], const cells *c, vf rgb[3],
-                         vf alpha, unsigned visible, sc_counters *cnt)
+                         const packet *p, const cells *c, vf rgb[3], vf alpha,
+                         unsigned visible, sc_counters *cnt)
 {
     if (!visible) return alpha;
     cnt->gradient_samples += 6 * (uint64_t)popcount(visible);
     const vm vis = m_from_bits(visible);
     const vf zero = vf_zero(), one = vf_set1(1.0f);
     vf g[3];
-    gradient_vector(sh, va, anchor, s, c, visible, g);
+    gradient_vector(sh, va, p, c, visible, g);
     if (sh->gradient_opacity) {
         vf m = vf_mul(vf_sqrt(vf_madd(g[0], g[0], vf_madd(g[1], g[1], vf_mul(g[2], g[2])))),
                       sh->inv_g_ref);
@@ -322,9 +329,7 @@ SC_INLINE vf shade_points_at(const shader *sh, const shade_rays *sr, const vol_a
 {
     const unsigned visible = m_bits(vf_gt(alpha, vf_zero())) & live;
     if (!visible) return alpha;
-    vf s[3];
-    packet_position(p, s);
-    return shade_lanes(sh, sr, va, p->anchor, s, c, rgb, alpha, visible, cnt);
+    return shade_lanes(sh, sr, va, p, c, rgb, alpha, visible, cnt);
 }
 
 /* shade_points_at where the cells are not at hand (SRC's blocks). */
