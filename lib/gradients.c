@@ -3,7 +3,7 @@
  * packed three to a 32-bit word, for the SIMD renderers' shading
  * (lib/simd/lanes_shade.h): there the gradient of a sample away from the
  * volume's faces is one trilinear interpolation of these words' fields,
- * 8 gathers instead of 16 (or the 24 of 6 samples).  Built once per
+ * 8 gathers instead of 16 (or the 24 of 6 samples), at the faces too.  Built once per
  * volume, by the first shaded SIMD render of it, under the volume's lock;
  * 4 bytes a voxel, freed with the volume.  Timed into stats.setup_ms.
  */
@@ -12,26 +12,37 @@
 #include <pthread.h>
 #include <stdlib.h>
 
-/* Word of voxel i: the differences v[i + e_a] - v[i - e_a] (integers in
- * [-255, 255]) as two's complement fields, x in bits 0-9, y in 10-19 and z
- * in 20-31 (sign-extended): lanes_shade.h moves each to the top of a lane
- * and clears the bits below it (a shift, a mask or both), with no bias to
- * subtract.  Only
- * voxels with a neighbour on both sides along every axis have one (the
- * others are 0 and never read: lanes_shade.h reads the corners of cells
- * 1 .. n - 3 only). */
+/* The difference along one axis at voxel i (coordinate k of n, neighbours
+ * `stride` apart): v[i + e_a] - v[i - e_a] inside, and on the faces the
+ * one-sided v[i + e_a] - v[i] (k = 0) or v[i] - v[i - e_a] (k = n - 1).
+ * Those make the fast form exact in the cells at the faces too: the scalar
+ * sampler clamps x - e_a into the box, so in cell 0 along a,
+ *   2 g_a = T(x + e_a) - T(x - e_a) = (1 - w) (v1 - v0) + w (v2 - v0),
+ * the interpolation of v1 - v0 (voxel 0) and v2 - v0 (voxel 1's central
+ * difference), and in cell n - 2 that of v[n-1] - v[n-3] and v[n-1] - v[n-2]. */
+static int axis_difference(const uint8_t *d, size_t i, size_t k, size_t n, size_t stride)
+{
+    size_t lo = k > 0 ? i - stride : i, hi = k + 1 < n ? i + stride : i;
+    return d[hi] - d[lo];
+}
+
+/* Word of voxel i: its differences (integers in [-255, 255]) as two's
+ * complement fields, x in bits 0-9, y in 10-19 and z in 20-31
+ * (sign-extended): lanes_shade.h moves each to the top of a lane and
+ * clears the bits below it (a shift, a mask or both), with no bias to
+ * subtract.  Every voxel has one (axis_difference's faces). */
 static void build(const segcast_volume *v, uint32_t *out)
 {
     const uint8_t *d = v->data;
     const size_t nx = v->dims[0], ny = v->dims[1], nz = v->dims[2], plane = nx * ny;
-    for (size_t z = 1; z + 1 < nz; z++)
-        for (size_t y = 1; y + 1 < ny; y++) {
+    for (size_t z = 0; z < nz; z++)
+        for (size_t y = 0; y < ny; y++) {
             const size_t row = nx * (y + ny * z);
-            for (size_t x = 1; x + 1 < nx; x++) {
+            for (size_t x = 0; x < nx; x++) {
                 const size_t i = row + x;
-                const uint32_t gx = (uint32_t)(d[i + 1] - d[i - 1]) & 1023u;
-                const uint32_t gy = (uint32_t)(d[i + nx] - d[i - nx]) & 1023u;
-                const uint32_t gz = (uint32_t)(d[i + plane] - d[i - plane]);
+                const uint32_t gx = (uint32_t)axis_difference(d, i, x, nx, 1) & 1023u;
+                const uint32_t gy = (uint32_t)axis_difference(d, i, y, ny, nx) & 1023u;
+                const uint32_t gz = (uint32_t)axis_difference(d, i, z, nz, plane);
                 out[i] = gx | gy << 10 | gz << 20;
             }
         }

@@ -38,10 +38,13 @@
  * rounding (for integer voxels the differences are exact, and both give
  * the same bits).  A gradient is taken for the whole packet when any of
  * its live lanes is visible; on ch2-anterior 21 % of TRC's samples are,
- * so most steps of 8 lanes take one.  A lane whose point is within
- * one voxel of a face (cell 0 or n - 2, where the scalar code clamps
- * x +- e_a into the box) takes the 6 clamped samples instead, as the G
- * criterion does (lanes_sample.h's gradient).
+ * so most steps of 8 lanes take one.  Within one voxel of a face (cell 0
+ * or n - 2, where the scalar code clamps x +- e_a into the box) the
+ * table's face voxels hold one-sided differences that keep the form exact
+ * (lib/gradients.c: 5 % less shaded TRC time on ch2-anterior than a test
+ * per lane, 1 thread, 5 alternating runs); without the table a lane there
+ * takes the 6 clamped samples instead, as the G criterion does
+ * (lanes_sample.h's gradient).
  */
 
 typedef struct shader {
@@ -127,8 +130,8 @@ SC_INLINE void pair_at(const vol_access *va, vi off, vf *lo, vf *hi)
     }
 }
 
-/* The fast form (see the top) at the cells c; lanes near a face are
- * recomputed by the caller.  Every read lies in the volume: the table has
+/* The fast form (see the top) at the cells c; without the table, lanes
+ * near a face are recomputed by the caller.  Every read lies in the volume: the table has
  * a word for every voxel, and the voxels are read at the cells clamped
  * into [1, n - 3]. */
 SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cells *c,
@@ -224,8 +227,10 @@ SC_INLINE void gradient_inner(const shader *sh, const vol_access *va, const cell
 }
 
 /* sc_gradient_vector at the packet's current points (cells c): the fast
- * form, and the 6 clamped samples for lanes near a face among `need` (the
- * points' positions are worked out only for those). */
+ * form; without the table (whose face voxels hold one-sided differences
+ * that make the fast form exact there too: lib/gradients.c), the 6 clamped
+ * samples for lanes near a face among `need` (the points' positions are
+ * worked out only for those). */
 SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const packet *p,
                                const cells *c, unsigned need, vf g[3])
 {
@@ -237,6 +242,7 @@ SC_INLINE void gradient_vector(const shader *sh, const vol_access *va, const pac
     }
     const vf one = vf_set1(1.0f);
     gradient_inner(sh, va, c, m_from_bits(need), g);
+    if (sh->table) return;
     vm near_face = m_from_bits(0);
     SC_UNROLL
     for (int a = 0; a < 3; a++)
