@@ -810,7 +810,10 @@ typedef struct segcast_settings {
  * few pixels where a segment ends a sample earlier or later (its normal is
  * then another point's).  For a uint8 volume the first shaded SIMD render
  * packs the voxels' central differences, 4 bytes a voxel kept with the
- * volume (in stats.setup_ms: 17 ms for ch2's 7.1 M voxels).  They project
+ * volume (in stats.setup_ms: 17 ms for ch2's 7.1 M voxels; one-sided on
+ * the faces, where the sampler clamps, so that every gradient is one
+ * interpolation of them).  Shaded TRC on ch2-anterior at step 0.5 (AVX2,
+ * 1 thread) takes 2.0x the unshaded CPU time, adaptive SRC 1.6x.  They project
  * TRC (MIP, MinIP, average: lib/simd/loop_blend.h), MIP and MinIP with the
  * scalar renderer's brick-range skipping decided per point against the
  * running extreme (bit for bit the image without skipping; they skip a
