@@ -315,6 +315,16 @@ static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
     return on;
 }
 
+/* sc_ray_output of lane l's composited ray (its doubles are the lane's
+ * floats) into out. */
+static void lane_write(const sc_render_job *job, const lanes *L, int l, float *out)
+{
+    const double a = (double)L->a[l], t = 1.0 - a;
+    const float *bg = job->params.background;
+    for (int c = 0; c < 3; c++) out[c] = (float)((double)L->c[c][l] + t * (double)bg[c]);
+    out[3] = (float)(a + t * (double)bg[3]);
+}
+
 /* Writes lane l's pixel (closing an open segment first). */
 static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *cnt)
 {
@@ -332,11 +342,7 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         sc_ray_output(&ray, &job->params, out);
         return;
     }
-    /* sc_ray_output of the lane's ray (its doubles are the lane's floats). */
-    const double a = (double)L->a[l], t = 1.0 - a;
-    const float *bg = job->params.background;
-    for (int c = 0; c < 3; c++) out[c] = (float)((double)L->c[c][l] + t * (double)bg[c]);
-    out[3] = (float)(a + t * (double)bg[3]);
+    lane_write(job, L, l, out);
 }
 
 static void lane_idle(lanes *L, int l)
@@ -437,6 +443,19 @@ static int uses_brick_mask(const sc_render_job *job)
     return job->dt / max_sp >= (double)(1u << b.log2_size);
 }
 
+/* The tile's pixels, none set up yet. */
+static void queue_start(const sc_render_job *job, pixel_queue *q, uint32_t x0, uint32_t y0,
+                        uint32_t x1, uint32_t y1, int sums_only)
+{
+    q->x0 = x0;
+    q->x1 = x1;
+    q->y1 = y1;
+    q->x = x0;
+    q->y = y0;
+    q->count = q->next = 0;
+    q->clip = !sums_only && job->clip.count > 0;
+}
+
 static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
                         uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1,
                         int sums_only, sc_counters *cnt)
@@ -446,13 +465,7 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
     L->reverse = q->reverse = !sums_only && job->params.back_to_front;
     L->mask_empty = !sums_only && uses_brick_mask(job);
     L->early_stop = L->reverse ? INFINITY : (float)job->params.early_stop;
-    q->x0 = x0;
-    q->x1 = x1;
-    q->y1 = y1;
-    q->x = x0;
-    q->y = y0;
-    q->count = q->next = 0;
-    q->clip = !sums_only && job->clip.count > 0;
+    queue_start(job, q, x0, y0, x1, y1, sums_only);
     for (int l = 0; l < SC_W; l++) lane_refill(job, L, l, q, cnt);
 }
 
@@ -541,3 +554,77 @@ SC_INLINE void packet_under(packet *p, vf sa, const vf rgb[3])
     p->a = vf_madd(t, p->a, sa);
 }
 
+
+/* Groups of rays (coarse steps: lanes.mask_empty, TRC front to back).  At
+ * steps of a brick or more a ray takes a few points and no settling, so
+ * refilling lanes one at a time (lane_refill) cost more than its samples.
+ * Instead the lanes take the queue's rays SC_W at a time, in vector
+ * loads of what queue_start_lanes computed, run until every ray of the
+ * group has ended (a lane that ends sits masked) and are written out
+ * together.  Each lane's ray takes the same points with the same
+ * arithmetic as with lane_refill, so images and statistics do not change.
+ * Rays of a group are neighbours in a row, so their lengths differ little.
+ *
+ * lanes_take_group gives the lanes the queue's rays g .. g + SC_W - 1
+ * (those below q->count; SC_SETUP is a multiple of SC_W) and returns the
+ * lanes with a ray to march; pixels without a sample get the background
+ * at once, lanes without a ray sit at the origin with a zero direction.
+ * A lane's span (for a new anchor, lane_group_anchor) stays in the queue,
+ * which is not refilled while the group runs. */
+static unsigned lanes_take_group(const sc_render_job *job, lanes *L, const pixel_queue *q,
+                                 int g, sc_counters *cnt)
+{
+    unsigned live = 0;
+    for (int l = 0; l < SC_W && g + l < q->count; l++) {
+        const int i = g + l;
+        cnt->rays++;
+        L->px[l] = q->px[i];
+        L->py[l] = q->py[i];
+        if (!q->hit[i]) { /* sc_ray_output of an empty ray */
+            float *out = job->rgba + 4 * ((size_t)q->py[i] * job->width + q->px[i]);
+            for (int c = 0; c < 4; c++) out[c] = job->params.background[c];
+            continue;
+        }
+        live |= 1u << l;
+        L->k_anchor[l] = q->span[i].k0;
+        L->reach[l] = (int64_t)q->reach[i];
+    }
+    const vm on = m_from_bits(live);
+    const vf zero = vf_zero();
+    for (int a = 0; a < 3; a++) {
+        vf_store(L->anchor[a], vf_blend(on, vf_load(&q->anchor[a][g]), zero));
+        vf_store(L->f[a], vf_blend(on, vf_load(&q->f[a][g]), zero));
+        vf_store(L->d[a], vf_blend(on, vf_load(&q->d[a][g]), zero));
+        vf_store(L->c[a], zero);
+    }
+    vf_store(L->j, zero);
+    vf_store(L->a, zero);
+    vf_store(L->jstop, vf_blend(on, vf_load(&q->jstop[g]), zero));
+    vf_store(L->jend, vf_blend(on, vf_load(&q->jend[g]), zero));
+    L->live = live;
+    return live;
+}
+
+/* Lane l of group g passed its stop step: a new anchor where its ray goes
+ * on (1), or 0 where the ray has ended (lane_event's second case). */
+static int lane_group_anchor(const sc_render_job *job, lanes *L, int l, const pixel_queue *q,
+                             int g)
+{
+    L->span[l] = q->span[g + l];
+    const int64_t k = lane_k(L, l);
+    if (!lane_before_end(L, l, k)) return 0;
+    lane_anchor(job, L, l, k);
+    return 1;
+}
+
+/* Writes the pixels of the group's rays (bits of `rays`), counting the
+ * terminated ones as lane_event does. */
+static void lanes_group_output(const sc_render_job *job, const lanes *L, unsigned rays,
+                               sc_counters *cnt)
+{
+    for (; rays; rays &= rays - 1) {
+        const int l = __builtin_ctz(rays);
+        cnt->terminated_rays += L->a[l] >= L->early_stop;
+        lane_write(job, L, l, job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]));
+    }
+}

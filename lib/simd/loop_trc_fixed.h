@@ -153,6 +153,84 @@ SC_INLINE unsigned trc_fixed_loop(packet *p, lanes *L, const vol_access *va,
                          : trc_fixed_steps(p, L, va, cl, ba, fixed, n, 0, sh, sr, 0, cnt);
 }
 
+/* The masked loop of trc_fixed_steps (TRC, front to back, unshaded) for a
+ * group of rays (lanes_take_group): steps the lanes in *live until one
+ * passed its stop step before its ray's end (a new anchor is due: those
+ * lanes are returned) or none is left.  A lane whose ray ends or
+ * terminates leaves *live and keeps its composition and its last point
+ * (sampled again, masked, so that no lane reads outside the volume). */
+SC_INLINE unsigned trc_group_steps(packet *p, unsigned *live, const vol_access *va,
+                                   const classifier *cl, const brick_access *ba, vf early_stop,
+                                   sc_counters *cnt)
+{
+    const vf one = vf_set1(1.0f);
+    unsigned on = *live, anchor_events;
+    uint64_t work = 0, empty_steps = 0;
+    for (;;) {
+        vf s[3], rgb[3];
+        cells c;
+        packet_position(p, s);
+        cells_at(va, p->anchor, s, &c);
+        const unsigned empty = empty_bits(ba, &c) & on;
+        work += popcount(on);
+        empty_steps += popcount(empty);
+        const vf alpha = classify(cl, sample_cells(va, &c), rgb);
+        const vm taking = m_from_bits(on);
+        packet before = *p;
+        packet_over(p, alpha, rgb);
+        SC_UNROLL
+        for (int a = 0; a < 3; a++) p->c[a] = vf_blend(taking, p->c[a], before.c[a]);
+        p->a = vf_blend(taking, p->a, before.a);
+        const vf j_next = vf_add(p->j, one);
+        const vm past = vf_gt(j_next, p->jstop);
+        const unsigned ended =
+            m_bits(m_or(vf_ge(p->a, early_stop), m_and(past, vf_ge(j_next, p->jend)))) & on;
+        anchor_events = m_bits(past) & on & ~ended;
+        p->j = vf_blend(m_from_bits(on & ~ended), j_next, p->j);
+        on &= ~(ended | anchor_events);
+        if (anchor_events || !on) break;
+    }
+    *live = on;
+    work -= empty_steps;
+    cnt->samples += work;
+    cnt->tf_lookups += work;
+    cnt->composites += work;
+    cnt->skipped_samples += empty_steps;
+    return anchor_events;
+}
+
+/* TRC at coarse steps (uses_brick_mask), front to back and unshaded: the
+ * tile's rays in groups (lanes_take_group). */
+static void render_trc_groups(const sc_render_job *job, uint32_t x0, uint32_t y0, uint32_t x1,
+                              uint32_t y1, const vol_access *va, const classifier *cl,
+                              const brick_access *ba, sc_counters *cnt)
+{
+    lanes L;
+    pixel_queue q;
+    memset(&L, 0, sizeof L);
+    L.mask_empty = 1;
+    L.early_stop = (float)job->params.early_stop;
+    q.reverse = 0;
+    queue_start(job, &q, x0, y0, x1, y1, 0);
+    const vf early_stop = vf_set1(L.early_stop);
+    while (queue_fill(job, &q)) {
+        for (int g = 0; g < q.count; g += SC_W) {
+            const unsigned rays = lanes_take_group(job, &L, &q, g, cnt);
+            while (L.live) {
+                packet p;
+                packet_load(&p, &L);
+                unsigned events = trc_group_steps(&p, &L.live, va, cl, ba, early_stop, cnt);
+                packet_store(&p, &L);
+                for (; events; events &= events - 1) {
+                    const int l = __builtin_ctz(events);
+                    if (lane_group_anchor(job, &L, l, &q, g)) L.live |= 1u << l;
+                }
+            }
+            lanes_group_output(job, &L, rays, cnt);
+        }
+    }
+}
+
 /* TRC (eq. 2) and fixed SRC (eq. 7-9 with W(alpha, len), one sample per
  * segment of n, at the lattice starts j n after the first segment, which
  * lane_refill composites): the same loop with a stride. */
@@ -169,6 +247,10 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     const brick_access *ba = brick_access_init(&bricks, job);
     shader shading;
     const shader *sh = shader_init(&shading, job);
+    if (!fixed && !sh && !job->params.back_to_front && uses_brick_mask(job)) {
+        render_trc_groups(job, x0, y0, x1, y1, &va, &cl, ba, cnt);
+        return;
+    }
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);

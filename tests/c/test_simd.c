@@ -952,6 +952,64 @@ static void test_mip_skip_sse2(void) { mip_skip_isa(SEGCAST_ISA_SSE2); }
 static void test_mip_skip_avx2(void) { mip_skip_isa(SEGCAST_ISA_AVX2); }
 static void test_mip_skip_avx512(void) { mip_skip_isa(SEGCAST_ISA_AVX512); }
 
+/* Coarse steps (a brick or more), TRC front to back: the lanes take the
+ * tile's rays in groups (lanes_rays.h, lanes_take_group).  A long thin
+ * volume seen nearly end on, orthographic and in perspective, and wider
+ * than the image's middle: rays of very different lengths (some cross the
+ * whole 900 voxels, some leave through a side after a few points), empty
+ * rays, and rays that pass many anchors (R |dt dir| <= 256 voxels) and so
+ * leave the group's loop for a new anchor.  Each within 1e-5 of the
+ * scalar renderer, with its counters, and bit for bit the same across
+ * threads and tiles. */
+static void coarse_groups_isa(segcast_isa isa)
+{
+    enum { LX = 9, LY = 11, LZ = 900 };
+    static uint8_t v[LX * LY * LZ];
+    for (int k = 0; k < LZ; k++)
+        for (int j = 0; j < LY; j++)
+            for (int i = 0; i < LX; i++) /* faint slabs 20 voxels thick, empty between */
+                v[(k * LY + j) * LX + i] =
+                    k % 128 < 20 ? (uint8_t)(51 + (i * 7 + j * 13 + k) % 14) : 0;
+    const size_t dims[3] = {LX, LY, LZ};
+    const double spacing[3] = {1.0, 1.0, 1.0};
+    scene sc = {"long uint8", NULL, NULL};
+    segcast_status st = segcast_volume_create(ctx, v, SEGCAST_UINT8, dims, spacing,
+                                              SEGCAST_VOLUME_COPY, &sc.volume);
+    if (st == SEGCAST_OK) st = segcast_tf_create_preset(ctx, "mri-soft", &sc.tf);
+    CHECK(st == SEGCAST_OK, "long scene: %s", segcast_last_error(ctx));
+    segcast_camera *cams[2] = {NULL, NULL};
+    const double eye_o[3] = {14.0, 9.0, 1400.0}, eye_p[3] = {4.0, 5.0, 1100.0};
+    const double center[3] = {4.0, 5.0, 450.0}, up[3] = {0.0, 1.0, 0.0};
+    if (st == SEGCAST_OK)
+        st = segcast_camera_create_orthographic(ctx, eye_o, center, up, 16.0, &cams[0]);
+    if (st == SEGCAST_OK)
+        st = segcast_camera_create_perspective(ctx, eye_p, center, up, 1.2, &cams[1]);
+    CHECK(st == SEGCAST_OK, "long scene cameras: %s", segcast_last_error(ctx));
+    static const config groups[] = {
+        {"groups step 8", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 8.0, 1, 0, 0, 0, 0},
+        {"groups step 8 early-stop", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6, 8.0, 1, 0,
+         0, 0, 0},
+        {"groups step 11 early-stop background", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.5,
+         11.0, 1, 0, 0, 1, 0},
+        {"groups step 8 perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 8.0, 1, 0,
+         1, 0, 0},
+        {"groups step 16 early-stop perspective", SEGCAST_TRC, SEGCAST_REP_LAST, 3, 3, -1, 0.6,
+         16.0, 1, 0, 1, 0, 0},
+    };
+    for (size_t c = 0; st == SEGCAST_OK && c < sizeof groups / sizeof groups[0]; c++) {
+        const segcast_camera *cam = cams[groups[c].perspective];
+        compare_one(&groups[c], 0, SEGCAST_BLEND_COMPOSITE, &sc, isa, cam);
+        same_across_threads(isa, &sc, cam, &groups[c], 0, SEGCAST_BLEND_COMPOSITE);
+    }
+    segcast_camera_destroy(cams[0]);
+    segcast_camera_destroy(cams[1]);
+    free_scene(&sc);
+}
+
+static void test_coarse_groups_sse2(void) { coarse_groups_isa(SEGCAST_ISA_SSE2); }
+static void test_coarse_groups_avx2(void) { coarse_groups_isa(SEGCAST_ISA_AVX2); }
+static void test_coarse_groups_avx512(void) { coarse_groups_isa(SEGCAST_ISA_AVX512); }
+
 int main(void)
 {
     unsetenv("SEGCAST_ISA");
@@ -980,6 +1038,9 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_back_to_front_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_back_to_front_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_back_to_front_avx512);
+    RUN_ON(SEGCAST_ISA_SSE2, test_coarse_groups_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_coarse_groups_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_coarse_groups_avx512);
     RUN(test_environment_override);
     RUN(test_settings_isa);
     int all = 1;
