@@ -49,7 +49,7 @@ typedef struct pixel_queue {
     int reverse; /* lanes.reverse */
     uint32_t px[SC_SETUP], py[SC_SETUP];
     int hit[SC_SETUP];
-    sc_ray_span span[SC_SETUP];
+    ray_batch batch; /* the spans */
     /* What lane_direction and lane_anchor give each ray at k0. */
     float anchor[3][SC_SETUP], f[3][SC_SETUP], d[3][SC_SETUP], jstop[SC_SETUP],
         jend[SC_SETUP];
@@ -99,14 +99,15 @@ static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixe
  * batch: sc_march_begin's sc_clip_span on each hit ray's span, so that
  * the lanes start on the scalar renderer's lattice points exactly, and
  * their anchors (k0 + m R, see the top) are those of the clipped span. */
-static void queue_clip(const sc_render_job *job, pixel_queue *q, ray_batch *batch)
+static void queue_clip(const sc_render_job *job, pixel_queue *q)
 {
     for (int l = 0; l < SC_SETUP; l++) {
-        sc_ray_span *s = &q->span[l];
         if (!q->hit[l]) continue;
-        q->hit[l] = sc_clip_span(&job->clip, s->origin, s->dir, job->dt, &s->k0, &s->k1);
-        batch->k0[l] = (double)s->k0;
-        batch->k1[l] = (double)s->k1;
+        sc_ray_span s;
+        batch_span(&q->batch, l, &s);
+        q->hit[l] = sc_clip_span(&job->clip, s.origin, s.dir, job->dt, &s.k0, &s.k1);
+        q->batch.k0[l] = (double)s.k0;
+        q->batch.k1[l] = (double)s.k1;
     }
 }
 
@@ -127,10 +128,9 @@ static int queue_fill(const sc_render_job *job, pixel_queue *q)
         q->px[i] = q->px[n - 1];
         q->py[i] = q->py[n - 1];
     }
-    ray_batch batch;
-    rays_setup(job, q->px, q->py, q->span, q->hit, &batch);
-    if (q->clip) queue_clip(job, q, &batch);
-    queue_start_lanes(job, &batch, q);
+    rays_setup(job, q->px, q->py, q->hit, &q->batch);
+    if (q->clip) queue_clip(job, q);
+    queue_start_lanes(job, &q->batch, q);
     q->count = n;
     q->next = 0;
     return 1;
@@ -380,8 +380,10 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             for (int c = 0; c < 4; c++) out[c] = L->sums_only ? 0.0f : job->params.background[c];
             continue;
         }
-        const sc_ray_span *span = &q->span[i];
-        L->span[l] = *span;
+        sc_ray_span ray_span;
+        batch_span(&q->batch, i, &ray_span);
+        const sc_ray_span *span = &ray_span;
+        L->span[l] = ray_span;
         const int64_t start = L->reverse ? span->k1 : span->k0;
         int64_t k = start;
         int on;
@@ -586,7 +588,7 @@ static unsigned lanes_take_group(const sc_render_job *job, lanes *L, const pixel
             continue;
         }
         live |= 1u << l;
-        L->k_anchor[l] = q->span[i].k0;
+        L->k_anchor[l] = (int64_t)q->batch.k0[i];
         L->reach[l] = (int64_t)q->reach[i];
     }
     const vm on = m_from_bits(live);
@@ -610,7 +612,7 @@ static unsigned lanes_take_group(const sc_render_job *job, lanes *L, const pixel
 static int lane_group_anchor(const sc_render_job *job, lanes *L, int l, const pixel_queue *q,
                              int g)
 {
-    L->span[l] = q->span[g + l];
+    batch_span(&q->batch, g + l, &L->span[l]);
     const int64_t k = lane_k(L, l);
     if (!lane_before_end(L, l, k)) return 0;
     lane_anchor(job, L, l, k);

@@ -57,13 +57,15 @@ static inline void setup_face(const double *restrict o, const double *restrict d
         /* Outcomes as 0.0 or 1.0: selects of doubles vectorise, mixed
          * boolean widths do not. */
         const double at = sign * (o[l] + (g * dt) * d[l]) >= bound ? 1.0 : 0.0;
-        const double before = sign * (o[l] + ((g - 1.0) * dt) * d[l]) >= bound ? 1.0 : 0.0;
-        const double after = sign * (o[l] + ((g + 1.0) * dt) * d[l]) >= bound ? 1.0 : 0.0;
+        /* The one neighbour that decides: g - 1 where the test holds at g,
+         * else g + 1. */
+        const double h = at > 0.0 ? g - 1.0 : g + 1.0;
+        const double at_h = sign * (o[l] + (h * dt) * d[l]) >= bound ? 1.0 : 0.0;
         const double at_start = g <= -1.0 ? 1.0 : 0.0, below_end = g < SETUP_MAX_K ? 1.0 : 0.0;
         first[l] = g + (1.0 - at);
         /* at g and not at g - 1 (or g the first index); else at g + 1. */
-        const double not_before = at_start > 1.0 - before ? at_start : 1.0 - before;
-        found[l] = at * not_before + (1.0 - at) * after * below_end;
+        const double not_before = at_start > 1.0 - at_h ? at_start : 1.0 - at_h;
+        found[l] = at * not_before + (1.0 - at) * at_h * below_end;
     }
 }
 
@@ -88,26 +90,40 @@ static inline void setup_face_of(const double *o, const double *d, const double 
     setup_face(o, d, guess, dt, sign, bound, first, found);
 }
 
-/* The spans of a batch once more, one array per quantity, for the loops
- * that start the rays' lanes. */
+/* The spans of a batch, one array per quantity (the loops that start the
+ * rays' lanes read them so); batch_span gives ray l's as a sc_ray_span,
+ * where and when one is needed (writing all of them cost 7 % of a frame
+ * at step 50). */
 typedef struct ray_batch {
-    double origin[3][SC_SETUP], dir[3][SC_SETUP];
-    double k0[SC_SETUP], k1[SC_SETUP];
+    double origin[3][SC_SETUP], dir[3][SC_SETUP], inv_dir[3][SC_SETUP];
+    double k0[SC_SETUP], k1[SC_SETUP]; /* integers, exact */
 } ray_batch;
 
-/* The spans of pixels (x[l], y[l]), l < SC_SETUP, into span[l] (and
- * *batch); hit[l] is what sc_job_ray(job, x[l], y[l], &span[l]) returns.
- * Unused slots may repeat a pixel. */
+static void batch_span(const ray_batch *b, int l, sc_ray_span *s)
+{
+    for (int a = 0; a < 3; a++) {
+        s->origin[a] = b->origin[a][l];
+        s->dir[a] = b->dir[a][l];
+        s->inv_dir[a] = b->inv_dir[a][l];
+    }
+    s->k0 = (int64_t)b->k0[l];
+    s->k1 = (int64_t)b->k1[l];
+}
+
+/* The spans of pixels (x[l], y[l]), l < SC_SETUP, into *batch (batch_span
+ * of ray l is the span of sc_job_ray(job, x[l], y[l], &span); hit[l] is
+ * what it returns).  Unused slots may repeat a pixel. */
 static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
-                       const uint32_t y[SC_SETUP], sc_ray_span span[SC_SETUP],
-                       int hit[SC_SETUP], ray_batch *batch)
+                       const uint32_t y[SC_SETUP], int hit[SC_SETUP], ray_batch *batch)
 {
     const segcast_camera *cam = job->camera;
     const double *spacing = job->volume->spacing;
     const double dt = job->dt, inv_dt = 1.0 / dt;
     const int ortho = cam->projection == SEGCAST_ORTHOGRAPHIC;
     double px[SC_SETUP], py[SC_SETUP];
-    double o[3][SC_SETUP], d[3][SC_SETUP], inv[3][SC_SETUP];
+    /* The origins and directions are built where the batch keeps them. */
+    double(*o)[SC_SETUP] = batch->origin, (*d)[SC_SETUP] = batch->dir;
+    double(*inv)[SC_SETUP] = batch->inv_dir;
     double t_enter[SC_SETUP], t_exit[SC_SETUP], k0[SC_SETUP], k1[SC_SETUP];
     double guess[2][SC_SETUP], first[2][SC_SETUP], found[2][SC_SETUP];
     int64_t miss[SC_SETUP], lost[SC_SETUP];
@@ -165,6 +181,16 @@ static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
         const double lo = job->box_lo[a], hi = job->box_hi[a];
         const int closed = job->hi_closed[a];
         const int64_t flat = !(hi > lo);
+        if (ortho && cam->dir[a] == 0.0) {
+            /* Every ray parallel to the faces (the loop below without the
+             * slab, which such rays leave as it is). */
+            for (int l = 0; l < SC_SETUP; l++) {
+                const double p = o[a][l] + (0.0 * dt) * d[a][l];
+                const int64_t inside = (p >= lo) & (closed ? p <= hi : p < hi);
+                miss[l] |= flat | (inside ^ 1);
+            }
+            continue;
+        }
         for (int l = 0; l < SC_SETUP; l++) {
             const double o_a = o[a][l], d_a = d[a][l];
             const int64_t parallel = d_a == 0.0;
@@ -218,27 +244,22 @@ static void rays_setup(const sc_render_job *job, const uint32_t x[SC_SETUP],
         }
     }
 
+    /* The ends as found; then those of the rays whose ends were not found
+     * near the guesses, from sc_job_ray (whose origin, dir and inv_dir are
+     * these). */
+    int any_lost = 0;
     for (int l = 0; l < SC_SETUP; l++) {
-        if (lost[l] && !miss[l]) {
-            hit[l] = sc_job_ray(job, x[l], y[l], &span[l]);
-            continue;
-        }
-        sc_ray_span *s = &span[l];
-        for (int a = 0; a < 3; a++) {
-            s->origin[a] = o[a][l];
-            s->dir[a] = d[a][l];
-            s->inv_dir[a] = inv[a][l];
-        }
-        hit[l] = !miss[l] && k1[l] >= k0[l];
-        s->k0 = hit[l] ? (int64_t)k0[l] : 0;
-        s->k1 = hit[l] ? (int64_t)k1[l] : -1;
+        const int on = !miss[l] && k1[l] >= k0[l];
+        hit[l] = on;
+        batch->k0[l] = on ? k0[l] : 0.0;
+        batch->k1[l] = on ? k1[l] : -1.0;
+        any_lost |= (int)(lost[l] & (miss[l] ^ 1));
     }
-    for (int l = 0; l < SC_SETUP; l++) {
-        for (int a = 0; a < 3; a++) {
-            batch->origin[a][l] = o[a][l];
-            batch->dir[a][l] = d[a][l];
-        }
-        batch->k0[l] = (double)span[l].k0;
-        batch->k1[l] = (double)span[l].k1;
+    for (int l = 0; any_lost && l < SC_SETUP; l++) {
+        if (!lost[l] || miss[l]) continue;
+        sc_ray_span span;
+        hit[l] = sc_job_ray(job, x[l], y[l], &span);
+        batch->k0[l] = (double)span.k0;
+        batch->k1[l] = (double)span.k1;
     }
 }

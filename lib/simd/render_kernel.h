@@ -114,7 +114,8 @@ void SC_FN(sc_rays_setup)(const sc_render_job *job, const uint32_t x[SC_SETUP],
                           int hit[SC_SETUP])
 {
     ray_batch batch;
-    rays_setup(job, x, y, span, hit, &batch);
+    rays_setup(job, x, y, hit, &batch);
+    for (int l = 0; l < SC_SETUP; l++) batch_span(&batch, l, &span[l]);
 }
 
 void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
