@@ -165,10 +165,9 @@ int sc_settings_need_scalar(const segcast_settings *s)
 {
     /* The SIMD renderers project TRC only (lib/simd/loop_blend.h) and
      * composite back to front TRC only (lanes_rays.h); the tolerance mode
-     * is the scalar renderer's (segcast.h). */
+     * runs on both (lib/simd/loop_tolerance.h). */
     return (s->back_to_front && s->method != SEGCAST_TRC) ||
-           (s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC) ||
-           s->tolerance > 0.0;
+           (s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC);
 }
 
 /* The tolerance (segcast.h, "Tolerance mode"): -1 off, 0 exact TRC, > 0

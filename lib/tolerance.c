@@ -311,6 +311,7 @@ static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright,
     extent_of(t, blocks, bright, e_lo, e_hi, &x);
     if (!(x.a_max > 0.0f)) return;
     out->kind = SC_TOL_SAMPLED;
+    out->visible = 1.0f;
     out->alpha = sc_classify(t, 0.5f * mn + 0.5f * mx, out->rgb);
     float var = 0.0f;
     for (int c = 0; c < 3; c++)

@@ -27,6 +27,8 @@ typedef struct sc_tol_brick {
                           of the brick per index unit of distance: the TF's
                           slope over the brick's values times the data's
                           largest neighbour difference in the brick */
+    float visible;     /* 1 where kind is SC_TOL_SAMPLED, else 0: the SIMD
+                          lanes read a brick as 8 floats (loop_tolerance.h) */
 } sc_tol_brick;
 
 /* What the march needs of the plan besides its bricks. */

@@ -106,6 +106,7 @@
 #include "loop_trc_fixed.h"
 #include "loop_src_blocks.h"
 #include "loop_blend.h"
+#include "loop_tolerance.h"
 
 /* --- Exported -------------------------------------------------------------- */
 
@@ -126,6 +127,10 @@ void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
     }
     if (job->params.blend != SC_BLEND_COMPOSITE) { /* TRC (settings.c) */
         render_blend(job, x0, y0, x1, y1, k);
+        return;
+    }
+    if (job->tol) { /* the tolerance mode (settings.c sets TRC) */
+        render_tolerance(job, x0, y0, x1, y1, k);
         return;
     }
     switch (job->params.method) {

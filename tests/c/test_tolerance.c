@@ -164,21 +164,29 @@ static void test_tolerance_zero_is_exact_trc(void)
 
 /* Renders s at tolerance e; returns the largest channel error against ref
  * and checks what the stats say. */
-static double tolerance_error(const scene *s, double e, const float *ref, float *img,
-                              segcast_stats *st)
+static double tolerance_error_on(const scene *s, double e, segcast_isa isa, const float *ref,
+                                 float *img, segcast_stats *st)
 {
     segcast_settings set;
     segcast_settings_default(&set);
     set.tolerance = e;
+    set.isa = isa;
     *st = (segcast_stats)SEGCAST_STATS_INIT;
     CHECK_STATUS(render(s, &set, img, st), SEGCAST_OK);
-    CHECK(st->isa == SEGCAST_ISA_SCALAR, "%s: the tolerance mode ran on isa %d", s->name,
-          (int)st->isa);
+    CHECK(st->isa == isa, "%s: the tolerance mode ran on isa %d, not %d", s->name,
+          (int)st->isa, (int)isa);
     CHECK(st->tolerance == e && st->step > 0.0 && st->termination > 0.0 &&
               st->termination <= e,
           "%s: stats tolerance %g step %g termination %g", s->name, st->tolerance, st->step,
           st->termination);
     return max_error(img, ref);
+}
+
+/* On the scalar renderer (the SIMD lanes' tests are at the end). */
+static double tolerance_error(const scene *s, double e, const float *ref, float *img,
+                              segcast_stats *st)
+{
+    return tolerance_error_on(s, e, SEGCAST_ISA_SCALAR, ref, img, st);
 }
 
 /* The estimate is calibrated on ch2-anterior; on these small scenes the
