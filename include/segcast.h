@@ -642,8 +642,9 @@ typedef struct segcast_settings {
  * settings.step with early_stop 1, on any backend.  e < 0 other than -1 is
  * refused; e > 0 composites front to back without lighting (shade,
  * gradient_opacity, back_to_front and the blend modes are refused with
- * it) and runs on the CPU's scalar renderer (stats.isa says so; OpenCL is
- * refused, SEGCAST_ERROR_UNSUPPORTED).  Clipping planes and regions apply.
+ * it) and runs on the CPU: on the SIMD lanes where the ISA has them, else
+ * on the scalar renderer (stats.isa says which; OpenCL is refused,
+ * SEGCAST_ERROR_UNSUPPORTED).  Clipping planes and regions apply.
  *
  * How it works (lib/tolerance.c plans, kernel/march_tolerance.h marches):
  * rays walk the camera-fixed lattice t_k = k dt of step 1/16 voxel
@@ -691,10 +692,22 @@ typedef struct segcast_settings {
  * 1.69 e on marschner-lobb-128 and 2.57 e on shepp-logan-256 (at the
  * tightest tolerances: the edges' one-off error is not in the estimate);
  * with SEGCAST_TOLERANCE_8BIT every standard scene stayed within 1/255.
- * It renders on the scalar CPU renderer: there it is 1.4-1.7x faster than
- * TRC at equal PSNR on ch2-anterior and noise-256, and slower on
- * marschner-lobb-128; the SIMD TRC is faster still.  The chosen work depends only on the scene and the
- * settings: images are bit-identical across threads, tiles and runs.
+ * On the scalar renderer it is 1.4-1.7x faster than scalar TRC at equal
+ * PSNR on ch2-anterior and noise-256, and slower on marschner-lobb-128.
+ *
+ * The SIMD lanes (lib/simd/loop_tolerance.h) march the same plan with the
+ * same split, bounds and estimate, in float: each lane decides at each
+ * brick entry from its own transmittance, and cuts a sampled passage into
+ * equal segments of at most the allowed length (the scalar march takes
+ * length classes and a shorter last segment), each composited with
+ * SA = alpha W(alpha, n) (eq. 7, W by binary powering, relative error a
+ * few ulp per bit of n).  Its images are not the scalar mode's bit for
+ * bit; the same statements hold for them (the termination share and the
+ * brick segments bounded against the lattice's samples within the float
+ * positions' bound, the coarse segments estimated) and tests/c/
+ * test_tolerance.c holds both to the same limits.  On every renderer the
+ * chosen work depends only on the scene, the settings and the ISA: images
+ * and stats are identical across threads, tiles and runs.
  * ======================================================================== */
 
 /* ---------------------------------------------------------------------------

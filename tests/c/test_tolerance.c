@@ -346,6 +346,171 @@ static void test_bad_tolerances_are_refused(void)
     scene_free(&s);
 }
 
+/* --- The SIMD lanes (lib/simd/loop_tolerance.h) ----------------------------- */
+
+static const segcast_isa simd_isas[3] = {SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2,
+                                         SEGCAST_ISA_AVX512};
+static const char *const simd_names[3] = {"sse2", "avx2", "avx512"};
+
+/* The stated bound of the scalar mode holds on every SIMD ISA this CPU
+ * runs, against the same scalar fine-step reference, and the stats name
+ * the ISA that ran (before the lanes had the mode, it ran on the scalar
+ * renderer whatever the ISA asked). */
+static void test_simd_error_near_tolerance(void)
+{
+    static const char *const names[3] = {"shepp-logan", "marschner-lobb", "noise"};
+    static const double tolerances[3] = {1.0 / 32, 1.0 / 128, SEGCAST_TOLERANCE_8BIT};
+    float *ref = malloc(FLOATS * sizeof *ref), *img = malloc(FLOATS * sizeof *img);
+    for (int k = 0; k < 3; k++) {
+        scene s;
+        CHECK(phantom_scene(names[k], 40, &s), "scene %s", names[k]);
+        CHECK(reference(&s, ref), "reference %s", names[k]);
+        for (int i = 0; i < 3; i++) {
+            if (!segcast_isa_supported(simd_isas[i])) continue;
+            for (int t = 0; t < 3; t++) {
+                segcast_stats st;
+                double err = tolerance_error_on(&s, tolerances[t], simd_isas[i], ref, img, &st);
+                printf("     %-6s %-15s tolerance %.6f: max error %.6f (%.2f x), estimate "
+                       "%.6f, %llu samples, %llu brick / %llu coarse segments\n",
+                       simd_names[i], names[k], tolerances[t], err, err / tolerances[t],
+                       st.estimated_error, (unsigned long long)st.samples,
+                       (unsigned long long)st.brick_segments,
+                       (unsigned long long)st.coarse_segments);
+                CHECK(err <= 2.0 * tolerances[t], "%s %s: tolerance %g: max error %g",
+                      simd_names[i], names[k], tolerances[t], err);
+                CHECK(st.samples > 0 && st.coarse_segments > 0 &&
+                          st.estimated_error > 0.0 && st.estimated_error <= 2.0 * tolerances[t],
+                      "%s %s: %llu samples, %llu coarse segments, estimate %g", simd_names[i],
+                      names[k], (unsigned long long)st.samples,
+                      (unsigned long long)st.coarse_segments, st.estimated_error);
+            }
+        }
+        scene_free(&s);
+    }
+    free(ref);
+    free(img);
+}
+
+/* --tolerance 8bit (issue 15): the largest channel error within 1/255 of
+ * the reference, and the 8-bit channels (RGB over black, alpha) within one
+ * level in >= 99.9 % of the channels, on every ISA. */
+static void test_8bit_tolerance_on_every_isa(void)
+{
+    static const char *const names[3] = {"shepp-logan", "marschner-lobb", "noise"};
+    static const segcast_isa isas[4] = {SEGCAST_ISA_SCALAR, SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2,
+                                        SEGCAST_ISA_AVX512};
+    float *ref = malloc(FLOATS * sizeof *ref), *img = malloc(FLOATS * sizeof *img);
+    for (int k = 0; k < 3; k++) {
+        scene s;
+        CHECK(phantom_scene(names[k], 40, &s), "scene %s", names[k]);
+        CHECK(reference(&s, ref), "reference %s", names[k]);
+        for (int i = 0; i < 4; i++) {
+            if (!segcast_isa_supported(isas[i])) continue;
+            segcast_stats st;
+            double err = tolerance_error_on(&s, SEGCAST_TOLERANCE_8BIT, isas[i], ref, img, &st);
+            CHECK(err <= 1.0 / 255.0, "%s isa %d: 8bit: max error %g", names[k], (int)isas[i],
+                  err);
+            size_t off = 0;
+            for (size_t c = 0; c < FLOATS; c++) {
+                long a = lroundf(255.0f * img[c]), b = lroundf(255.0f * ref[c]);
+                if (labs(a - b) > 1) off++;
+            }
+            CHECK((double)off <= 0.001 * (double)FLOATS, "%s isa %d: 8bit: %zu of %zu channels "
+                  "more than one level off", names[k], (int)isas[i], off, FLOATS);
+        }
+        scene_free(&s);
+    }
+    free(ref);
+    free(img);
+}
+
+/* Tolerance 0 is TRC bit for bit on every SIMD ISA too; huge tolerances
+ * give valid images there, and the stats name the ISA. */
+static void test_simd_degenerate_tolerances(void)
+{
+    scene s;
+    CHECK(phantom_scene("noise", 32, &s), "scene");
+    float *a = malloc(FLOATS * sizeof *a), *b = malloc(FLOATS * sizeof *b);
+    static const double huge[3] = {0.9, 1e3, 1e300};
+    for (int i = 0; i < 3; i++) {
+        if (!segcast_isa_supported(simd_isas[i])) continue;
+        segcast_settings trc, set;
+        segcast_settings_default(&trc);
+        trc.method = SEGCAST_TRC;
+        trc.step = 0.6;
+        trc.early_stop = 1.0;
+        trc.isa = simd_isas[i];
+        set = trc;
+        set.method = SEGCAST_SRC;
+        set.tolerance = 0.0;
+        segcast_stats st = SEGCAST_STATS_INIT;
+        CHECK_STATUS(render(&s, &trc, a, NULL), SEGCAST_OK);
+        CHECK_STATUS(render(&s, &set, b, &st), SEGCAST_OK);
+        CHECK(memcmp(a, b, FLOATS * sizeof *a) == 0, "%s: tolerance 0 differs from TRC",
+              simd_names[i]);
+        CHECK(st.isa == simd_isas[i], "%s: tolerance 0 ran on isa %d", simd_names[i],
+              (int)st.isa);
+        for (int h = 0; h < 3; h++) {
+            segcast_settings_default(&set);
+            set.tolerance = huge[h];
+            set.isa = simd_isas[i];
+            set.background[0] = set.background[3] = 0.5f;
+            st = (segcast_stats)SEGCAST_STATS_INIT;
+            CHECK_STATUS(render(&s, &set, b, &st), SEGCAST_OK);
+            CHECK(st.isa == simd_isas[i], "%s: tolerance %g ran on isa %d", simd_names[i],
+                  huge[h], (int)st.isa);
+            int bad = 0;
+            for (size_t p = 0; p < (size_t)W * H; p++)
+                for (int c = 0; c < 4; c++)
+                    if (!(b[4 * p + c] >= 0.0f && b[4 * p + c] <= 1.0f + 1e-6f)) bad++;
+            CHECK(bad == 0, "%s: tolerance %g: %d channels outside [0, 1]", simd_names[i],
+                  huge[h], bad);
+        }
+    }
+    free(a);
+    free(b);
+    scene_free(&s);
+}
+
+/* Per ISA, the chosen work and the image do not depend on threads or
+ * tiles (each lane's plan depends only on its ray). */
+static void test_simd_chosen_work_is_deterministic(void)
+{
+    scene s;
+    CHECK(phantom_scene("marschner-lobb", 32, &s), "scene");
+    float *a = malloc(FLOATS * sizeof *a), *b = malloc(FLOATS * sizeof *b);
+    for (int i = 0; i < 3; i++) {
+        if (!segcast_isa_supported(simd_isas[i])) continue;
+        segcast_settings set;
+        segcast_settings_default(&set);
+        set.tolerance = 1.0 / 256;
+        set.threads = 1;
+        set.isa = simd_isas[i];
+        segcast_stats first = SEGCAST_STATS_INIT;
+        CHECK_STATUS(render(&s, &set, a, &first), SEGCAST_OK);
+        CHECK(first.isa == simd_isas[i], "%s: ran on isa %d", simd_names[i], (int)first.isa);
+        static const uint32_t threads[3] = {2, 3, 1}, tiles[3] = {0, 7, 16};
+        for (int t = 0; t < 3; t++) {
+            set.threads = threads[t];
+            set.tile_size = tiles[t];
+            segcast_stats st = SEGCAST_STATS_INIT;
+            CHECK_STATUS(render(&s, &set, b, &st), SEGCAST_OK);
+            CHECK(memcmp(a, b, FLOATS * sizeof *a) == 0, "%s: image differs at %u threads, "
+                  "tile %u", simd_names[i], threads[t], tiles[t]);
+            CHECK(st.samples == first.samples && st.brick_segments == first.brick_segments &&
+                      st.coarse_segments == first.coarse_segments &&
+                      st.skipped_samples == first.skipped_samples &&
+                      st.terminated_rays == first.terminated_rays &&
+                      st.estimated_error == first.estimated_error && st.step == first.step,
+                  "%s: chosen work differs at %u threads, tile %u", simd_names[i], threads[t],
+                  tiles[t]);
+        }
+    }
+    free(a);
+    free(b);
+    scene_free(&s);
+}
+
 int main(void)
 {
     if (segcast_context_create(&ctx) != SEGCAST_OK) return 1;
@@ -356,6 +521,10 @@ int main(void)
     RUN(test_huge_tolerance_gives_a_valid_image);
     RUN(test_chosen_work_is_deterministic);
     RUN(test_bad_tolerances_are_refused);
+    RUN(test_simd_error_near_tolerance);
+    RUN(test_8bit_tolerance_on_every_isa);
+    RUN(test_simd_degenerate_tolerances);
+    RUN(test_simd_chosen_work_is_deterministic);
     segcast_context_destroy(ctx);
     return TEST_SUMMARY();
 }

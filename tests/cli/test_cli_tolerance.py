@@ -28,7 +28,9 @@ def test_tolerance_reaches_the_library(tmp_path):
     assert plain["tolerance"] == -1 and plain["brick_segments"] == 0
     assert plain["estimated_error"] == 0 and plain["step"] == 0.5
     tol, _ = render(tmp_path, "--tolerance", "8bit")
-    assert abs(tol["tolerance"] - 1 / 510) < 1e-12 and tol["isa"] == "scalar"
+    assert abs(tol["tolerance"] - 1 / 510) < 1e-12 and tol["isa"] == plain["isa"]
+    scalar, _ = render(tmp_path, "--tolerance", "8bit", "--isa", "scalar")
+    assert scalar["isa"] == "scalar" and scalar["coarse_segments"] > 0
     assert tol["step"] == 0.0625 and 0 < tol["termination"] <= 1 / 510
     assert tol["coarse_segments"] > 0 and tol["estimated_error"] > 0
     loose, _ = render(tmp_path, "--tolerance", "0.05")

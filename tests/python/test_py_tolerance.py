@@ -30,7 +30,8 @@ def test_8bit_tolerance_near_the_reference_and_stats():
                              isa="scalar")
     img, st = segcast.render(vol, tf, cam, 40, 40, tolerance="8bit")
     assert st["tolerance"] == pytest.approx(1 / 510)
-    assert st["isa"] == "scalar"
+    # The mode runs on the SIMD lanes where the CPU has them (stats say which).
+    assert st["isa"] == segcast.isa_best()
     assert 0 < st["termination"] <= 1 / 510
     assert st["coarse_segments"] > 0 and st["estimated_error"] > 0
     # An estimate (segcast.h): held to twice the tolerance on this scene.
