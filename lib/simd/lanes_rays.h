@@ -22,6 +22,10 @@ typedef struct lanes {
     double reduced[SC_W], weight[SC_W];    /* sc_reduce (loop_blend.h) */
     float comp[SC_W];                      /* its sum's compensation */
     float box_lo[3][SC_W], box_hi[3][SC_W]; /* brick_box */
+    /* Back to front, fixed SRC: its first segment's contribution
+     * (premultiplied rgb, opacity), which lies in front of everything the
+     * lane composites after it (lane_output puts it over them). */
+    float front[4][SC_W];
     int64_t k_anchor[SC_W];
     int64_t reach[SC_W];  /* R: lattice steps from one anchor to the next */
     int done[SC_W];
@@ -32,11 +36,16 @@ typedef struct lanes {
     /* Coarse steps (uses_brick_mask): a point in an empty brick stays in
      * the vector loop, masked, and rays start at k0 unsettled. */
     int mask_empty;
-    /* Back to front (eq. 3, TRC): each lane marches its span from k1 down
-     * to k0 over the same lattice points, k = k_anchor - j, with d = -dt dir
-     * and anchors at k1 - m R; it composites under what it holds and never
-     * stops early (early_stop is infinite). */
-    int reverse;
+    /* Back to front (eq. 3 / eq. 10): the rays never stop early
+     * (early_stop is infinite).  TRC and fixed SRC (reverse): each lane
+     * marches its span from k1 down to k0 over the same lattice points,
+     * k = k_anchor - j, with d = -dt dir and anchors at k1 - m R, and
+     * composites under what it holds; fixed SRC's lane steps the segment
+     * starts from the last one down to the second (its span's k0 becomes
+     * that start), the first segment kept in lanes.front.  Adaptive SRC's
+     * segments are found front to back (render_src_blocks), so its lanes
+     * march forward and fold each block's segments back to front. */
+    int back_to_front, reverse;
     float early_stop;
 } lanes;
 
@@ -140,8 +149,17 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 {
     sc_ray_start(ray); /* what the lanes do not hold: the lighting (the
                           * _job functions light a ray), no blend */
-    for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
-    ray->a = L->a[l];
+    if (L->back_to_front) {
+        /* The lane's composite as contributions to eq. 3, front first: a
+         * reversed lane's first segment, then what the lane holds. */
+        if (L->reverse)
+            sc_btf_push(&ray->btf, L->front[0][l], L->front[1][l], L->front[2][l],
+                        L->front[3][l]);
+        sc_btf_push(&ray->btf, L->c[0][l], L->c[1][l], L->c[2][l], L->a[l]);
+    } else {
+        for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
+        ray->a = L->a[l];
+    }
     ray->done = L->done[l];
     ray->len = (uint32_t)L->len[l];
     ray->first = L->first[l];
@@ -154,10 +172,15 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
     ray->reduce.weight = L->weight[l];
 }
 
-static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
+static void ray_to_lane(sc_ray *ray, lanes *L, int l)
 {
-    for (int c = 0; c < 3; c++) L->c[c][l] = (float)ray->c[c];
-    L->a[l] = (float)ray->a;
+    double out[4] = {ray->c[0], ray->c[1], ray->c[2], ray->a};
+    if (L->back_to_front) sc_btf_result(&ray->btf, out);
+    /* A reversed lane composites what lies in front of the ray's
+     * composite, the others what lies behind it. */
+    for (int c = 0; c < 4; c++) L->front[c][l] = L->reverse ? (float)out[c] : 0.0f;
+    for (int c = 0; c < 3; c++) L->c[c][l] = L->reverse ? 0.0f : (float)out[c];
+    L->a[l] = L->reverse ? 0.0f : (float)out[3];
     L->done[l] = ray->done;
     L->len[l] = (float)ray->len;
     L->first[l] = ray->first;
@@ -273,11 +296,13 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
     return at <= span->k1;
 }
 
-/* settle() back to front (TRC): brings a ray at *k to the last point at or
- * before it that it samples.  accel.c's walk runs forward; on the mirrored
- * span (dir -> -dir, k -> -k) it runs backward over the same points, bit
- * for bit: origin + (-k dt)(-dir) is origin + (k dt) dir, negation being
- * exact.  So back to front skips exactly what front to back does. */
+/* settle() back to front (TRC, fixed SRC): brings a ray at *k to the last
+ * point at or before it that it samples.  accel.c's walk runs forward; on
+ * the mirrored span (dir -> -dir, k -> -k) it runs backward over the same
+ * points, bit for bit: origin + (-k dt)(-dir) is origin + (k dt) dir,
+ * negation being exact.  So back to front skips exactly what front to back
+ * does: for fixed SRC the segments whose start (representative) lies in
+ * empty space, counted by their points as settle() counts them. */
 static int settle_back(const sc_render_job *job, const sc_ray_span *span, int64_t *k,
                        int empty, sc_counters *cnt)
 {
@@ -293,8 +318,23 @@ static int settle_back(const sc_render_job *job, const sc_ray_span *span, int64_
     mirror.k1 = -span->k0;
     int64_t next = -sc_accel_next(job, &mirror, -at);
     if (next == at && empty) next = -sc_accel_next(job, &mirror, -(at - 1));
-    if (next < at)
+    if (job->params.method == SEGCAST_SRC_FIXED) {
+        /* From segment start `at` down to the last start at or before
+         * next; the segments between start in empty space.  span->k0 is
+         * a start (the second segment's) and next >= k0 - 1 >= 0. */
+        const int64_t n = job->params.fixed_length;
+        while (next < at) {
+            int64_t jump = next / n * n;
+            int64_t end = at + n - 1 < span->k1 ? at + n - 1 : span->k1;
+            cnt->skipped_samples += (uint64_t)(end - (jump + n) + 1);
+            at = jump;
+            if (at < span->k0) break;
+            next = -sc_accel_next(job, &mirror, -at);
+        }
+        next = at;
+    } else if (next < at) {
         cnt->skipped_samples += (uint64_t)(at - (next >= span->k0 ? next : span->k0 - 1));
+    }
     *k = next;
     return next >= span->k0;
 }
@@ -325,8 +365,11 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         return;
     }
     if ((job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) ||
-        job->params.blend != SC_BLEND_COMPOSITE) {
-        sc_ray ray; /* an open segment, or the reduced value, to composite first */
+        job->params.blend != SC_BLEND_COMPOSITE ||
+        (L->reverse && job->params.method == SEGCAST_SRC_FIXED)) {
+        /* An open segment, the reduced value, or back to front the first
+         * segment in front, to composite first. */
+        sc_ray ray;
         lane_to_ray(L, l, &ray);
         sc_ray_finish_job(job, &L->span[l], &ray, cnt);
         sc_ray_output(&ray, &job->params, out);
@@ -354,6 +397,7 @@ static void lane_fresh(lanes *L, int l)
     L->first[l] = L->first_g[l] = L->last[l] = 0.0f;
     L->reduced[l] = L->weight[l] = 0.0;
     L->comp[l] = 0.0f;
+    for (int c = 0; c < 4; c++) L->front[c][l] = 0.0f;
     L->done[l] = 0;
 }
 
@@ -386,7 +430,17 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             sc_ray ray;
             sc_ray_start(&ray);
             k = sc_fixed_first_segment(job, span, &ray, cnt);
-            on = L->mask_empty ? k <= span->k1 : settle(job, span, NULL, &k, 0, cnt);
+            if (L->reverse) {
+                /* Back to front the lane steps the starts from the last
+                 * one down to k, the second segment's (lanes.reverse). */
+                const int64_t n = job->params.fixed_length;
+                L->span[l].k0 = k;
+                k = span->k1 / n * n;
+                on = L->mask_empty ? k >= L->span[l].k0
+                                   : settle_back(job, &L->span[l], &k, 0, cnt);
+            } else {
+                on = L->mask_empty ? k <= span->k1 : settle(job, span, NULL, &k, 0, cnt);
+            }
             ray_to_lane(&ray, L, l);
         } else {
             on = L->sums_only || (L->mask_empty ? k <= span->k1
@@ -395,7 +449,9 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             lane_fresh(L, l);
         }
         if (on) {
-            if (k == start) { /* as computed for the batch */
+            /* As computed for the batch (fixed SRC starts at a later
+             * segment, and back to front its lane's span is cut). */
+            if (k == start && job->params.method != SEGCAST_SRC_FIXED) {
                 for (int a = 0; a < 3; a++) {
                     L->d[a][l] = q->d[a][i];
                     L->anchor[a][l] = q->anchor[a][i];
@@ -443,9 +499,10 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
 {
     memset(L, 0, sizeof *L);
     L->sums_only = sums_only;
-    L->reverse = q->reverse = !sums_only && job->params.back_to_front;
+    L->back_to_front = !sums_only && job->params.back_to_front;
+    L->reverse = q->reverse = L->back_to_front && job->params.method != SEGCAST_SRC;
     L->mask_empty = !sums_only && uses_brick_mask(job);
-    L->early_stop = L->reverse ? INFINITY : (float)job->params.early_stop;
+    L->early_stop = L->back_to_front ? INFINITY : (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
     q->y1 = y1;

@@ -7,10 +7,13 @@
  */
 
 /* The length of the segment each lane's current point stands for: n
- * (stride) but at the ray's end (fixed SRC); 1 for TRC. */
-SC_INLINE vf point_length(const packet *p, vf stride, int fixed)
+ * (stride) but at the ray's end k1 (fixed SRC), k1 + 1 - k points away
+ * with k = k_a + j, or k_a - j where the lane walks back to front
+ * (`under`); 1 for TRC. */
+SC_INLINE vf point_length(const packet *p, vf stride, int fixed, int under)
 {
-    return fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : vf_set1(1.0f);
+    if (!fixed) return vf_set1(1.0f);
+    return vf_min(stride, under ? vf_add(p->jend, p->j) : vf_sub(p->jend, p->j));
 }
 
 /* Classifies the values v of the packet's current points (cells c),
@@ -77,7 +80,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
         for (;;) {
             packet_position(p, s);
             cells_at(va, p->anchor, s, &c);
-            const vf len = point_length(p, stride, fixed);
+            const vf len = point_length(p, stride, fixed, under);
             unsigned empty = empty_bits(ba, &c) & live_bits;
             empty_steps += popcount(empty);
             skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
@@ -110,8 +113,8 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                 cells_at(va, p->anchor, s, &c);
                 const unsigned empty_next = point_empty(ba, &box, &c, p->d, fixed, live_bits);
                 const vf v_next = sample_cells(va, &c);
-                point_over(p, cl, v, &here, point_length(p, stride, fixed), fixed, n, sh, sr, va,
-                           live_bits, under, cnt);
+                point_over(p, cl, v, &here, point_length(p, stride, fixed, under), fixed, n, sh,
+                           sr, va, live_bits, under, cnt);
                 p->j = j_next;
                 steps++;
                 events = stop_events(p, early_stop, live) | empty_next;
@@ -138,9 +141,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
 }
 
 /* trc_fixed_steps in the lanes' mode (masked or not, back to front or
- * not), each a loop of its own.  Back to front is TRC's only (settings.c
- * sends fixed SRC's to the scalar renderer: its first segment and lattice
- * starts are set from k0). */
+ * not), each a loop of its own. */
 SC_INLINE unsigned trc_fixed_loop(packet *p, lanes *L, const vol_access *va,
                                   const classifier *cl, const brick_access *ba, int fixed,
                                   uint32_t n, const shader *sh, const shade_rays *sr,

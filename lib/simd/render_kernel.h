@@ -62,11 +62,14 @@
  * scalar renderer's by such samples; their sum does not (without early
  * termination).
  *
- * Back to front (eq. 3, TRC) the lanes march each span from k1 down to k0
- * (lanes.reverse): anchors at k1 - m R, steps of -dt dir, the same lattice
- * points within the same position bound, composited under what the lane
- * holds, never stopped early; settle_back skips empty space with accel.c's
- * walk on the mirrored span, which visits the same points bit for bit.
+ * Back to front (eq. 3; eq. 10 for fixed SRC) the lanes march each span
+ * from k1 down to k0 (lanes.reverse): anchors at k1 - m R, steps of -dt
+ * dir, the same lattice points (fixed SRC: the same segment starts) within
+ * the same position bound, composited under what the lane holds, never
+ * stopped early; settle_back skips empty space with accel.c's walk on the
+ * mirrored span, which visits the same points bit for bit.  Fixed SRC's
+ * first segment, set from k0 (fixed_lattice.h), is composited at the ray's
+ * start as front to back and put over the rest at its end.
  *
  * Clipping planes cut each ray's span after the batched setup
  * (queue_clip, with kernel/clip.h's sc_clip_span as the scalar path calls

@@ -829,17 +829,16 @@ static void btf_against_ftb(const config *c, int shade, const scene *sc, segcast
 /* Back to front on isa: the scalar renderer's image within 1e-5 on every
  * dtype, front to back's within float rounding, bit for bit the same
  * whatever the threads and tiles. */
-static void back_to_front_isa(segcast_isa isa)
+static void back_to_front_list(segcast_isa isa, const lit_config *list, size_t n)
 {
     const segcast_dtype types[] = {SEGCAST_UINT8, SEGCAST_UINT16, SEGCAST_INT16,
                                    SEGCAST_FLOAT32};
-    const size_t n = sizeof btf_configs / sizeof btf_configs[0];
     segcast_camera *cams[2] = {camera(0), camera(1)};
     for (size_t t = 0; t < sizeof types / sizeof types[0]; t++) {
         scene sc;
         if (!cams[0] || !cams[1] || !make_scene(types[t], &sc)) continue;
         for (size_t c = 0; c < n; c++) {
-            const lit_config *lc = &btf_configs[c];
+            const lit_config *lc = &list[c];
             back_to_front = 1;
             compare_one(&lc->c, lc->shade, lc->blend, &sc, isa, cams[lc->c.perspective]);
             btf_against_ftb(&lc->c, lc->shade, &sc, isa, cams[lc->c.perspective]);
@@ -852,6 +851,11 @@ static void back_to_front_isa(segcast_isa isa)
     }
     segcast_camera_destroy(cams[0]);
     segcast_camera_destroy(cams[1]);
+}
+
+static void back_to_front_isa(segcast_isa isa)
+{
+    back_to_front_list(isa, btf_configs, sizeof btf_configs / sizeof btf_configs[0]);
 }
 
 static void test_back_to_front_sse2(void) { back_to_front_isa(SEGCAST_ISA_SSE2); }
@@ -952,6 +956,50 @@ static void test_mip_skip_sse2(void) { mip_skip_isa(SEGCAST_ISA_SSE2); }
 static void test_mip_skip_avx2(void) { mip_skip_isa(SEGCAST_ISA_AVX2); }
 static void test_mip_skip_avx512(void) { mip_skip_isa(SEGCAST_ISA_AVX512); }
 
+/* --- Back to front with fixed SRC (eq. 10, lanes_rays.h) ------------------ */
+
+/* The lanes step the segment starts from the last one down to the second
+ * and put the first segment (which may start before k0 or take the
+ * volume's entry as representative: regions, planes) in front: segment
+ * lengths n, a last one cut at k1, skipped segments (the walk and the
+ * masked loop at steps of a brick), shading at the representatives. */
+static const lit_config btf_fixed_configs[] = {
+    {{"btf fixed n=3", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0},
+     0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=3 no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0,
+      1, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=5 perspective", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1, 1.0, 0.5, 1, 0,
+      1, 0, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=20", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 20, -1, 1.0, 0.1, 1, 0, 0, 0, 0},
+     0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=4 region", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 1, 1, 0,
+      0, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=4 region perspective no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1,
+      1.0, 0.5, 0, 1, 1, 0, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=2 step 12", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 2, -1, 1.0, 12.0, 1, 0, 0,
+      0, 0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=4 clip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 1, 0, 0, 0,
+      2}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=4 clip region no-skip perspective", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4,
+      -1, 1.0, 0.37, 0, 1, 1, 1, 3}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=3 shade", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0,
+      0}, 1, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=5 shade perspective region", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1,
+      1.0, 0.5, 1, 1, 1, 0, 0}, 2, SEGCAST_BLEND_COMPOSITE},
+    {{"btf fixed n=4 gradient-opacity clip no-skip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4,
+      -1, 1.0, 0.5, 0, 0, 0, 0, 2}, 3, SEGCAST_BLEND_COMPOSITE},
+};
+
+static void btf_fixed_isa(segcast_isa isa)
+{
+    back_to_front_list(isa, btf_fixed_configs,
+                       sizeof btf_fixed_configs / sizeof btf_fixed_configs[0]);
+}
+
+static void test_btf_fixed_sse2(void) { btf_fixed_isa(SEGCAST_ISA_SSE2); }
+static void test_btf_fixed_avx2(void) { btf_fixed_isa(SEGCAST_ISA_AVX2); }
+static void test_btf_fixed_avx512(void) { btf_fixed_isa(SEGCAST_ISA_AVX512); }
+
 int main(void)
 {
     unsetenv("SEGCAST_ISA");
@@ -980,6 +1028,9 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_back_to_front_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_back_to_front_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_back_to_front_avx512);
+    RUN_ON(SEGCAST_ISA_SSE2, test_btf_fixed_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_btf_fixed_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_btf_fixed_avx512);
     RUN(test_environment_override);
     RUN(test_settings_isa);
     int all = 1;
