@@ -163,11 +163,9 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 
 int sc_settings_need_scalar(const segcast_settings *s)
 {
-    /* The SIMD renderers project TRC only (lib/simd/loop_blend.h) and
-     * composite back to front TRC and fixed SRC only (lanes_rays.h); the
+    /* The SIMD renderers project TRC only (lib/simd/loop_blend.h); the
      * tolerance mode is the scalar renderer's (segcast.h). */
-    return (s->back_to_front && s->method == SEGCAST_SRC) ||
-           (s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC) ||
+    return (s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC) ||
            s->tolerance > 0.0;
 }
 

@@ -26,6 +26,10 @@ typedef struct lanes {
      * (premultiplied rgb, opacity), which lies in front of everything the
      * lane composites after it (lane_output puts it over them). */
     float front[4][SC_W];
+    /* Back to front, adaptive SRC: the lane's open group of segments (SA,
+     * rgb; loop_src_blocks.h's group_push) and their number. */
+    float group[SC_BTF_GROUP][4][SC_W];
+    float group_n[SC_W];
     int64_t k_anchor[SC_W];
     int64_t reach[SC_W];  /* R: lattice steps from one anchor to the next */
     int done[SC_W];
@@ -44,7 +48,7 @@ typedef struct lanes {
      * starts from the last one down to the second (its span's k0 becomes
      * that start), the first segment kept in lanes.front.  Adaptive SRC's
      * segments are found front to back (render_src_blocks), so its lanes
-     * march forward and fold each block's segments back to front. */
+     * march forward and fold their segments back to front in groups. */
     int back_to_front, reverse;
     float early_stop;
 } lanes;
@@ -151,11 +155,17 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
                           * _job functions light a ray), no blend */
     if (L->back_to_front) {
         /* The lane's composite as contributions to eq. 3, front first: a
-         * reversed lane's first segment, then what the lane holds. */
+         * reversed lane's first segment, what the lane holds, the open
+         * group's segments (as sc_over pushes them). */
         if (L->reverse)
             sc_btf_push(&ray->btf, L->front[0][l], L->front[1][l], L->front[2][l],
                         L->front[3][l]);
         sc_btf_push(&ray->btf, L->c[0][l], L->c[1][l], L->c[2][l], L->a[l]);
+        for (int i = 0; i < (int)L->group_n[l]; i++) {
+            const double sa = L->group[i][3][l];
+            sc_btf_push(&ray->btf, sa * L->group[i][0][l], sa * L->group[i][1][l],
+                        sa * L->group[i][2][l], sa);
+        }
     } else {
         for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
         ray->a = L->a[l];
@@ -179,6 +189,7 @@ static void ray_to_lane(sc_ray *ray, lanes *L, int l)
     /* A reversed lane composites what lies in front of the ray's
      * composite, the others what lies behind it. */
     for (int c = 0; c < 4; c++) L->front[c][l] = L->reverse ? (float)out[c] : 0.0f;
+    L->group_n[l] = 0.0f;
     for (int c = 0; c < 3; c++) L->c[c][l] = L->reverse ? 0.0f : (float)out[c];
     L->a[l] = L->reverse ? 0.0f : (float)out[3];
     L->done[l] = ray->done;
@@ -365,10 +376,10 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         return;
     }
     if ((job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) ||
-        job->params.blend != SC_BLEND_COMPOSITE ||
+        job->params.blend != SC_BLEND_COMPOSITE || L->group_n[l] > 0.0f ||
         (L->reverse && job->params.method == SEGCAST_SRC_FIXED)) {
-        /* An open segment, the reduced value, or back to front the first
-         * segment in front, to composite first. */
+        /* An open segment, the reduced value, or back to front an open
+         * group or the first segment in front, to composite first. */
         sc_ray ray;
         lane_to_ray(L, l, &ray);
         sc_ray_finish_job(job, &L->span[l], &ray, cnt);
@@ -398,6 +409,7 @@ static void lane_fresh(lanes *L, int l)
     L->reduced[l] = L->weight[l] = 0.0;
     L->comp[l] = 0.0f;
     for (int c = 0; c < 4; c++) L->front[c][l] = 0.0f;
+    L->group_n[l] = 0.0f;
     L->done[l] = 0;
 }
 
@@ -596,5 +608,15 @@ SC_INLINE void packet_under(packet *p, vf sa, const vf rgb[3])
     SC_UNROLL
     for (int c = 0; c < 3; c++) p->c[c] = vf_madd(t, p->c[c], vf_mul(sa, rgb[c]));
     p->a = vf_madd(t, p->a, sa);
+}
+
+/* Composite q (premultiplied, as packet_under leaves it) behind what p
+ * holds: C += (1 - A) C_q, A += (1 - A) A_q. */
+SC_INLINE void packet_behind(packet *p, const packet *q)
+{
+    vf t = vf_sub(vf_set1(1.0f), p->a);
+    SC_UNROLL
+    for (int c = 0; c < 3; c++) p->c[c] = vf_madd(t, q->c[c], p->c[c]);
+    p->a = vf_madd(t, q->a, p->a);
 }
 

@@ -62,6 +62,67 @@ static void lanes_segment_points(lanes *L, float first[SC_W], float last[SC_W], 
     }
 }
 
+/* The contribution of slot s of the lanes in todo: classified, shaded at
+ * the representative's point (the packet p's lanes at that step), and
+ * SA = alpha W(alpha, len) (eq. 7); 0 in the other lanes. */
+SC_INLINE vf slot_alpha(const segment_slots *slots, int s, unsigned todo, const packet *p,
+                        const classifier *cl, uint32_t max_len, const shader *sh,
+                        const shade_rays *sr, const vol_access *va, vf rgb[3],
+                        sc_counters *cnt)
+{
+    vf alpha = classify(cl, vf_load(slots->rep + s * SC_W), rgb);
+    if (sh) {
+        packet at = *p;
+        at.j = vf_load(slots->at + s * SC_W);
+        alpha = shade_points(sh, sr, va, &at, rgb, alpha, todo, cnt);
+    }
+    vf sa = segment_alpha(alpha, vf_load(slots->len + s * SC_W), max_len);
+    return vf_blend(m_from_bits(todo), sa, vf_zero());
+}
+
+/* Back to front (eq. 10), lane l's segments wait in its group, in
+ * closing order (lanes.group: SA and rgb); SC_BTF_GROUP of them are
+ * composited from the last to the first (under) and the group's composite
+ * goes behind what the lane holds, as kernel/blend.h groups a ray's
+ * contributions by SC_BTF_GROUP: in exact arithmetic eq. 10 over the ray.
+ * A lane's groups are its own segments counted from its ray's start (or
+ * from a segment closed by skipped space, which lane_to_ray composites
+ * with the open group), so neighbours and tiles cannot change its bits.
+ * group_fold: the full groups of the lanes in bits. */
+SC_INLINE void group_fold(const lanes *L, packet *p, unsigned bits)
+{
+    const vm full = m_from_bits(bits);
+    packet group = *p;
+    group.a = vf_zero();
+    SC_UNROLL
+    for (int c = 0; c < 3; c++) group.c[c] = vf_zero();
+    for (int i = SC_BTF_GROUP - 1; i >= 0; i--) {
+        vf rgb[3];
+        SC_UNROLL
+        for (int c = 0; c < 3; c++) rgb[c] = vf_load(L->group[i][c]);
+        packet_under(&group, vf_blend(full, vf_load(L->group[i][3]), vf_zero()), rgb);
+    }
+    packet_behind(p, &group);
+}
+
+/* Adds the lanes' contributions (sa, rgb) in todo to their groups
+ * (*count entries each, below SC_BTF_GROUP: the other lanes store in
+ * their next free entry, which does no harm) and folds the full ones. */
+SC_INLINE void group_push(lanes *L, packet *p, vf *count, unsigned todo, vf sa,
+                          const vf rgb[3], vf ramp)
+{
+    const vi at = vf_to_vi(vf_madd(*count, vf_set1(4.0f * SC_W), ramp));
+    SC_UNROLL
+    for (int c = 0; c < 3; c++) scatter_f(L->group[0][c], at, rgb[c], todo);
+    scatter_f(L->group[0][3], at, sa, todo);
+    *count = vf_add(*count, vf_blend(m_from_bits(todo), vf_set1(1.0f), vf_zero()));
+    const vm full = vf_ge(*count, vf_set1((float)SC_BTF_GROUP));
+    if (m_bits(full)) {
+        group_fold(L, p, m_bits(full));
+        *count = vf_blend(full, vf_zero(), *count);
+    }
+}
+
 /* Adaptive SRC with sampling, segment scan and composition decoupled.
  * The packet's work is split into three passes over a block of up to
  * SRC_BLOCK lattice steps:
@@ -76,6 +137,9 @@ static void lanes_segment_points(lanes *L, float first[SC_W], float last[SC_W], 
  *   3. compose: slot s of every lane at once -- classification, eq. 7's
  *      segment opacity and eq. 9 -- on full vectors but for lanes with
  *      fewer segments; a lane stops at the segment that terminates it.
+ *      Back to front (eq. 10) the segments are still found front to back,
+ *      as the scalar renderer finds them, and go to the lane's group
+ *      (group_push).
  * Statistics: a lane that terminates inside a block counts only the
  * samples up to the one that closed its last segment, as sc_src_push would
  * have taken them; the rest of its block (at most SRC_BLOCK - 1 samples)
@@ -120,6 +184,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
         packet_load(&p, &L);
         vf len = vf_load(L.len), sum = vf_load(L.sum);
         vf first = vf_load(L.first), last = vf_load(L.last), first_g = vf_load(L.first_g);
+        vf group_n = vf_load(L.group_n);
         /* Shading: the open segment's first and last points, in steps
          * since the (current) anchor, and the rays' vectors. */
         vf at_first = zero, at_last = zero;
@@ -129,6 +194,8 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
             at_first = vf_load(at_first_l);
             at_last = vf_load(at_last_l);
             shade_rays_init(sh, p.d, &sr);
+        } else {
+            memset(&sr, 0, sizeof sr); /* unread; for the compiler's sake */
         }
         const unsigned live_bits = L.live;
         const vm live = m_from_bits(live_bits);
@@ -224,15 +291,13 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
                 unsigned todo = m_bits(vf_le(vf_set1((float)(s + 1)), count)) & ~stopped;
                 if (!todo) break;
                 vf rgb[3];
-                vf alpha = classify(&cl, vf_load(slots.rep + s * SC_W), rgb);
-                if (sh) { /* at the representative's point */
-                    packet at = p;
-                    at.j = vf_load(slots.at + s * SC_W);
-                    alpha = shade_points(sh, &sr, &va, &at, rgb, alpha, todo, cnt);
-                }
-                vf sa = segment_alpha(alpha, vf_load(slots.len + s * SC_W), max_len);
-                packet_over(&p, vf_blend(m_from_bits(todo), sa, zero), rgb);
+                vf sa = slot_alpha(&slots, s, todo, &p, &cl, max_len, sh, &sr, &va, rgb, cnt);
                 composed += popcount(todo);
+                if (L.back_to_front) {
+                    group_push(&L, &p, &group_n, todo, sa, rgb, ramp);
+                    continue;
+                }
+                packet_over(&p, sa, rgb);
                 unsigned now = todo & m_bits(vf_ge(p.a, early_stop));
                 for (unsigned b = now; b; b &= b - 1) stop_slot[__builtin_ctz(b)] = s;
                 stopped |= now;
@@ -263,6 +328,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
         vf_store(L.first, first);
         vf_store(L.last, last);
         vf_store(L.first_g, first_g);
+        vf_store(L.group_n, group_n);
         if (sh) {
             vf_store(at_first_l, at_first);
             vf_store(at_last_l, at_last);

@@ -1000,6 +1000,54 @@ static void test_btf_fixed_sse2(void) { btf_fixed_isa(SEGCAST_ISA_SSE2); }
 static void test_btf_fixed_avx2(void) { btf_fixed_isa(SEGCAST_ISA_AVX2); }
 static void test_btf_fixed_avx512(void) { btf_fixed_isa(SEGCAST_ISA_AVX512); }
 
+/* --- Back to front with adaptive SRC (eq. 10, loop_src_blocks.h) --------- */
+
+/* Segments found front to back as on the scalar renderer, each block's
+ * composited from its last to its first and put behind the lane's
+ * composite; segments closed by skipped runs (settle) and open at the
+ * ray's end (lane_output) go through kernel/blend.h's accumulator: every
+ * representative, M = 1 and long segments, the G criterion, regions,
+ * planes, coarse steps, shading at the representative. */
+static const lit_config btf_src_configs[] = {
+    {{"btf src last", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_COMPOSITE},
+    {{"btf src last no-skip", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 1, 0},
+     0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf src first perspective", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0, 0.5, 1, 0, 1, 0,
+      0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf src mean", SEGCAST_SRC, SEGCAST_REP_MEAN, 5, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_COMPOSITE},
+    {{"btf src gradient", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, 2.0, 1.0, 0.5, 1, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_COMPOSITE},
+    {{"btf src M=1", SEGCAST_SRC, SEGCAST_REP_MEAN, 1, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_COMPOSITE},
+    {{"btf src M=40", SEGCAST_SRC, SEGCAST_REP_LAST, 40, 3, -1, 1.0, 0.25, 1, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_COMPOSITE},
+    {{"btf src region perspective", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 1, 1, 0,
+      0}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf src step 12", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 12.0, 1, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_COMPOSITE},
+    {{"btf src clip", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 2}, 0,
+     SEGCAST_BLEND_COMPOSITE},
+    {{"btf src mean clip no-skip perspective", SEGCAST_SRC, SEGCAST_REP_MEAN, 4, 3, -1, 1.0, 0.5,
+      0, 0, 1, 1, 3}, 0, SEGCAST_BLEND_COMPOSITE},
+    {{"btf src shade", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 1, 0, 0, 0, 0}, 1,
+     SEGCAST_BLEND_COMPOSITE},
+    {{"btf src shade first perspective region", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0,
+      0.5, 1, 1, 1, 0, 0}, 2, SEGCAST_BLEND_COMPOSITE},
+    {{"btf src gradient-opacity mean clip", SEGCAST_SRC, SEGCAST_REP_MEAN, 5, 3, 2.0, 1.0, 0.5, 1,
+      0, 0, 0, 2}, 3, SEGCAST_BLEND_COMPOSITE},
+};
+
+static void btf_src_isa(segcast_isa isa)
+{
+    back_to_front_list(isa, btf_src_configs, sizeof btf_src_configs / sizeof btf_src_configs[0]);
+}
+
+static void test_btf_src_sse2(void) { btf_src_isa(SEGCAST_ISA_SSE2); }
+static void test_btf_src_avx2(void) { btf_src_isa(SEGCAST_ISA_AVX2); }
+static void test_btf_src_avx512(void) { btf_src_isa(SEGCAST_ISA_AVX512); }
+
 int main(void)
 {
     unsetenv("SEGCAST_ISA");
@@ -1031,6 +1079,9 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_btf_fixed_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_btf_fixed_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_btf_fixed_avx512);
+    RUN_ON(SEGCAST_ISA_SSE2, test_btf_src_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_btf_src_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_btf_src_avx512);
     RUN(test_environment_override);
     RUN(test_settings_isa);
     int all = 1;
