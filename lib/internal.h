@@ -352,6 +352,9 @@ typedef struct sc_tol_plan {
     size_t count;
     sc_tol_params params;
     sc_table tables[SC_TOL_CLASSES]; /* [0]: the job's (not owned) */
+    /* The job's table with log2(1 - alpha) in place of alpha, for the
+     * SIMD lanes (lib/simd/loop_tolerance.h); NULL for the scalar ISA. */
+    float *log_rgba;
 } sc_tol_plan;
 /* The settings the tolerance chooses, before the table is built: with
  * tolerance 0 TRC at the given step with early_stop 1; with tolerance > 0
@@ -359,9 +362,10 @@ typedef struct sc_tol_plan {
  * tolerance's termination share (segcast.h, "Tolerance mode"). */
 void sc_tolerance_settings(const segcast_tf *tf, segcast_settings *s);
 /* The plan for a job in the tolerance mode (job->table and
- * job->range_grid prepared); adds its time to *setup_ms.  Free it with
+ * job->range_grid prepared), with the SIMD lanes' table when `simd`; adds
+ * its time to *setup_ms.  Free it with
  * sc_tolerance_plan_free. */
-segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job,
+segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job, int simd,
                                  sc_tol_plan *plan, double *setup_ms);
 void sc_tolerance_plan_free(sc_tol_plan *plan);
 /* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */

@@ -285,7 +285,8 @@ segcast_status segcast_render(segcast_context *ctx,
         /* The tolerance mode skips and segments by its own plan of the
          * min/max grid's bricks. */
         st = sc_accel_range_prepare(ctx, &job, &setup_ms);
-        if (st == SEGCAST_OK) st = sc_tolerance_plan(ctx, &job, &plan, &setup_ms);
+        if (st == SEGCAST_OK) st = sc_tolerance_plan(ctx, &job, run.isa != SEGCAST_ISA_SCALAR,
+                                                  &plan, &setup_ms);
         if (st != SEGCAST_OK) {
             sc_tolerance_plan_free(&plan);
             sc_table_free(&job.table);

@@ -69,6 +69,8 @@ void sc_tolerance_plan_free(sc_tol_plan *plan)
     if (!plan) return;
     sc_free(plan->bricks);
     plan->bricks = NULL;
+    sc_free(plan->log_rgba);
+    plan->log_rgba = NULL;
     for (uint32_t c = 1; c < plan->params.class_count; c++) sc_table_free(&plan->tables[c]);
     plan->params.class_count = 0;
 }
@@ -290,12 +292,35 @@ static void extent_of(const sc_table *t, const tf_extent *blocks, float bright, 
 }
 
 
+/* log2(1 - alpha), in double, at least -126 (a float's normal range:
+ * 2^-126 of transmittance is none). */
+static float log2_transmittance(float alpha)
+{
+    double t = 1.0 - (double)alpha;
+    return t > 0x1p-126 ? (float)log2(t) : -126.0f;
+}
+
+/* The SIMD lanes' table (sc_tol_plan.log_rgba). */
+static segcast_status log_table_build(segcast_context *ctx, const sc_table *t, sc_tol_plan *plan)
+{
+    float *lt = sc_malloc_array(t->entries, 4 * sizeof *lt);
+    if (!lt)
+        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: tolerance plan: "
+                       "table of %u entries: out of memory", (unsigned)t->entries);
+    for (size_t e = 0; e < t->entries; e++) {
+        for (int c = 0; c < 3; c++) lt[4 * e + c] = t->rgba[4 * e + c];
+        lt[4 * e + 3] = log2_transmittance(t->rgba[4 * e + 3]);
+    }
+    plan->log_rgba = lt;
+    return SEGCAST_OK;
+}
+
 /* One brick's plan from its value range [mn, mx] and neighbour slope. */
 static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright, float mn,
                        float mx, float slope, sc_tol_brick *out)
 {
     memset(out, 0, sizeof *out);
-    out->kind = SC_TOL_EMPTY;
+    out->log2_t = 1.0f; /* empty */
     if (mn > mx) return; /* NaN voxels only: every sample is transparent */
     /* Widened as accel.c's empty_build: a trilinear sample may pass the
      * voxels' bounds by an ulp or two. */
@@ -310,9 +335,8 @@ static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright,
     tf_extent x;
     extent_of(t, blocks, bright, e_lo, e_hi, &x);
     if (!(x.a_max > 0.0f)) return;
-    out->kind = SC_TOL_SAMPLED;
-    out->visible = 1.0f;
     out->alpha = sc_classify(t, 0.5f * mn + 0.5f * mx, out->rgb);
+    out->log2_t = log2_transmittance(out->alpha);
     float var = 0.0f;
     for (int c = 0; c < 3; c++)
         var = sc_tol_max(var, x.a_max * x.rgb_max[c] - x.a_min * x.rgb_min[c]);
@@ -322,9 +346,10 @@ static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright,
     float rate = mn < mx ? x.step_max * t->scale : 0.0f;
     out->rate = rate > 0.0f && slope > 0.0f ? rate * slope : 0.0f;
     if (out->rate != out->rate) out->rate = INFINITY;
+    out->inv_rate = out->rate > 0.0f ? 1.0f / out->rate : INFINITY;
 }
 
-segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job,
+segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job, int simd,
                                  sc_tol_plan *plan, double *setup_ms)
 {
     double t0 = sc_now_ms();
@@ -358,6 +383,7 @@ segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job,
     plan->bricks = bricks;
     plan->count = g.count;
     st = classes_build(ctx, job, plan);
+    if (st == SEGCAST_OK && simd) st = log_table_build(ctx, t, plan);
     if (st != SEGCAST_OK) return st;
     for (int a = 0; a < 3; a++) p->bricks[a] = (uint32_t)g.bricks[a];
     p->brick_log2 = g.log2_size;

@@ -145,7 +145,7 @@ SC_KINLINE void sc_march_tolerance(const sc_march *m, const sc_ray_span *span, s
             m->tol_bricks + walk.b[0] + tp->bricks[0] * (walk.b[1] + tp->bricks[1] * walk.b[2]);
         const int64_t last = sc_tol_walk_last(&walk, i, span->k1);
         const int64_t pass = last - i + 1;
-        if (b->kind == SC_TOL_EMPTY) {
+        if (b->log2_t > 0.0f) { /* empty */
             c->skipped_samples += (uint64_t)pass;
             i = last + 1;
             continue;

@@ -9,14 +9,13 @@
 
 #include "kernel/types.h"
 
-#define SC_TOL_EMPTY 0u    /* every value of the brick has zero opacity */
-#define SC_TOL_SAMPLED 1u  /* segments of m lattice points, one sample each */
 
 #define SC_TOL_CLASSES 24
 
 /* One brick of the plan (lib/tolerance.c). */
 typedef struct sc_tol_brick {
-    uint32_t kind;     /* SC_TOL_EMPTY or SC_TOL_SAMPLED */
+    float inv_rate;    /* 1 / rate (infinite for 0): the SIMD lanes' segment
+                          length without a division */
     float rgb[3];      /* the classification of the brick's middle value: */
     float alpha;       /* its representative as a brick segment */
     float variation;   /* the largest difference of a sample's premultiplied
@@ -27,8 +26,10 @@ typedef struct sc_tol_brick {
                           of the brick per index unit of distance: the TF's
                           slope over the brick's values times the data's
                           largest neighbour difference in the brick */
-    float visible;     /* 1 where kind is SC_TOL_SAMPLED, else 0: the SIMD
-                          lanes read a brick as 8 floats (loop_tolerance.h) */
+    float log2_t;      /* log2(1 - alpha) of the representative (<= 0), or
+                          +1: the brick is empty (every value of it has zero
+                          opacity); else it is sampled.  The SIMD lanes read
+                          a brick as 8 floats (loop_tolerance.h) */
 } sc_tol_brick;
 
 /* What the march needs of the plan besides its bricks. */

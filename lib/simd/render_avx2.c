@@ -52,6 +52,7 @@ static inline vi vi_add(vi a, vi b) { return _mm256_add_epi32(a, b); }
 static inline vi vi_mullo(vi a, vi b) { return _mm256_mullo_epi32(a, b); }
 static inline vi vi_srl(vi a, int n) { return _mm256_srl_epi32(a, _mm_cvtsi32_si128(n)); }
 static inline vi vi_sll(vi a, int n) { return _mm256_sll_epi32(a, _mm_cvtsi32_si128(n)); }
+static inline vf vi_as_vf(vi a) { return _mm256_castsi256_ps(a); } /* the bits */
 static inline void vi_store(int32_t *p, vi a) { _mm256_storeu_si256((__m256i *)p, a); }
 static inline vi vi_and(vi a, vi b) { return _mm256_and_si256(a, b); }
 /* The 32-bit word pairs (base[off], base[off + 1]) (lanes_shade.h's

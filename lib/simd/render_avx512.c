@@ -58,6 +58,7 @@ static inline vi vi_add(vi a, vi b) { return _mm512_add_epi32(a, b); }
 static inline vi vi_mullo(vi a, vi b) { return _mm512_mullo_epi32(a, b); }
 static inline vi vi_srl(vi a, int n) { return _mm512_srl_epi32(a, _mm_cvtsi32_si128(n)); }
 static inline vi vi_sll(vi a, int n) { return _mm512_sll_epi32(a, _mm_cvtsi32_si128(n)); }
+static inline vf vi_as_vf(vi a) { return _mm512_castsi512_ps(a); } /* the bits */
 static inline void vi_store(int32_t *p, vi a) { _mm512_storeu_si512((void *)p, a); }
 static inline vi vi_and(vi a, vi b) { return _mm512_and_si512(a, b); }
 /* The 32-bit word pairs (base[off], base[off + 1]) (lanes_shade.h's

@@ -70,6 +70,7 @@ static inline vi vi_mullo(vi a, vi b)
 }
 static inline vi vi_srl(vi a, int n) { return _mm_srl_epi32(a, _mm_cvtsi32_si128(n)); }
 static inline vi vi_sll(vi a, int n) { return _mm_sll_epi32(a, _mm_cvtsi32_si128(n)); }
+static inline vf vi_as_vf(vi a) { return _mm_castsi128_ps(a); } /* the bits */
 static inline void vi_store(int32_t *p, vi a) { _mm_storeu_si128((__m128i *)p, a); }
 static inline vi vi_and(vi a, vi b) { return _mm_and_si128(a, b); }
 /* The 32-bit word pairs (base[off], base[off + 1]) (lanes_shade.h's
