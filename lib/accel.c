@@ -229,6 +229,10 @@ static void reach_pass(const size_t n[3], uint8_t *d, int dir)
     }
 }
 
+/* reach_pass for the tolerance mode's plan (tolerance.c): the same
+ * transform on its own seeds. */
+void sc_chessboard_pass(const size_t n[3], uint8_t *d, int dir) { reach_pass(n, d, dir); }
+
 /* cache->reach from cache->empty: the forward and backward passes give
  * the exact chessboard distance to the nearest brick of the other kind
  * (0 for none is never stored: a brick is its own kind). */

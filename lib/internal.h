@@ -368,6 +368,10 @@ void sc_tolerance_settings(const segcast_tf *tf, segcast_settings *s);
 segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job, int simd,
                                  sc_tol_plan *plan, double *setup_ms);
 void sc_tolerance_plan_free(sc_tol_plan *plan);
+/* One raster pass (dir +1 forward, -1 backward, x fastest) of accel.c's
+ * chessboard distance transform over n bricks: d[b] = min(d[b], 1 + d of
+ * its 13 neighbours visited before it), capped at 255. */
+void sc_chessboard_pass(const size_t n[3], uint8_t *d, int dir);
 /* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */
 struct sc_tol_cache;
 void sc_tolerance_cache_free(struct sc_tol_cache *cache);

@@ -349,6 +349,26 @@ static void plan_brick(const sc_table *t, const tf_extent *blocks, float bright,
     out->inv_rate = out->rate > 0.0f ? 1.0f / out->rate : INFINITY;
 }
 
+/* For the SIMD lanes: each empty brick's log2_t becomes r >= 1, its
+ * chessboard distance to the nearest sampled brick (at most 255), so that
+ * a lane entering it crosses the cube of the bricks closer than r, all
+ * empty, in one passage (loop_tolerance.h). */
+static segcast_status empty_reach(segcast_context *ctx, const sc_accel_ranges *g,
+                                  sc_tol_brick *bricks)
+{
+    uint8_t *d = sc_malloc_array(g->count, 1);
+    if (!d)
+        return sc_fail(ctx, SEGCAST_ERROR_OUT_OF_MEMORY, "segcast_render: tolerance plan "
+                       "of %zu bricks: out of memory", g->count);
+    for (size_t b = 0; b < g->count; b++) d[b] = bricks[b].log2_t > 0.0f ? 255 : 0;
+    sc_chessboard_pass(g->bricks, d, +1);
+    sc_chessboard_pass(g->bricks, d, -1);
+    for (size_t b = 0; b < g->count; b++)
+        if (bricks[b].log2_t > 0.0f) bricks[b].log2_t = (float)d[b];
+    sc_free(d);
+    return SEGCAST_OK;
+}
+
 segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job, int simd,
                                  sc_tol_plan *plan, double *setup_ms)
 {
@@ -381,6 +401,10 @@ segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job, int s
                    &bricks[b]);
     sc_free(blocks);
     plan->bricks = bricks;
+    if (simd) {
+        st = empty_reach(ctx, &g, bricks);
+        if (st != SEGCAST_OK) return st;
+    }
     plan->count = g.count;
     st = classes_build(ctx, job, plan);
     if (st == SEGCAST_OK && simd) st = log_table_build(ctx, t, plan);

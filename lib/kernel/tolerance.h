@@ -27,8 +27,9 @@ typedef struct sc_tol_brick {
                           slope over the brick's values times the data's
                           largest neighbour difference in the brick */
     float log2_t;      /* log2(1 - alpha) of the representative (<= 0), or
-                          +1: the brick is empty (every value of it has zero
-                          opacity); else it is sampled.  The SIMD lanes read
+                          > 0: the brick is empty (every value of it has zero
+                          opacity; for the SIMD lanes r >= 1, the bricks
+                          closer than r are empty too); else sampled.  The SIMD lanes read
                           a brick as 8 floats (loop_tolerance.h) */
 } sc_tol_brick;
 

@@ -114,14 +114,18 @@ SC_INLINE void tol_enter(packet *p, const vol_access *va, const tol_access *ta, 
     cells_at(va, p->anchor, s, &c);
     vf e[8];
     table_pairs(ta->bricks, vi_sll(brick_index(&ta->grid, &c), 1), e);
-    /* The last step inside the brick along each axis: before the far face
-     * (up) or at the near one (down); none past the volume's outer bricks,
-     * whose cells the sampler clamps. */
+    const vm visible = vf_le(e[7], zero);
+    /* The last step inside the brick along each axis (for an empty brick
+     * of reach r, inside the cube of the bricks closer than r, all empty):
+     * before the far face (up) or at the near one (down); none past the
+     * volume's outer bricks, whose cells the sampler clamps. */
+    const vf r = vf_blend(visible, one, e[7]);
     vf end = p->jstop;
     SC_UNROLL
     for (int a = 0; a < 3; a++) {
-        const vf lo = vf_mul(vf_floor(vf_mul(c.cf[a], ta->inv_size)), ta->size);
-        const vf hi = vf_add(lo, ta->size);
+        const vf brick = vf_floor(vf_mul(c.cf[a], ta->inv_size));
+        const vf lo = vf_mul(vf_add(vf_sub(brick, r), one), ta->size);
+        const vf hi = vf_mul(vf_add(brick, r), ta->size);
         const vm up = vf_gt(p->d[a], zero), down = vf_lt(p->d[a], zero);
         const vf face = vf_sub(vf_sub(vf_blend(up, hi, lo), p->anchor[a]), p->f[a]);
         const vf x = vf_mul(face, inv_d[a]);
@@ -134,7 +138,6 @@ SC_INLINE void tol_enter(packet *p, const vol_access *va, const tol_access *ta, 
     const vf pass = vf_add(vf_sub(end, p->j), one);
     const vf t = vf_sub(one, p->a);
     const vf reach = vf_sqrt(vf_div(ta->allowed_sq4, t)); /* 2 sqrt(kappa share / T) */
-    const vm visible = vf_le(e[7], zero);
     /* A brick segment: every sample of the passage within `variation` of
      * the representative: T n d <= share bounds its error. */
     const vf bound = vf_mul(vf_mul(t, e[5]), pass);
