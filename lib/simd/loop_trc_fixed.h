@@ -174,13 +174,18 @@ SC_INLINE unsigned trc_group_steps(packet *p, unsigned *live, const vol_access *
         const unsigned empty = empty_bits(ba, &c) & on;
         work += popcount(on);
         empty_steps += popcount(empty);
-        const vf alpha = classify(cl, sample_cells(va, &c), rgb);
-        const vm taking = m_from_bits(on);
-        packet before = *p;
-        packet_over(p, alpha, rgb);
-        SC_UNROLL
-        for (int a = 0; a < 3; a++) p->c[a] = vf_blend(taking, p->c[a], before.c[a]);
-        p->a = vf_blend(taking, p->a, before.a);
+        /* Points in empty bricks composite nothing (alpha 0 exactly, see
+         * uses_brick_mask): where every lane's is one, the step samples
+         * nothing (on ch2-anterior at step 50, a quarter of the steps). */
+        if (empty != on) {
+            const vf alpha = classify(cl, sample_cells(va, &c), rgb);
+            const vm taking = m_from_bits(on);
+            packet before = *p;
+            packet_over(p, alpha, rgb);
+            SC_UNROLL
+            for (int a = 0; a < 3; a++) p->c[a] = vf_blend(taking, p->c[a], before.c[a]);
+            p->a = vf_blend(taking, p->a, before.a);
+        }
         const vf j_next = vf_add(p->j, one);
         const vm past = vf_gt(j_next, p->jstop);
         const unsigned ended =
