@@ -697,16 +697,19 @@ typedef struct segcast_settings {
  *
  * The SIMD lanes (lib/simd/loop_tolerance.h) march the same plan with the
  * same split, bounds and estimate, in float: each lane decides at each
- * brick entry from its own transmittance, and cuts a sampled passage into
- * equal segments of at most the allowed length (the scalar march takes
- * length classes and a shorter last segment), each composited with
- * SA = alpha W(alpha, n) (eq. 7, W by binary powering, relative error a
- * few ulp per bit of n).  Its images are not the scalar mode's bit for
- * bit; the same statements hold for them (the termination share and the
- * brick segments bounded against the lattice's samples within the float
- * positions' bound, the coarse segments estimated) and tests/c/
- * test_tolerance.c holds both to the same limits.  On every renderer the
- * chosen work depends only on the scene, the settings and the ISA: images
+ * brick entry, from its transmittance before the segment it is
+ * compositing (at least the true one: the bound and the estimate only
+ * grow), how long its segments there are (no length classes: any length
+ * up to the allowed one), crosses empty bricks a cube of them at a time,
+ * and composites a segment of n points with SA = 1 - 2^(n log2(1 - alpha))
+ * from a table of log transmittance (within 2e-7 relative of eq. 7's SA:
+ * a ray of S segments within about 2e-7 S of its exact composition).
+ * Its images are not the scalar mode's bit for bit; the same statements
+ * hold for them (the termination share and the brick segments bounded
+ * against the lattice's samples within the float positions' bound, the
+ * coarse segments estimated) and tests/c/test_tolerance.c holds both to
+ * the same limits.  On every renderer the chosen work depends only on the
+ * scene, the settings and the ISA: images
  * and stats are identical across threads, tiles and runs.
  * ======================================================================== */
 

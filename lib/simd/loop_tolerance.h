@@ -26,6 +26,13 @@
  * ray depends only on the ray, so images are identical across threads and
  * tiles.  Termination is the planner's early_stop, as lane_event applies it.
  *
+ * Cost.  A lane's next sample waits for its brick entry (cells, the
+ * plan's 8 floats, the passage's end), not for a single add as in TRC:
+ * the loop is pipelined across that chain (tol_steps), keeps divisions
+ * and roots off it (the segment length is T's root times the brick's
+ * 1 / rate), crosses empty space a cube of bricks per entry, and takes
+ * the entries without branches.
+ *
  * Part of the SIMD ray caster (render_kernel.h, which includes it once per
  * ISA after the ISA file defined the vector types and primitives).
  */
@@ -219,13 +226,16 @@ SC_INLINE unsigned tol_steps(packet *p, const lanes *L, const vol_access *va,
         for (;;) {
             const vf rgb_b[3] = {brick_rgb[0], brick_rgb[1], brick_rgb[2]};
             const vf lt_b = brick_lt;
-            /* The next segment. */
+            /* The next segment: one brick entry attempt per step for the
+             * lanes whose passage ended, without a branch (entries are
+             * data-dependent: a branch on them mispredicts); a lane that
+             * crossed empty bricks takes a segment of no point (SA = 0)
+             * and tries again at the next step. */
             p->j = vf_add(p->j, n);
-            while ((enter = m_bits(m_and(live, m_and(vf_gt(p->j, last),
-                                                     vf_le(p->j, p->jstop))))))
-                tol_enter(p, va, ta, m_from_bits(enter), inv_d, w, inv_w, &last, &len, &est,
-                          brick_rgb, &brick_lt, &skipped);
-            const vf n_next = vf_min(len, vf_add(vf_sub(last, p->j), one));
+            tol_enter(p, va, ta, m_and(live, m_and(vf_gt(p->j, last), vf_le(p->j, p->jstop))),
+                      inv_d, w, inv_w, &last, &len, &est, brick_rgb, &brick_lt, &skipped);
+            const vf n_next = vf_blend(vf_le(p->j, last),
+                                       vf_min(len, vf_add(vf_sub(last, p->j), one)), zero);
             const vf v_next = tol_sample(p, va, n_next);
             /* The current one: its sample, or its brick's colour (the
              * classifier reads the log table: lt is log2(1 - alpha)). */
@@ -236,12 +246,12 @@ SC_INLINE unsigned tol_steps(packet *p, const lanes *L, const vol_access *va,
             for (int k = 0; k < 3; k++) rgb[k] = vf_blend(whole, rgb_b[k], rgb[k]);
             lt = vf_blend(whole, lt_b, lt);
             packet_over(p, tol_opacity(vf_mul(n, lt)), rgb);
-            const unsigned whole_bits = m_bits(whole) & live_bits;
+            const unsigned taken = m_bits(vf_gt(n, zero)) & live_bits;
+            const unsigned whole_bits = m_bits(whole) & taken;
             bricks += popcount(whole_bits);
-            samples += popcount(live_bits & ~whole_bits);
-            coarse += popcount(m_bits(vf_gt(n, one)) & live_bits & ~whole_bits);
-            events = m_bits(m_and(live, m_or(vf_ge(p->a, early_stop),
-                                             m_not(vf_le(p->j, last)))));
+            samples += popcount(taken & ~whole_bits);
+            coarse += popcount(m_bits(vf_gt(n, one)) & taken & ~whole_bits);
+            events = m_bits(m_and(live, m_or(vf_ge(p->a, early_stop), vf_gt(p->j, p->jstop))));
             if (events) break;
             v = v_next;
             n = n_next;

@@ -59,7 +59,8 @@ FULL_PLAN = dict(
     scalar_size=128, scalar_trc_steps=[0.35, 0.5, 0.71, 1.0, 1.5, 2.0],
     ulp_points=(73, 49),
     # The tolerance mode (issue 15): its own curve on every Pareto plot.
-    tolerances=[1 / 32, 1 / 64, 1 / 128, 1 / 256, 1 / 512, 1 / 1024, 1 / 2048],
+    # 1/8 and 1/16 too: the criteria's levels from 45 dB lie below what 1/32 gives.
+    tolerances=[1 / 8, 1 / 16, 1 / 32, 1 / 64, 1 / 128, 1 / 256, 1 / 512, 1 / 1024, 1 / 2048],
 )
 # For trying the script out: the same parts on small images.
 QUICK_PLAN = dict(
@@ -267,7 +268,7 @@ def run_scalar_tradeoff(bench, scene, plan):
            for st in plan["scalar_trc_steps"]]
     src = bench.measure(scene, size, isa="scalar", **DEFAULT_SRC)
     trc_std = bench.measure(scene, size, isa="scalar", **DEFAULT_TRC)
-    # The tolerance mode runs on the scalar renderer: against scalar TRC too.
+    # The tolerance mode on the scalar renderer against scalar TRC.
     tol = bench.measure_all(scene, size, [dict(tolerance=e, isa="scalar")
                                           for e in plan["tolerances"]])
     return dict(scene=scene, size=size, backend="scalar CPU", device=device_of(src["stats"]),
@@ -511,8 +512,9 @@ def tolerance_section(pareto, tradeoffs, eight_bit):
     """The tolerance mode (issue 15) against TRC at equal error: on the
     Pareto runs (TRC on the best ISA) and on the scalar CPU."""
     out = ["## The tolerance mode (issue 15): settings.tolerance chooses the work\n",
-           "`--tolerance E` (segcast.h, \"Tolerance mode\") renders on the scalar renderer: "
-           "a lattice of 1/16 voxel walked brick by brick, empty bricks skipped, near-constant "
+           "`--tolerance E` (segcast.h, \"Tolerance mode\") renders on the CPU's SIMD lanes "
+           "(lib/simd/loop_tolerance.h; the scalar renderer's own figures are in the last "
+           "table): a lattice of 1/16 voxel walked brick by brick, empty bricks skipped, near-constant "
            "bricks composited as one segment (eq. 7), elsewhere segments of m lattice points "
            "on one sample, m from the brick's bound on the classified colour's rate of change "
            "and the ray's transmittance. Equal-error speed-up: TRC's time at the same PSNR "
@@ -531,8 +533,9 @@ def tolerance_section(pareto, tradeoffs, eight_bit):
                          "%s / %s" % (count(st["brick_segments"]), count(st["coarse_segments"])),
                          "%.4f" % st["estimated_error"],
                          fmt_speedup(equal_error_speedup(trc, r))])
-        out.append("**%s** (%dx%d, M1; TRC on %s, the tolerance mode on the scalar CPU):\n" % (
-            p["scene"].name, p["size"], p["size"], device_of(trc[0]["stats"])))
+        out.append("**%s** (%dx%d, M1; TRC on %s, the tolerance mode on %s):\n" % (
+            p["scene"].name, p["size"], p["size"], device_of(trc[0]["stats"]),
+            device_of(p["families"]["tolerance"][0][1]["stats"])))
         out.append(table(["tolerance E", "ms", "PSNR", "max error", "max error / E", "samples",
                           "brick / coarse segments", "estimated error",
                           "equal-error speed-up vs TRC"], rows))
