@@ -22,6 +22,14 @@ typedef struct lanes {
     double reduced[SC_W], weight[SC_W];    /* sc_reduce (loop_blend.h) */
     float comp[SC_W];                      /* its sum's compensation */
     float box_lo[3][SC_W], box_hi[3][SC_W]; /* brick_box */
+    /* Back to front, fixed SRC: its first segment's contribution
+     * (premultiplied rgb, opacity), which lies in front of everything the
+     * lane composites after it (lane_output puts it over them). */
+    float front[4][SC_W];
+    /* Back to front, adaptive SRC: the lane's open group of segments (SA,
+     * rgb; loop_src_blocks.h's group_push) and their number. */
+    float group[SC_BTF_GROUP][4][SC_W];
+    float group_n[SC_W];
     int64_t k_anchor[SC_W];
     int64_t reach[SC_W];  /* R: lattice steps from one anchor to the next */
     int done[SC_W];
@@ -32,11 +40,16 @@ typedef struct lanes {
     /* Coarse steps (uses_brick_mask): a point in an empty brick stays in
      * the vector loop, masked, and rays start at k0 unsettled. */
     int mask_empty;
-    /* Back to front (eq. 3, TRC): each lane marches its span from k1 down
-     * to k0 over the same lattice points, k = k_anchor - j, with d = -dt dir
-     * and anchors at k1 - m R; it composites under what it holds and never
-     * stops early (early_stop is infinite). */
-    int reverse;
+    /* Back to front (eq. 3 / eq. 10): the rays never stop early
+     * (early_stop is infinite).  TRC and fixed SRC (reverse): each lane
+     * marches its span from k1 down to k0 over the same lattice points,
+     * k = k_anchor - j, with d = -dt dir and anchors at k1 - m R, and
+     * composites under what it holds; fixed SRC's lane steps the segment
+     * starts from the last one down to the second (its span's k0 becomes
+     * that start), the first segment kept in lanes.front.  Adaptive SRC's
+     * segments are found front to back (render_src_blocks), so its lanes
+     * march forward and fold their segments back to front in groups. */
+    int back_to_front, reverse;
     float early_stop;
 } lanes;
 
@@ -49,7 +62,7 @@ typedef struct pixel_queue {
     int reverse; /* lanes.reverse */
     uint32_t px[SC_SETUP], py[SC_SETUP];
     int hit[SC_SETUP];
-    sc_ray_span span[SC_SETUP];
+    ray_batch batch; /* the spans */
     /* What lane_direction and lane_anchor give each ray at k0. */
     float anchor[3][SC_SETUP], f[3][SC_SETUP], d[3][SC_SETUP], jstop[SC_SETUP],
         jend[SC_SETUP];
@@ -99,14 +112,15 @@ static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixe
  * batch: sc_march_begin's sc_clip_span on each hit ray's span, so that
  * the lanes start on the scalar renderer's lattice points exactly, and
  * their anchors (k0 + m R, see the top) are those of the clipped span. */
-static void queue_clip(const sc_render_job *job, pixel_queue *q, ray_batch *batch)
+static void queue_clip(const sc_render_job *job, pixel_queue *q)
 {
     for (int l = 0; l < SC_SETUP; l++) {
-        sc_ray_span *s = &q->span[l];
         if (!q->hit[l]) continue;
-        q->hit[l] = sc_clip_span(&job->clip, s->origin, s->dir, job->dt, &s->k0, &s->k1);
-        batch->k0[l] = (double)s->k0;
-        batch->k1[l] = (double)s->k1;
+        sc_ray_span s;
+        batch_span(&q->batch, l, &s);
+        q->hit[l] = sc_clip_span(&job->clip, s.origin, s.dir, job->dt, &s.k0, &s.k1);
+        q->batch.k0[l] = (double)s.k0;
+        q->batch.k1[l] = (double)s.k1;
     }
 }
 
@@ -127,10 +141,9 @@ static int queue_fill(const sc_render_job *job, pixel_queue *q)
         q->px[i] = q->px[n - 1];
         q->py[i] = q->py[n - 1];
     }
-    ray_batch batch;
-    rays_setup(job, q->px, q->py, q->span, q->hit, &batch);
-    if (q->clip) queue_clip(job, q, &batch);
-    queue_start_lanes(job, &batch, q);
+    rays_setup(job, q->px, q->py, q->hit, &q->batch);
+    if (q->clip) queue_clip(job, q);
+    queue_start_lanes(job, &q->batch, q);
     q->count = n;
     q->next = 0;
     return 1;
@@ -140,8 +153,23 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
 {
     sc_ray_start(ray); /* what the lanes do not hold: the lighting (the
                           * _job functions light a ray), no blend */
-    for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
-    ray->a = L->a[l];
+    if (L->back_to_front) {
+        /* The lane's composite as contributions to eq. 3, front first: a
+         * reversed lane's first segment, what the lane holds, the open
+         * group's segments (as sc_over pushes them). */
+        if (L->reverse)
+            sc_btf_push(&ray->btf, L->front[0][l], L->front[1][l], L->front[2][l],
+                        L->front[3][l]);
+        sc_btf_push(&ray->btf, L->c[0][l], L->c[1][l], L->c[2][l], L->a[l]);
+        for (int i = 0; i < (int)L->group_n[l]; i++) {
+            const double sa = L->group[i][3][l];
+            sc_btf_push(&ray->btf, sa * L->group[i][0][l], sa * L->group[i][1][l],
+                        sa * L->group[i][2][l], sa);
+        }
+    } else {
+        for (int c = 0; c < 3; c++) ray->c[c] = L->c[c][l];
+        ray->a = L->a[l];
+    }
     ray->done = L->done[l];
     ray->len = (uint32_t)L->len[l];
     ray->first = L->first[l];
@@ -154,10 +182,16 @@ static void lane_to_ray(const lanes *L, int l, sc_ray *ray)
     ray->reduce.weight = L->weight[l];
 }
 
-static void ray_to_lane(const sc_ray *ray, lanes *L, int l)
+static void ray_to_lane(sc_ray *ray, lanes *L, int l)
 {
-    for (int c = 0; c < 3; c++) L->c[c][l] = (float)ray->c[c];
-    L->a[l] = (float)ray->a;
+    double out[4] = {ray->c[0], ray->c[1], ray->c[2], ray->a};
+    if (L->back_to_front) sc_btf_result(&ray->btf, out);
+    /* A reversed lane composites what lies in front of the ray's
+     * composite, the others what lies behind it. */
+    for (int c = 0; c < 4; c++) L->front[c][l] = L->reverse ? (float)out[c] : 0.0f;
+    L->group_n[l] = 0.0f;
+    for (int c = 0; c < 3; c++) L->c[c][l] = L->reverse ? 0.0f : (float)out[c];
+    L->a[l] = L->reverse ? 0.0f : (float)out[3];
     L->done[l] = ray->done;
     L->len[l] = (float)ray->len;
     L->first[l] = ray->first;
@@ -273,11 +307,13 @@ static int settle(const sc_render_job *job, const sc_ray_span *span, sc_ray *ray
     return at <= span->k1;
 }
 
-/* settle() back to front (TRC): brings a ray at *k to the last point at or
- * before it that it samples.  accel.c's walk runs forward; on the mirrored
- * span (dir -> -dir, k -> -k) it runs backward over the same points, bit
- * for bit: origin + (-k dt)(-dir) is origin + (k dt) dir, negation being
- * exact.  So back to front skips exactly what front to back does. */
+/* settle() back to front (TRC, fixed SRC): brings a ray at *k to the last
+ * point at or before it that it samples.  accel.c's walk runs forward; on
+ * the mirrored span (dir -> -dir, k -> -k) it runs backward over the same
+ * points, bit for bit: origin + (-k dt)(-dir) is origin + (k dt) dir,
+ * negation being exact.  So back to front skips exactly what front to back
+ * does: for fixed SRC the segments whose start (representative) lies in
+ * empty space, counted by their points as settle() counts them. */
 static int settle_back(const sc_render_job *job, const sc_ray_span *span, int64_t *k,
                        int empty, sc_counters *cnt)
 {
@@ -293,8 +329,23 @@ static int settle_back(const sc_render_job *job, const sc_ray_span *span, int64_
     mirror.k1 = -span->k0;
     int64_t next = -sc_accel_next(job, &mirror, -at);
     if (next == at && empty) next = -sc_accel_next(job, &mirror, -(at - 1));
-    if (next < at)
+    if (job->params.method == SEGCAST_SRC_FIXED) {
+        /* From segment start `at` down to the last start at or before
+         * next; the segments between start in empty space.  span->k0 is
+         * a start (the second segment's) and next >= k0 - 1 >= 0. */
+        const int64_t n = job->params.fixed_length;
+        while (next < at) {
+            int64_t jump = next / n * n;
+            int64_t end = at + n - 1 < span->k1 ? at + n - 1 : span->k1;
+            cnt->skipped_samples += (uint64_t)(end - (jump + n) + 1);
+            at = jump;
+            if (at < span->k0) break;
+            next = -sc_accel_next(job, &mirror, -at);
+        }
+        next = at;
+    } else if (next < at) {
         cnt->skipped_samples += (uint64_t)(at - (next >= span->k0 ? next : span->k0 - 1));
+    }
     *k = next;
     return next >= span->k0;
 }
@@ -315,6 +366,16 @@ static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
     return on;
 }
 
+/* sc_ray_output of lane l's composited ray (its doubles are the lane's
+ * floats) into out. */
+static void lane_write(const sc_render_job *job, const lanes *L, int l, float *out)
+{
+    const double a = (double)L->a[l], t = 1.0 - a;
+    const float *bg = job->params.background;
+    for (int c = 0; c < 3; c++) out[c] = (float)((double)L->c[c][l] + t * (double)bg[c]);
+    out[3] = (float)(a + t * (double)bg[3]);
+}
+
 /* Writes lane l's pixel (closing an open segment first). */
 static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *cnt)
 {
@@ -325,18 +386,17 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         return;
     }
     if ((job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) ||
-        job->params.blend != SC_BLEND_COMPOSITE) {
-        sc_ray ray; /* an open segment, or the reduced value, to composite first */
+        job->params.blend != SC_BLEND_COMPOSITE || L->group_n[l] > 0.0f ||
+        (L->reverse && job->params.method == SEGCAST_SRC_FIXED)) {
+        /* An open segment, the reduced value, or back to front an open
+         * group or the first segment in front, to composite first. */
+        sc_ray ray;
         lane_to_ray(L, l, &ray);
         sc_ray_finish_job(job, &L->span[l], &ray, cnt);
         sc_ray_output(&ray, &job->params, out);
         return;
     }
-    /* sc_ray_output of the lane's ray (its doubles are the lane's floats). */
-    const double a = (double)L->a[l], t = 1.0 - a;
-    const float *bg = job->params.background;
-    for (int c = 0; c < 3; c++) out[c] = (float)((double)L->c[c][l] + t * (double)bg[c]);
-    out[3] = (float)(a + t * (double)bg[3]);
+    lane_write(job, L, l, out);
 }
 
 static void lane_idle(lanes *L, int l)
@@ -354,6 +414,8 @@ static void lane_fresh(lanes *L, int l)
     L->first[l] = L->first_g[l] = L->last[l] = 0.0f;
     L->reduced[l] = L->weight[l] = 0.0;
     L->comp[l] = 0.0f;
+    for (int c = 0; c < 4; c++) L->front[c][l] = 0.0f;
+    L->group_n[l] = 0.0f;
     L->done[l] = 0;
 }
 
@@ -374,8 +436,10 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             for (int c = 0; c < 4; c++) out[c] = L->sums_only ? 0.0f : job->params.background[c];
             continue;
         }
-        const sc_ray_span *span = &q->span[i];
-        L->span[l] = *span;
+        sc_ray_span ray_span;
+        batch_span(&q->batch, i, &ray_span);
+        const sc_ray_span *span = &ray_span;
+        L->span[l] = ray_span;
         const int64_t start = L->reverse ? span->k1 : span->k0;
         int64_t k = start;
         int on;
@@ -386,7 +450,17 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             sc_ray ray;
             sc_ray_start(&ray);
             k = sc_fixed_first_segment(job, span, &ray, cnt);
-            on = L->mask_empty ? k <= span->k1 : settle(job, span, NULL, &k, 0, cnt);
+            if (L->reverse) {
+                /* Back to front the lane steps the starts from the last
+                 * one down to k, the second segment's (lanes.reverse). */
+                const int64_t n = job->params.fixed_length;
+                L->span[l].k0 = k;
+                k = span->k1 / n * n;
+                on = L->mask_empty ? k >= L->span[l].k0
+                                   : settle_back(job, &L->span[l], &k, 0, cnt);
+            } else {
+                on = L->mask_empty ? k <= span->k1 : settle(job, span, NULL, &k, 0, cnt);
+            }
             ray_to_lane(&ray, L, l);
         } else {
             on = L->sums_only || (L->mask_empty ? k <= span->k1
@@ -395,7 +469,9 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             lane_fresh(L, l);
         }
         if (on) {
-            if (k == start) { /* as computed for the batch */
+            /* As computed for the batch (fixed SRC starts at a later
+             * segment, and back to front its lane's span is cut). */
+            if (k == start && job->params.method != SEGCAST_SRC_FIXED) {
                 for (int a = 0; a < 3; a++) {
                     L->d[a][l] = q->d[a][i];
                     L->anchor[a][l] = q->anchor[a][i];
@@ -437,15 +513,10 @@ static int uses_brick_mask(const sc_render_job *job)
     return job->dt / max_sp >= (double)(1u << b.log2_size);
 }
 
-static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
-                        uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1,
-                        int sums_only, sc_counters *cnt)
+/* The tile's pixels, none set up yet. */
+static void queue_start(const sc_render_job *job, pixel_queue *q, uint32_t x0, uint32_t y0,
+                        uint32_t x1, uint32_t y1, int sums_only)
 {
-    memset(L, 0, sizeof *L);
-    L->sums_only = sums_only;
-    L->reverse = q->reverse = !sums_only && job->params.back_to_front;
-    L->mask_empty = !sums_only && uses_brick_mask(job);
-    L->early_stop = L->reverse ? INFINITY : (float)job->params.early_stop;
     q->x0 = x0;
     q->x1 = x1;
     q->y1 = y1;
@@ -453,6 +524,19 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
     q->y = y0;
     q->count = q->next = 0;
     q->clip = !sums_only && job->clip.count > 0;
+}
+
+static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
+                        uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1,
+                        int sums_only, sc_counters *cnt)
+{
+    memset(L, 0, sizeof *L);
+    L->sums_only = sums_only;
+    L->back_to_front = !sums_only && job->params.back_to_front;
+    L->reverse = q->reverse = L->back_to_front && job->params.method != SEGCAST_SRC;
+    L->mask_empty = !sums_only && uses_brick_mask(job);
+    L->early_stop = L->back_to_front ? INFINITY : (float)job->params.early_stop;
+    queue_start(job, q, x0, y0, x1, y1, sums_only);
     for (int l = 0; l < SC_W; l++) lane_refill(job, L, l, q, cnt);
 }
 
@@ -539,5 +623,89 @@ SC_INLINE void packet_under(packet *p, vf sa, const vf rgb[3])
     SC_UNROLL
     for (int c = 0; c < 3; c++) p->c[c] = vf_madd(t, p->c[c], vf_mul(sa, rgb[c]));
     p->a = vf_madd(t, p->a, sa);
+}
+
+
+/* Groups of rays (coarse steps: lanes.mask_empty, TRC front to back).  At
+ * steps of a brick or more a ray takes a few points and no settling, so
+ * refilling lanes one at a time (lane_refill) cost more than its samples.
+ * Instead the lanes take the queue's rays SC_W at a time, in vector
+ * loads of what queue_start_lanes computed, run until every ray of the
+ * group has ended (a lane that ends sits masked) and are written out
+ * together.  Each lane's ray takes the same points with the same
+ * arithmetic as with lane_refill, so images and statistics do not change.
+ * Rays of a group are neighbours in a row, so their lengths differ little.
+ *
+ * lanes_take_group gives the lanes the queue's rays g .. g + SC_W - 1
+ * (those below q->count; SC_SETUP is a multiple of SC_W) and returns the
+ * lanes with a ray to march; pixels without a sample get the background
+ * at once, lanes without a ray sit at the origin with a zero direction.
+ * A lane's span (for a new anchor, lane_group_anchor) stays in the queue,
+ * which is not refilled while the group runs. */
+static unsigned lanes_take_group(const sc_render_job *job, lanes *L, const pixel_queue *q,
+                                 int g, sc_counters *cnt)
+{
+    unsigned live = 0;
+    for (int l = 0; l < SC_W && g + l < q->count; l++) {
+        const int i = g + l;
+        cnt->rays++;
+        L->px[l] = q->px[i];
+        L->py[l] = q->py[i];
+        if (!q->hit[i]) { /* sc_ray_output of an empty ray */
+            float *out = job->rgba + 4 * ((size_t)q->py[i] * job->width + q->px[i]);
+            for (int c = 0; c < 4; c++) out[c] = job->params.background[c];
+            continue;
+        }
+        live |= 1u << l;
+        L->k_anchor[l] = (int64_t)q->batch.k0[i];
+        L->reach[l] = (int64_t)q->reach[i];
+    }
+    const vm on = m_from_bits(live);
+    const vf zero = vf_zero();
+    for (int a = 0; a < 3; a++) {
+        vf_store(L->anchor[a], vf_blend(on, vf_load(&q->anchor[a][g]), zero));
+        vf_store(L->f[a], vf_blend(on, vf_load(&q->f[a][g]), zero));
+        vf_store(L->d[a], vf_blend(on, vf_load(&q->d[a][g]), zero));
+        vf_store(L->c[a], zero);
+    }
+    vf_store(L->j, zero);
+    vf_store(L->a, zero);
+    vf_store(L->jstop, vf_blend(on, vf_load(&q->jstop[g]), zero));
+    vf_store(L->jend, vf_blend(on, vf_load(&q->jend[g]), zero));
+    L->live = live;
+    return live;
+}
+
+/* Lane l of group g passed its stop step: a new anchor where its ray goes
+ * on (1), or 0 where the ray has ended (lane_event's second case). */
+static int lane_group_anchor(const sc_render_job *job, lanes *L, int l, const pixel_queue *q,
+                             int g)
+{
+    batch_span(&q->batch, g + l, &L->span[l]);
+    const int64_t k = lane_k(L, l);
+    if (!lane_before_end(L, l, k)) return 0;
+    lane_anchor(job, L, l, k);
+    return 1;
+}
+
+/* Writes the pixels of the group's rays (bits of `rays`), counting the
+ * terminated ones as lane_event does. */
+static void lanes_group_output(const sc_render_job *job, const lanes *L, unsigned rays,
+                               sc_counters *cnt)
+{
+    for (; rays; rays &= rays - 1) {
+        const int l = __builtin_ctz(rays);
+        cnt->terminated_rays += L->a[l] >= L->early_stop;
+        lane_write(job, L, l, job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]));
+    }
+}
+/* Composite q (premultiplied, as packet_under leaves it) behind what p
+ * holds: C += (1 - A) C_q, A += (1 - A) A_q. */
+SC_INLINE void packet_behind(packet *p, const packet *q)
+{
+    vf t = vf_sub(vf_set1(1.0f), p->a);
+    SC_UNROLL
+    for (int c = 0; c < 3; c++) p->c[c] = vf_madd(t, q->c[c], p->c[c]);
+    p->a = vf_madd(t, q->a, p->a);
 }
 

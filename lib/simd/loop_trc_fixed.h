@@ -7,10 +7,13 @@
  */
 
 /* The length of the segment each lane's current point stands for: n
- * (stride) but at the ray's end (fixed SRC); 1 for TRC. */
-SC_INLINE vf point_length(const packet *p, vf stride, int fixed)
+ * (stride) but at the ray's end k1 (fixed SRC), k1 + 1 - k points away
+ * with k = k_a + j, or k_a - j where the lane walks back to front
+ * (`under`); 1 for TRC. */
+SC_INLINE vf point_length(const packet *p, vf stride, int fixed, int under)
 {
-    return fixed ? vf_min(stride, vf_sub(p->jend, p->j)) : vf_set1(1.0f);
+    if (!fixed) return vf_set1(1.0f);
+    return vf_min(stride, under ? vf_add(p->jend, p->j) : vf_sub(p->jend, p->j));
 }
 
 /* Classifies the values v of the packet's current points (cells c),
@@ -77,7 +80,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
         for (;;) {
             packet_position(p, s);
             cells_at(va, p->anchor, s, &c);
-            const vf len = point_length(p, stride, fixed);
+            const vf len = point_length(p, stride, fixed, under);
             unsigned empty = empty_bits(ba, &c) & live_bits;
             empty_steps += popcount(empty);
             skipped = vf_add(skipped, vf_blend(m_from_bits(empty), len, vf_zero()));
@@ -110,8 +113,8 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
                 cells_at(va, p->anchor, s, &c);
                 const unsigned empty_next = point_empty(ba, &box, &c, p->d, fixed, live_bits);
                 const vf v_next = sample_cells(va, &c);
-                point_over(p, cl, v, &here, point_length(p, stride, fixed), fixed, n, sh, sr, va,
-                           live_bits, under, cnt);
+                point_over(p, cl, v, &here, point_length(p, stride, fixed, under), fixed, n, sh,
+                           sr, va, live_bits, under, cnt);
                 p->j = j_next;
                 steps++;
                 events = stop_events(p, early_stop, live) | empty_next;
@@ -138,9 +141,7 @@ SC_INLINE unsigned trc_fixed_steps(packet *p, lanes *L, const vol_access *va,
 }
 
 /* trc_fixed_steps in the lanes' mode (masked or not, back to front or
- * not), each a loop of its own.  Back to front is TRC's only (settings.c
- * sends fixed SRC's to the scalar renderer: its first segment and lattice
- * starts are set from k0). */
+ * not), each a loop of its own. */
 SC_INLINE unsigned trc_fixed_loop(packet *p, lanes *L, const vol_access *va,
                                   const classifier *cl, const brick_access *ba, int fixed,
                                   uint32_t n, const shader *sh, const shade_rays *sr,
@@ -151,6 +152,89 @@ SC_INLINE unsigned trc_fixed_loop(packet *p, lanes *L, const vol_access *va,
                              : trc_fixed_steps(p, L, va, cl, ba, fixed, n, 0, sh, sr, 1, cnt);
     return L->mask_empty ? trc_fixed_steps(p, L, va, cl, ba, fixed, n, 1, sh, sr, 0, cnt)
                          : trc_fixed_steps(p, L, va, cl, ba, fixed, n, 0, sh, sr, 0, cnt);
+}
+
+/* The masked loop of trc_fixed_steps (TRC, front to back, unshaded) for a
+ * group of rays (lanes_take_group): steps the lanes in *live until one
+ * passed its stop step before its ray's end (a new anchor is due: those
+ * lanes are returned) or none is left.  A lane whose ray ends or
+ * terminates leaves *live and keeps its composition and its last point
+ * (sampled again, masked, so that no lane reads outside the volume). */
+SC_INLINE unsigned trc_group_steps(packet *p, unsigned *live, const vol_access *va,
+                                   const classifier *cl, const brick_access *ba, vf early_stop,
+                                   sc_counters *cnt)
+{
+    const vf one = vf_set1(1.0f);
+    unsigned on = *live, anchor_events;
+    uint64_t work = 0, empty_steps = 0;
+    for (;;) {
+        vf s[3], rgb[3];
+        cells c;
+        packet_position(p, s);
+        cells_at(va, p->anchor, s, &c);
+        const unsigned empty = empty_bits(ba, &c) & on;
+        work += popcount(on);
+        empty_steps += popcount(empty);
+        /* Points in empty bricks composite nothing (alpha 0 exactly, see
+         * uses_brick_mask): where every lane's is one, the step samples
+         * nothing (on ch2-anterior at step 50, a quarter of the steps). */
+        if (empty != on) {
+            const vf alpha = classify(cl, sample_cells(va, &c), rgb);
+            const vm taking = m_from_bits(on);
+            packet before = *p;
+            packet_over(p, alpha, rgb);
+            SC_UNROLL
+            for (int a = 0; a < 3; a++) p->c[a] = vf_blend(taking, p->c[a], before.c[a]);
+            p->a = vf_blend(taking, p->a, before.a);
+        }
+        const vf j_next = vf_add(p->j, one);
+        const vm past = vf_gt(j_next, p->jstop);
+        const unsigned ended =
+            m_bits(m_or(vf_ge(p->a, early_stop), m_and(past, vf_ge(j_next, p->jend)))) & on;
+        anchor_events = m_bits(past) & on & ~ended;
+        p->j = vf_blend(m_from_bits(on & ~ended), j_next, p->j);
+        on &= ~(ended | anchor_events);
+        if (anchor_events || !on) break;
+    }
+    *live = on;
+    work -= empty_steps;
+    cnt->samples += work;
+    cnt->tf_lookups += work;
+    cnt->composites += work;
+    cnt->skipped_samples += empty_steps;
+    return anchor_events;
+}
+
+/* TRC at coarse steps (uses_brick_mask), front to back and unshaded: the
+ * tile's rays in groups (lanes_take_group). */
+static void render_trc_groups(const sc_render_job *job, uint32_t x0, uint32_t y0, uint32_t x1,
+                              uint32_t y1, const vol_access *va, const classifier *cl,
+                              const brick_access *ba, sc_counters *cnt)
+{
+    lanes L;
+    pixel_queue q;
+    memset(&L, 0, sizeof L);
+    L.mask_empty = 1;
+    L.early_stop = (float)job->params.early_stop;
+    q.reverse = 0;
+    queue_start(job, &q, x0, y0, x1, y1, 0);
+    const vf early_stop = vf_set1(L.early_stop);
+    while (queue_fill(job, &q)) {
+        for (int g = 0; g < q.count; g += SC_W) {
+            const unsigned rays = lanes_take_group(job, &L, &q, g, cnt);
+            while (L.live) {
+                packet p;
+                packet_load(&p, &L);
+                unsigned events = trc_group_steps(&p, &L.live, va, cl, ba, early_stop, cnt);
+                packet_store(&p, &L);
+                for (; events; events &= events - 1) {
+                    const int l = __builtin_ctz(events);
+                    if (lane_group_anchor(job, &L, l, &q, g)) L.live |= 1u << l;
+                }
+            }
+            lanes_group_output(job, &L, rays, cnt);
+        }
+    }
 }
 
 /* TRC (eq. 2) and fixed SRC (eq. 7-9 with W(alpha, len), one sample per
@@ -169,6 +253,10 @@ static void render_trc_fixed(const sc_render_job *job, uint32_t x0, uint32_t y0,
     const brick_access *ba = brick_access_init(&bricks, job);
     shader shading;
     const shader *sh = shader_init(&shading, job);
+    if (!fixed && !sh && !job->params.back_to_front && uses_brick_mask(job)) {
+        render_trc_groups(job, x0, y0, x1, y1, &va, &cl, ba, cnt);
+        return;
+    }
     lanes L;
     pixel_queue q;
     lanes_start(job, &L, &q, x0, y0, x1, y1, 0, cnt);

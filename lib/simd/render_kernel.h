@@ -62,11 +62,14 @@
  * scalar renderer's by such samples; their sum does not (without early
  * termination).
  *
- * Back to front (eq. 3, TRC) the lanes march each span from k1 down to k0
- * (lanes.reverse): anchors at k1 - m R, steps of -dt dir, the same lattice
- * points within the same position bound, composited under what the lane
- * holds, never stopped early; settle_back skips empty space with accel.c's
- * walk on the mirrored span, which visits the same points bit for bit.
+ * Back to front (eq. 3; eq. 10 for fixed SRC) the lanes march each span
+ * from k1 down to k0 (lanes.reverse): anchors at k1 - m R, steps of -dt
+ * dir, the same lattice points (fixed SRC: the same segment starts) within
+ * the same position bound, composited under what the lane holds, never
+ * stopped early; settle_back skips empty space with accel.c's walk on the
+ * mirrored span, which visits the same points bit for bit.  Fixed SRC's
+ * first segment, set from k0 (fixed_lattice.h), is composited at the ray's
+ * start as front to back and put over the rest at its end.
  *
  * Clipping planes cut each ray's span after the batched setup
  * (queue_clip, with kernel/clip.h's sc_clip_span as the scalar path calls
@@ -115,7 +118,8 @@ void SC_FN(sc_rays_setup)(const sc_render_job *job, const uint32_t x[SC_SETUP],
                           int hit[SC_SETUP])
 {
     ray_batch batch;
-    rays_setup(job, x, y, span, hit, &batch);
+    rays_setup(job, x, y, hit, &batch);
+    for (int l = 0; l < SC_SETUP; l++) batch_span(&batch, l, &span[l]);
 }
 
 void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
