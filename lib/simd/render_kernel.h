@@ -47,7 +47,11 @@
  * (32) at a time in vectorised double loops (ray_setup.h: sc_job_ray's
  * spans bit for bit, then each lane's direction, reach and first anchor,
  * queue_start_lanes), pixels that take no sample get the background at
- * once, and a finished ray's output comes from its lane's floats.
+ * once, and a finished ray's output comes from its lane's floats.  At
+ * steps of a brick or more (TRC front to back, unshaded) rays take a few
+ * points each and never settle, so the lanes take a batch's rays SC_W at
+ * a time instead (lanes_take_group: vector loads, no per-ray refill) and
+ * a step whose live lanes all lie in empty bricks samples nothing.
  * Empty bricks are found in accel.c's brick table, read only when a lane's
  * cell leaves the box of visible bricks around the last one it looked up
  * (brick_box: a cube of bricks or a column along the ray's axis; on
