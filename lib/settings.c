@@ -163,12 +163,9 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 
 int sc_settings_need_scalar(const segcast_settings *s)
 {
-    /* The SIMD renderers project TRC only (lib/simd/loop_blend.h) and
-     * composite back to front TRC only (lanes_rays.h); the tolerance mode
-     * is the scalar renderer's (segcast.h). */
-    return (s->back_to_front && s->method != SEGCAST_TRC) ||
-           (s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC) ||
-           s->tolerance > 0.0;
+    /* The SIMD renderers project TRC only (lib/simd/loop_blend.h); the
+     * tolerance mode runs on both (lib/simd/loop_tolerance.h). */
+    return s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC;
 }
 
 /* The tolerance (segcast.h, "Tolerance mode"): -1 off, 0 exact TRC, > 0

@@ -47,7 +47,11 @@
  * (32) at a time in vectorised double loops (ray_setup.h: sc_job_ray's
  * spans bit for bit, then each lane's direction, reach and first anchor,
  * queue_start_lanes), pixels that take no sample get the background at
- * once, and a finished ray's output comes from its lane's floats.
+ * once, and a finished ray's output comes from its lane's floats.  At
+ * steps of a brick or more (TRC front to back, unshaded) rays take a few
+ * points each and never settle, so the lanes take a batch's rays SC_W at
+ * a time instead (lanes_take_group: vector loads, no per-ray refill) and
+ * a step whose live lanes all lie in empty bricks samples nothing.
  * Empty bricks are found in accel.c's brick table, read only when a lane's
  * cell leaves the box of visible bricks around the last one it looked up
  * (brick_box: a cube of bricks or a column along the ray's axis; on
@@ -62,11 +66,14 @@
  * scalar renderer's by such samples; their sum does not (without early
  * termination).
  *
- * Back to front (eq. 3, TRC) the lanes march each span from k1 down to k0
- * (lanes.reverse): anchors at k1 - m R, steps of -dt dir, the same lattice
- * points within the same position bound, composited under what the lane
- * holds, never stopped early; settle_back skips empty space with accel.c's
- * walk on the mirrored span, which visits the same points bit for bit.
+ * Back to front (eq. 3; eq. 10 for fixed SRC) the lanes march each span
+ * from k1 down to k0 (lanes.reverse): anchors at k1 - m R, steps of -dt
+ * dir, the same lattice points (fixed SRC: the same segment starts) within
+ * the same position bound, composited under what the lane holds, never
+ * stopped early; settle_back skips empty space with accel.c's walk on the
+ * mirrored span, which visits the same points bit for bit.  Fixed SRC's
+ * first segment, set from k0 (fixed_lattice.h), is composited at the ray's
+ * start as front to back and put over the rest at its end.
  *
  * Clipping planes cut each ray's span after the batched setup
  * (queue_clip, with kernel/clip.h's sc_clip_span as the scalar path calls
@@ -106,6 +113,7 @@
 #include "loop_trc_fixed.h"
 #include "loop_src_blocks.h"
 #include "loop_blend.h"
+#include "loop_tolerance.h"
 
 /* --- Exported -------------------------------------------------------------- */
 
@@ -114,7 +122,8 @@ void SC_FN(sc_rays_setup)(const sc_render_job *job, const uint32_t x[SC_SETUP],
                           int hit[SC_SETUP])
 {
     ray_batch batch;
-    rays_setup(job, x, y, span, hit, &batch);
+    rays_setup(job, x, y, hit, &batch);
+    for (int l = 0; l < SC_SETUP; l++) batch_span(&batch, l, &span[l]);
 }
 
 void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
@@ -126,6 +135,10 @@ void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
     }
     if (job->params.blend != SC_BLEND_COMPOSITE) { /* TRC (settings.c) */
         render_blend(job, x0, y0, x1, y1, k);
+        return;
+    }
+    if (job->tol) { /* the tolerance mode (settings.c sets TRC) */
+        render_tolerance(job, x0, y0, x1, y1, k);
         return;
     }
     switch (job->params.method) {
