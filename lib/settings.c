@@ -163,10 +163,8 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 
 int sc_settings_need_scalar(const segcast_settings *s)
 {
-    /* The SIMD renderers project TRC only (lib/simd/loop_blend.h); the
-     * tolerance mode is the scalar renderer's (segcast.h). */
-    return (s->blend != SEGCAST_BLEND_COMPOSITE && s->method != SEGCAST_TRC) ||
-           s->tolerance > 0.0;
+    /* The tolerance mode is the scalar renderer's (segcast.h). */
+    return s->tolerance > 0.0;
 }
 
 /* The tolerance (segcast.h, "Tolerance mode"): -1 off, 0 exact TRC, > 0

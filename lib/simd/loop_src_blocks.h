@@ -139,7 +139,8 @@ SC_INLINE void group_push(lanes *L, packet *p, vf *count, unsigned todo, vf sa,
  *      fewer segments; a lane stops at the segment that terminates it.
  *      Back to front (eq. 10) the segments are still found front to back,
  *      as the scalar renderer finds them, and go to the lane's group
- *      (group_push).
+ *      (group_push); a projection (MIP, MinIP, average) counts each
+ *      representative len times instead (loop_blend.h's reduction_push).
  * Statistics: a lane that terminates inside a block counts only the
  * samples up to the one that closed its last segment, as sc_src_push would
  * have taken them; the rest of its block (at most SRC_BLOCK - 1 samples)
@@ -152,6 +153,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
     const uint32_t max_len = pp->max_length;
     const int need_sum = pp->representative == SEGCAST_REP_MEAN;
     const int need_last = pp->representative == SEGCAST_REP_LAST;
+    const int blend = pp->blend;
     vol_access va;
     vol_access_init(&va, job->volume);
     classifier cl;
@@ -185,6 +187,8 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
         vf len = vf_load(L.len), sum = vf_load(L.sum);
         vf first = vf_load(L.first), last = vf_load(L.last), first_g = vf_load(L.first_g);
         vf group_n = vf_load(L.group_n);
+        reduction r = {zero, zero, zero}; /* (read only with a blend) */
+        if (blend != SC_BLEND_COMPOSITE) reduction_load(&L, blend, &r);
         /* Shading: the open segment's first and last points, in steps
          * since the (current) anchor, and the rays' vectors. */
         vf at_first = zero, at_last = zero;
@@ -290,6 +294,12 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
             for (int s = 0;; s++) {
                 unsigned todo = m_bits(vf_le(vf_set1((float)(s + 1)), count)) & ~stopped;
                 if (!todo) break;
+                if (blend != SC_BLEND_COMPOSITE) {
+                    reduction_push(&r, blend, m_from_bits(todo), vf_load(slots.rep + s * SC_W),
+                                   vf_load(slots.len + s * SC_W));
+                    composed += popcount(todo);
+                    continue;
+                }
                 vf rgb[3];
                 vf sa = slot_alpha(&slots, s, todo, &p, &cl, max_len, sh, &sr, &va, rgb, cnt);
                 composed += popcount(todo);
@@ -313,7 +323,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
             }
             cnt->samples += samples;
             if (use_g) cnt->gradient_samples += 6 * samples;
-            cnt->tf_lookups += composed;
+            if (blend == SC_BLEND_COMPOSITE) cnt->tf_lookups += composed;
             cnt->composites += composed;
             events |= stopped;
         }
@@ -329,6 +339,7 @@ static void render_src_blocks(const sc_render_job *job, uint32_t x0, uint32_t y0
         vf_store(L.last, last);
         vf_store(L.first_g, first_g);
         vf_store(L.group_n, group_n);
+        if (blend != SC_BLEND_COMPOSITE) reduction_store(&L, blend, &r);
         if (sh) {
             vf_store(at_first_l, at_first);
             vf_store(at_last_l, at_last);

@@ -107,8 +107,8 @@
 #include "lanes_rays.h"
 #include "lanes_shade.h"
 #include "loop_trc_fixed.h"
-#include "loop_src_blocks.h"
 #include "loop_blend.h"
+#include "loop_src_blocks.h"
 
 /* --- Exported -------------------------------------------------------------- */
 
@@ -127,7 +127,7 @@ void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
         sc_render_tile_scalar(job, x0, y0, x1, y1, k);
         return;
     }
-    if (job->params.blend != SC_BLEND_COMPOSITE) { /* TRC (settings.c) */
+    if (job->params.blend != SC_BLEND_COMPOSITE && job->params.method != SEGCAST_SRC) {
         render_blend(job, x0, y0, x1, y1, k);
         return;
     }

@@ -1048,6 +1048,64 @@ static void test_btf_src_sse2(void) { btf_src_isa(SEGCAST_ISA_SSE2); }
 static void test_btf_src_avx2(void) { btf_src_isa(SEGCAST_ISA_AVX2); }
 static void test_btf_src_avx512(void) { btf_src_isa(SEGCAST_ISA_AVX512); }
 
+/* --- Projections with fixed and adaptive SRC (loop_blend.h) -------------- */
+
+/* MIP, MinIP and average intensity of fixed SRC (the segment starts, the
+ * first segment's representative; a segment of n counts n times) and of
+ * adaptive SRC (every representative; the segments as composition finds
+ * them), on every dtype (NaN voxels in float32), both cameras, regions,
+ * planes: within 1e-5 of the scalar renderer, bit for bit the same
+ * whatever the threads and tiles.  Neither method skips a projection. */
+static const lit_config blend_src_configs[] = {
+    {{"fixed n=3 mip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_MIP},
+    {{"fixed n=5 minip perspective", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 5, -1, 1.0, 0.5, 0,
+      0, 1, 0, 0}, 0, SEGCAST_BLEND_MINIP},
+    {{"fixed n=4 average region clip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0, 0.5, 0,
+      1, 0, 1, 2}, 0, SEGCAST_BLEND_AVERAGE},
+    {{"fixed n=20 average", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 20, -1, 1.0, 0.1, 0, 0, 0, 0,
+      0}, 0, SEGCAST_BLEND_AVERAGE},
+    {{"fixed n=4 mip region perspective clip", SEGCAST_SRC_FIXED, SEGCAST_REP_LAST, 3, 4, -1, 1.0,
+      0.37, 0, 1, 1, 0, 3}, 0, SEGCAST_BLEND_MIP},
+    {{"src last mip", SEGCAST_SRC, SEGCAST_REP_LAST, 3, 3, -1, 1.0, 0.5, 0, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_MIP},
+    {{"src mean minip perspective", SEGCAST_SRC, SEGCAST_REP_MEAN, 5, 3, -1, 1.0, 0.5, 0, 0, 1, 0,
+      0}, 0, SEGCAST_BLEND_MINIP},
+    {{"src first average", SEGCAST_SRC, SEGCAST_REP_FIRST, 4, 3, -1, 1.0, 0.5, 0, 0, 0, 1, 0}, 0,
+     SEGCAST_BLEND_AVERAGE},
+    {{"src M=40 average", SEGCAST_SRC, SEGCAST_REP_LAST, 40, 3, -1, 1.0, 0.25, 0, 0, 0, 0, 0}, 0,
+     SEGCAST_BLEND_AVERAGE},
+    {{"src M=1 average perspective", SEGCAST_SRC, SEGCAST_REP_MEAN, 1, 3, -1, 1.0, 0.5, 0, 0, 1,
+      0, 0}, 0, SEGCAST_BLEND_AVERAGE},
+    {{"src gradient mean mip region clip", SEGCAST_SRC, SEGCAST_REP_MEAN, 6, 3, 0.5, 1.0, 0.5, 0,
+      1, 0, 0, 2}, 0, SEGCAST_BLEND_MIP},
+};
+
+static void blend_src_isa(segcast_isa isa)
+{
+    const segcast_dtype types[] = {SEGCAST_UINT8, SEGCAST_UINT16, SEGCAST_INT16,
+                                   SEGCAST_FLOAT32};
+    const size_t n = sizeof blend_src_configs / sizeof blend_src_configs[0];
+    segcast_camera *cams[2] = {camera(0), camera(1)};
+    for (size_t t = 0; cams[0] && cams[1] && t < sizeof types / sizeof types[0]; t++) {
+        scene sc;
+        if (!make_scene(types[t], &sc)) continue;
+        for (size_t c = 0; c < n; c++) {
+            const lit_config *lc = &blend_src_configs[c];
+            const segcast_camera *cam = cams[lc->c.perspective];
+            compare_one(&lc->c, 0, lc->blend, &sc, isa, cam);
+            same_across_threads(isa, &sc, cam, &lc->c, 0, lc->blend);
+        }
+        free_scene(&sc);
+    }
+    segcast_camera_destroy(cams[0]);
+    segcast_camera_destroy(cams[1]);
+}
+
+static void test_blend_src_sse2(void) { blend_src_isa(SEGCAST_ISA_SSE2); }
+static void test_blend_src_avx2(void) { blend_src_isa(SEGCAST_ISA_AVX2); }
+static void test_blend_src_avx512(void) { blend_src_isa(SEGCAST_ISA_AVX512); }
+
 int main(void)
 {
     unsetenv("SEGCAST_ISA");
@@ -1082,6 +1140,9 @@ int main(void)
     RUN_ON(SEGCAST_ISA_SSE2, test_btf_src_sse2);
     RUN_ON(SEGCAST_ISA_AVX2, test_btf_src_avx2);
     RUN_ON(SEGCAST_ISA_AVX512, test_btf_src_avx512);
+    RUN_ON(SEGCAST_ISA_SSE2, test_blend_src_sse2);
+    RUN_ON(SEGCAST_ISA_AVX2, test_blend_src_avx2);
+    RUN_ON(SEGCAST_ISA_AVX512, test_blend_src_avx512);
     RUN(test_environment_override);
     RUN(test_settings_isa);
     int all = 1;
