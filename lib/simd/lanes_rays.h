@@ -376,21 +376,26 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         return;
     }
     if ((job->params.method == SEGCAST_SRC && L->len[l] > 0.0f && !L->done[l]) ||
-        job->params.blend != SC_BLEND_COMPOSITE || L->group_n[l] > 0.0f ||
-        (L->reverse && job->params.method == SEGCAST_SRC_FIXED)) {
+        job->params.blend != SC_BLEND_COMPOSITE || L->group_n[l] > 0.0f) {
         /* An open segment, the reduced value, or back to front an open
-         * group or the first segment in front, to composite first. */
+         * group, to composite first. */
         sc_ray ray;
         lane_to_ray(L, l, &ray);
         sc_ray_finish_job(job, &L->span[l], &ray, cnt);
         sc_ray_output(&ray, &job->params, out);
         return;
     }
-    /* sc_ray_output of the lane's ray (its doubles are the lane's floats). */
-    const double a = (double)L->a[l], t = 1.0 - a;
+    /* sc_ray_output of the lane's ray (its doubles are the lane's floats;
+     * a reversed lane's first segment goes over them, eq. 10). */
+    double ray[4] = {L->c[0][l], L->c[1][l], L->c[2][l], L->a[l]};
+    if (L->reverse) {
+        double front[1][4] = {{L->front[0][l], L->front[1][l], L->front[2][l], L->front[3][l]}};
+        sc_btf_fold(front, 1, ray, ray);
+    }
+    const double t = 1.0 - ray[3];
     const float *bg = job->params.background;
-    for (int c = 0; c < 3; c++) out[c] = (float)((double)L->c[c][l] + t * (double)bg[c]);
-    out[3] = (float)(a + t * (double)bg[3]);
+    for (int c = 0; c < 3; c++) out[c] = (float)(ray[c] + t * (double)bg[c]);
+    out[3] = (float)(ray[3] + t * (double)bg[3]);
 }
 
 static void lane_idle(lanes *L, int l)

@@ -76,11 +76,13 @@ bench: $(B)/.deps-ok
 	  --json $(BENCH_DIR)/ch2-fixed.json
 	$(BENCH_RUN) --scene ch2-anterior --method trc,src --json $(BENCH_DIR)/ch2-shade-off.json
 	$(BENCH_RUN) --scene ch2-anterior --method trc,src --shade --json $(BENCH_DIR)/ch2-shade-on.json
-	$(BENCH_RUN) --scene ch2-anterior --method trc --blend mip --json $(BENCH_DIR)/ch2-mip.json
+	$(BENCH_RUN) --scene ch2-anterior --method trc,src-fixed --blend mip \
+	  --json $(BENCH_DIR)/ch2-mip.json
 	$(BENCH_RUN) --scene ch2-anterior --method trc --blend mip --no-skip \
 	  --json $(BENCH_DIR)/ch2-mip-noskip.json
-	$(BENCH_RUN) --scene ch2-anterior --method trc,src --early-stop 1 --json $(BENCH_DIR)/ch2-ftb.json
-	$(BENCH_RUN) --scene ch2-anterior --method trc,src --early-stop 1 --back-to-front \
+	$(BENCH_RUN) --scene ch2-anterior --method trc,src,src-fixed --early-stop 1 \
+	  --json $(BENCH_DIR)/ch2-ftb.json
+	$(BENCH_RUN) --scene ch2-anterior --method trc,src,src-fixed --early-stop 1 --back-to-front \
 	  --json $(BENCH_DIR)/ch2-btf.json
 	$(BENCH_RUN) --scene ch2-anterior --method trc,sample --step 50 --early-stop default,1 \
 	  --json $(BENCH_DIR)/ch2-step50.json

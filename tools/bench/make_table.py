@@ -144,7 +144,11 @@ def modes(results):
         lines.append(f"- MIP: skipping {fmt(skip['median_ms'])} ms vs --no-skip "
                      f"{fmt(noskip['median_ms'])} ms ({noskip['median_ms'] / skip['median_ms']:.2f}x, "
                      f"{skip.get('skipped_samples')} samples skipped; {skip['isa']})")
-    for method in ("trc", "src"):
+    fixed_mip = row("ch2-mip.json", "src-fixed")
+    if fixed_mip:
+        lines.append(f"- MIP with fixed SRC: {fmt(fixed_mip['median_ms'])} ms on "
+                     f"{fixed_mip['isa']} (no skipping)")
+    for method in ("trc", "src", "src-fixed"):
         btf, ftb = row("ch2-btf.json", method), row("ch2-ftb.json", method)
         if btf and ftb:
             lines.append(f"- back to front costs {btf['median_ms'] / ftb['median_ms']:.2f} x front "
