@@ -811,22 +811,29 @@ typedef struct segcast_settings {
  * then another point's).  For a uint8 volume the first shaded SIMD render
  * packs the voxels' central differences, 4 bytes a voxel kept with the
  * volume (in stats.setup_ms: 17 ms for ch2's 7.1 M voxels).  They project
- * TRC (MIP, MinIP, average: lib/simd/loop_blend.h), MIP and MinIP with the
+ * with every method (MIP, MinIP, average: lib/simd/loop_blend.h; fixed
+ * SRC's and adaptive SRC's representatives counted n times, as above,
+ * every point taken), TRC's MIP and MinIP with the
  * scalar renderer's brick-range skipping decided per point against the
  * running extreme (bit for bit the image without skipping; they skip a
  * little more than the scalar renderer, which decides per brick, and
  * stats.samples + stats.skipped_samples is the same; on ch2-anterior at
  * step 0.5 75 % of the points are skipped, 2.0x faster than without
- * skipping on AVX2).  They composite TRC back to front (lanes_rays.h: each
- * ray marched from k1 down over the same lattice points, eq. 3 one sample
- * at a time, the same empty-space skipping run backwards, no early
- * termination), within the SIMD bound of the scalar renderer and of their
- * own front to back (1e-5 per channel on the scenes of tests/c/test_simd.c);
- * on ch2-anterior at step 0.5 (AVX2, 2 threads) it takes 1.03x the time of
- * front to back with early_stop 1 (189 vs 183 ms, medians of 5).  They do not implement back_to_front with fixed or
- * adaptive SRC, nor a blend other than COMPOSITE with SRC: with those the
- * CPU backend renders with the scalar renderer and stats.isa says
- * SEGCAST_ISA_SCALAR.
+ * skipping on AVX2).  They composite back to front with every method, no
+ * early termination, within the SIMD bound of the scalar renderer and of
+ * their own front to back (1e-5 per channel on the scenes of
+ * tests/c/test_simd.c): TRC and fixed SRC march each ray from k1 down over
+ * the same lattice points (fixed SRC: the same segment starts; its first
+ * segment goes over the rest at the end), eq. 3 / eq. 10 one contribution
+ * at a time, with the same empty-space skipping run backwards; adaptive
+ * SRC finds its segments front to back as the scalar renderer does and
+ * composites each ray's groups of 16 consecutive segments from the back
+ * (lib/simd/loop_src_blocks.h), each group behind those before it.  On
+ * ch2-anterior at step 0.5 (AVX2, 1 thread, CPU time, medians of 9
+ * alternating) back to front takes 1.03x (TRC), 1.08x (fixed SRC) and
+ * 1.25x (SRC) the time of front to back with early_stop 1.  Only the
+ * tolerance mode runs on the scalar renderer (stats.isa says
+ * SEGCAST_ISA_SCALAR there).
  * segcast_composite (values without positions) takes blend and
  * back_to_front, and refuses shade, gradient_opacity and clipping planes.
  * ------------------------------------------------------------------------- */
