@@ -1002,9 +1002,10 @@ static void test_btf_fixed_avx512(void) { btf_fixed_isa(SEGCAST_ISA_AVX512); }
 
 /* --- Back to front with adaptive SRC (eq. 10, loop_src_blocks.h) --------- */
 
-/* Segments found front to back as on the scalar renderer, each block's
- * composited from its last to its first and put behind the lane's
- * composite; segments closed by skipped runs (settle) and open at the
+/* Segments found front to back as on the scalar renderer, each ray's
+ * groups of 16 composited from the last to the first and put behind the
+ * lane's composite (bit identity across tiles: the groups are the ray's
+ * own); segments closed by skipped runs (settle) and open at the
  * ray's end (lane_output) go through kernel/blend.h's accumulator: every
  * representative, M = 1 and long segments, the G criterion, regions,
  * planes, coarse steps, shading at the representative. */
