@@ -352,6 +352,9 @@ typedef struct sc_tol_plan {
     size_t count;
     sc_tol_params params;
     sc_table tables[SC_TOL_CLASSES]; /* [0]: the job's (not owned) */
+    /* The job's table with log2(1 - alpha) in place of alpha, for the
+     * SIMD lanes (lib/simd/loop_tolerance.h); NULL for the scalar ISA. */
+    float *log_rgba;
 } sc_tol_plan;
 /* The settings the tolerance chooses, before the table is built: with
  * tolerance 0 TRC at the given step with early_stop 1; with tolerance > 0
@@ -359,11 +362,16 @@ typedef struct sc_tol_plan {
  * tolerance's termination share (segcast.h, "Tolerance mode"). */
 void sc_tolerance_settings(const segcast_tf *tf, segcast_settings *s);
 /* The plan for a job in the tolerance mode (job->table and
- * job->range_grid prepared); adds its time to *setup_ms.  Free it with
+ * job->range_grid prepared), with the SIMD lanes' table when `simd`; adds
+ * its time to *setup_ms.  Free it with
  * sc_tolerance_plan_free. */
-segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job,
+segcast_status sc_tolerance_plan(segcast_context *ctx, sc_render_job *job, int simd,
                                  sc_tol_plan *plan, double *setup_ms);
 void sc_tolerance_plan_free(sc_tol_plan *plan);
+/* One raster pass (dir +1 forward, -1 backward, x fastest) of accel.c's
+ * chessboard distance transform over n bricks: d[b] = min(d[b], 1 + d of
+ * its 13 neighbours visited before it), capped at 255. */
+void sc_chessboard_pass(const size_t n[3], uint8_t *d, int dir);
 /* Frees a context's cache (segcast_context_destroy); NULL is a no-op. */
 struct sc_tol_cache;
 void sc_tolerance_cache_free(struct sc_tol_cache *cache);

@@ -163,8 +163,11 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
 
 int sc_settings_need_scalar(const segcast_settings *s)
 {
-    /* The tolerance mode is the scalar renderer's (segcast.h). */
-    return s->tolerance > 0.0;
+    /* The SIMD renderers implement every setting: the projections with every
+     * method (lib/simd/loop_blend.h), back to front (lanes_rays.h) and the
+     * tolerance mode (lib/simd/loop_tolerance.h). */
+    (void)s;
+    return 0;
 }
 
 /* The tolerance (segcast.h, "Tolerance mode"): -1 off, 0 exact TRC, > 0

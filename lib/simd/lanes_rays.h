@@ -62,7 +62,7 @@ typedef struct pixel_queue {
     int reverse; /* lanes.reverse */
     uint32_t px[SC_SETUP], py[SC_SETUP];
     int hit[SC_SETUP];
-    sc_ray_span span[SC_SETUP];
+    ray_batch batch; /* the spans */
     /* What lane_direction and lane_anchor give each ray at k0. */
     float anchor[3][SC_SETUP], f[3][SC_SETUP], d[3][SC_SETUP], jstop[SC_SETUP],
         jend[SC_SETUP];
@@ -112,14 +112,15 @@ static void queue_start_lanes(const sc_render_job *job, const ray_batch *b, pixe
  * batch: sc_march_begin's sc_clip_span on each hit ray's span, so that
  * the lanes start on the scalar renderer's lattice points exactly, and
  * their anchors (k0 + m R, see the top) are those of the clipped span. */
-static void queue_clip(const sc_render_job *job, pixel_queue *q, ray_batch *batch)
+static void queue_clip(const sc_render_job *job, pixel_queue *q)
 {
     for (int l = 0; l < SC_SETUP; l++) {
-        sc_ray_span *s = &q->span[l];
         if (!q->hit[l]) continue;
-        q->hit[l] = sc_clip_span(&job->clip, s->origin, s->dir, job->dt, &s->k0, &s->k1);
-        batch->k0[l] = (double)s->k0;
-        batch->k1[l] = (double)s->k1;
+        sc_ray_span s;
+        batch_span(&q->batch, l, &s);
+        q->hit[l] = sc_clip_span(&job->clip, s.origin, s.dir, job->dt, &s.k0, &s.k1);
+        q->batch.k0[l] = (double)s.k0;
+        q->batch.k1[l] = (double)s.k1;
     }
 }
 
@@ -140,10 +141,9 @@ static int queue_fill(const sc_render_job *job, pixel_queue *q)
         q->px[i] = q->px[n - 1];
         q->py[i] = q->py[n - 1];
     }
-    ray_batch batch;
-    rays_setup(job, q->px, q->py, q->span, q->hit, &batch);
-    if (q->clip) queue_clip(job, q, &batch);
-    queue_start_lanes(job, &batch, q);
+    rays_setup(job, q->px, q->py, q->hit, &q->batch);
+    if (q->clip) queue_clip(job, q);
+    queue_start_lanes(job, &q->batch, q);
     q->count = n;
     q->next = 0;
     return 1;
@@ -366,6 +366,22 @@ static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
     return on;
 }
 
+/* sc_ray_output of lane l's composited ray (its doubles are the lane's
+ * floats; a reversed lane's first segment goes over them, eq. 10) into
+ * out. */
+static void lane_write(const sc_render_job *job, const lanes *L, int l, float *out)
+{
+    double ray[4] = {L->c[0][l], L->c[1][l], L->c[2][l], L->a[l]};
+    if (L->reverse) {
+        double front[1][4] = {{L->front[0][l], L->front[1][l], L->front[2][l], L->front[3][l]}};
+        sc_btf_fold(front, 1, ray, ray);
+    }
+    const double t = 1.0 - ray[3];
+    const float *bg = job->params.background;
+    for (int c = 0; c < 3; c++) out[c] = (float)(ray[c] + t * (double)bg[c]);
+    out[3] = (float)(ray[3] + t * (double)bg[3]);
+}
+
 /* Writes lane l's pixel (closing an open segment first). */
 static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *cnt)
 {
@@ -385,17 +401,7 @@ static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *
         sc_ray_output(&ray, &job->params, out);
         return;
     }
-    /* sc_ray_output of the lane's ray (its doubles are the lane's floats;
-     * a reversed lane's first segment goes over them, eq. 10). */
-    double ray[4] = {L->c[0][l], L->c[1][l], L->c[2][l], L->a[l]};
-    if (L->reverse) {
-        double front[1][4] = {{L->front[0][l], L->front[1][l], L->front[2][l], L->front[3][l]}};
-        sc_btf_fold(front, 1, ray, ray);
-    }
-    const double t = 1.0 - ray[3];
-    const float *bg = job->params.background;
-    for (int c = 0; c < 3; c++) out[c] = (float)(ray[c] + t * (double)bg[c]);
-    out[3] = (float)(ray[3] + t * (double)bg[3]);
+    lane_write(job, L, l, out);
 }
 
 static void lane_idle(lanes *L, int l)
@@ -435,8 +441,10 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
             for (int c = 0; c < 4; c++) out[c] = L->sums_only ? 0.0f : job->params.background[c];
             continue;
         }
-        const sc_ray_span *span = &q->span[i];
-        L->span[l] = *span;
+        sc_ray_span ray_span;
+        batch_span(&q->batch, i, &ray_span);
+        const sc_ray_span *span = &ray_span;
+        L->span[l] = ray_span;
         const int64_t start = L->reverse ? span->k1 : span->k0;
         int64_t k = start;
         int on;
@@ -510,6 +518,19 @@ static int uses_brick_mask(const sc_render_job *job)
     return job->dt / max_sp >= (double)(1u << b.log2_size);
 }
 
+/* The tile's pixels, none set up yet. */
+static void queue_start(const sc_render_job *job, pixel_queue *q, uint32_t x0, uint32_t y0,
+                        uint32_t x1, uint32_t y1, int sums_only)
+{
+    q->x0 = x0;
+    q->x1 = x1;
+    q->y1 = y1;
+    q->x = x0;
+    q->y = y0;
+    q->count = q->next = 0;
+    q->clip = !sums_only && job->clip.count > 0;
+}
+
 static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
                         uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1,
                         int sums_only, sc_counters *cnt)
@@ -520,13 +541,7 @@ static void lanes_start(const sc_render_job *job, lanes *L, pixel_queue *q,
     L->reverse = q->reverse = L->back_to_front && job->params.method != SEGCAST_SRC;
     L->mask_empty = !sums_only && uses_brick_mask(job);
     L->early_stop = L->back_to_front ? INFINITY : (float)job->params.early_stop;
-    q->x0 = x0;
-    q->x1 = x1;
-    q->y1 = y1;
-    q->x = x0;
-    q->y = y0;
-    q->count = q->next = 0;
-    q->clip = !sums_only && job->clip.count > 0;
+    queue_start(job, q, x0, y0, x1, y1, sums_only);
     for (int l = 0; l < SC_W; l++) lane_refill(job, L, l, q, cnt);
 }
 
@@ -615,6 +630,80 @@ SC_INLINE void packet_under(packet *p, vf sa, const vf rgb[3])
     p->a = vf_madd(t, p->a, sa);
 }
 
+
+/* Groups of rays (coarse steps: lanes.mask_empty, TRC front to back).  At
+ * steps of a brick or more a ray takes a few points and no settling, so
+ * refilling lanes one at a time (lane_refill) cost more than its samples.
+ * Instead the lanes take the queue's rays SC_W at a time, in vector
+ * loads of what queue_start_lanes computed, run until every ray of the
+ * group has ended (a lane that ends sits masked) and are written out
+ * together.  Each lane's ray takes the same points with the same
+ * arithmetic as with lane_refill, so images and statistics do not change.
+ * Rays of a group are neighbours in a row, so their lengths differ little.
+ *
+ * lanes_take_group gives the lanes the queue's rays g .. g + SC_W - 1
+ * (those below q->count; SC_SETUP is a multiple of SC_W) and returns the
+ * lanes with a ray to march; pixels without a sample get the background
+ * at once, lanes without a ray sit at the origin with a zero direction.
+ * A lane's span (for a new anchor, lane_group_anchor) stays in the queue,
+ * which is not refilled while the group runs. */
+static unsigned lanes_take_group(const sc_render_job *job, lanes *L, const pixel_queue *q,
+                                 int g, sc_counters *cnt)
+{
+    unsigned live = 0;
+    for (int l = 0; l < SC_W && g + l < q->count; l++) {
+        const int i = g + l;
+        cnt->rays++;
+        L->px[l] = q->px[i];
+        L->py[l] = q->py[i];
+        if (!q->hit[i]) { /* sc_ray_output of an empty ray */
+            float *out = job->rgba + 4 * ((size_t)q->py[i] * job->width + q->px[i]);
+            for (int c = 0; c < 4; c++) out[c] = job->params.background[c];
+            continue;
+        }
+        live |= 1u << l;
+        L->k_anchor[l] = (int64_t)q->batch.k0[i];
+        L->reach[l] = (int64_t)q->reach[i];
+    }
+    const vm on = m_from_bits(live);
+    const vf zero = vf_zero();
+    for (int a = 0; a < 3; a++) {
+        vf_store(L->anchor[a], vf_blend(on, vf_load(&q->anchor[a][g]), zero));
+        vf_store(L->f[a], vf_blend(on, vf_load(&q->f[a][g]), zero));
+        vf_store(L->d[a], vf_blend(on, vf_load(&q->d[a][g]), zero));
+        vf_store(L->c[a], zero);
+    }
+    vf_store(L->j, zero);
+    vf_store(L->a, zero);
+    vf_store(L->jstop, vf_blend(on, vf_load(&q->jstop[g]), zero));
+    vf_store(L->jend, vf_blend(on, vf_load(&q->jend[g]), zero));
+    L->live = live;
+    return live;
+}
+
+/* Lane l of group g passed its stop step: a new anchor where its ray goes
+ * on (1), or 0 where the ray has ended (lane_event's second case). */
+static int lane_group_anchor(const sc_render_job *job, lanes *L, int l, const pixel_queue *q,
+                             int g)
+{
+    batch_span(&q->batch, g + l, &L->span[l]);
+    const int64_t k = lane_k(L, l);
+    if (!lane_before_end(L, l, k)) return 0;
+    lane_anchor(job, L, l, k);
+    return 1;
+}
+
+/* Writes the pixels of the group's rays (bits of `rays`), counting the
+ * terminated ones as lane_event does. */
+static void lanes_group_output(const sc_render_job *job, const lanes *L, unsigned rays,
+                               sc_counters *cnt)
+{
+    for (; rays; rays &= rays - 1) {
+        const int l = __builtin_ctz(rays);
+        cnt->terminated_rays += L->a[l] >= L->early_stop;
+        lane_write(job, L, l, job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]));
+    }
+}
 /* Composite q (premultiplied, as packet_under leaves it) behind what p
  * holds: C += (1 - A) C_q, A += (1 - A) A_q. */
 SC_INLINE void packet_behind(packet *p, const packet *q)

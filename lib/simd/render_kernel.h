@@ -109,6 +109,7 @@
 #include "loop_trc_fixed.h"
 #include "loop_blend.h"
 #include "loop_src_blocks.h"
+#include "loop_tolerance.h"
 
 /* --- Exported -------------------------------------------------------------- */
 
@@ -117,7 +118,8 @@ void SC_FN(sc_rays_setup)(const sc_render_job *job, const uint32_t x[SC_SETUP],
                           int hit[SC_SETUP])
 {
     ray_batch batch;
-    rays_setup(job, x, y, span, hit, &batch);
+    rays_setup(job, x, y, hit, &batch);
+    for (int l = 0; l < SC_SETUP; l++) batch_span(&batch, l, &span[l]);
 }
 
 void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
@@ -129,6 +131,10 @@ void SC_FN(sc_render_tile)(const sc_render_job *job, uint32_t x0, uint32_t y0,
     }
     if (job->params.blend != SC_BLEND_COMPOSITE && job->params.method != SEGCAST_SRC) {
         render_blend(job, x0, y0, x1, y1, k);
+        return;
+    }
+    if (job->tol) { /* the tolerance mode (settings.c sets TRC) */
+        render_tolerance(job, x0, y0, x1, y1, k);
         return;
     }
     switch (job->params.method) {
