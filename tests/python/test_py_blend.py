@@ -115,9 +115,12 @@ def test_back_to_front_equals_front_to_back_on_every_method():
         for method in METHODS:
             for shade in (False, True):
                 # Front to back exactly (early_stop 1): back to front has no
-                # early termination.
-                # Both on the scalar renderer, the one that composites back
-                # to front for now (segcast.h, "Backends").
+                # early termination.  On the scalar renderer (the oracle),
+                # then on the best ISA: the SIMD renderers composite back to
+                # front with every method, within their bound of the oracle
+                # (segcast.h, "Numerics": on this anisotropic 48^3 volume
+                # TRC and fixed SRC measure 1.2e-5 and 1.7e-5 also front to
+                # back; tests/c/test_simd.c holds its scenes to 1e-5).
                 kw = dict(method=method, early_stop=1.0, shade=shade, isa="scalar")
                 ftb, a = segcast.render(vol, tf, cam, 36, 32, **kw)
                 btf, b = segcast.render(vol, tf, cam, 36, 32, back_to_front=True, **kw)
@@ -126,6 +129,10 @@ def test_back_to_front_equals_front_to_back_on_every_method():
                 assert b["terminated_rays"] == 0
                 assert b["samples"] == a["samples"]
                 assert b["composites"] == a["composites"]
+                kw["isa"] = "auto"
+                simd, c = segcast.render(vol, tf, cam, 36, 32, back_to_front=True, **kw)
+                assert c["isa"] == segcast.isa_best() and c["terminated_rays"] == 0
+                assert np.abs(simd - btf).max() <= 5e-5, (method, shade, c["isa"])
     # The default early_stop stops front to back early; back to front takes
     # every sample, within the early-stop bound of segcast.h (2^-9).
     table = np.full((256, 4), 0.3, np.float32)
