@@ -56,8 +56,15 @@ static void tol_access_init(tol_access *ta, const sc_render_job *job)
     ta->size = vf_set1((float)(1u << tp->brick_log2));
     ta->inv_size = vf_set1(1.0f / (float)(1u << tp->brick_log2));
     ta->share = vf_set1(tp->share);
-    ta->inv_calibration = vf_set1(1.0f / tp->calibration);
-    ta->allowed_sq4 = vf_set1(4.0f * tp->calibration * tp->share);
+    /* The lanes' kappa is half the planner's: their segments take any
+     * length up to the allowed one (the scalar march's length classes
+     * stop at 0.71-1 of it), which with kappa doubled the largest channel
+     * error (--tolerance 8bit at 256 x 256: shepp-logan-256 0.0043,
+     * marschner-lobb-128 0.0039; with kappa / 2 0.0021 and 0.0020, as the
+     * scalar mode's 0.0025 and 0.0035). */
+    const float kappa = 0.5f * tp->calibration;
+    ta->inv_calibration = vf_set1(1.0f / kappa);
+    ta->allowed_sq4 = vf_set1(4.0f * kappa * tp->share);
 }
 
 /* What a lane keeps of its passage between loops. */
