@@ -262,60 +262,6 @@ static void test_adversarial_scenes_measured(void)
 
 /* --- Degenerate tolerances, determinism, errors ---------------------------- */
 
-static void test_huge_tolerance_gives_a_valid_image(void)
-{
-    scene s;
-    CHECK(phantom_scene("noise", 32, &s), "scene");
-    float *img = malloc(FLOATS * sizeof *img);
-    static const double huge[3] = {0.9, 1e3, 1e300};
-    for (int i = 0; i < 3; i++) {
-        segcast_settings set;
-        segcast_settings_default(&set);
-        set.tolerance = huge[i];
-        set.background[0] = set.background[3] = 0.5f;
-        CHECK_STATUS(render(&s, &set, img, NULL), SEGCAST_OK);
-        int bad = 0;
-        for (size_t p = 0; p < (size_t)W * H; p++) {
-            const float *px = img + 4 * p;
-            for (int c = 0; c < 4; c++)
-                if (!(px[c] >= 0.0f && px[c] <= 1.0f + 1e-6f)) bad++;
-        }
-        CHECK(bad == 0, "tolerance %g: %d channels outside [0, 1]", huge[i], bad);
-    }
-    free(img);
-    scene_free(&s);
-}
-
-static void test_chosen_work_is_deterministic(void)
-{
-    scene s;
-    CHECK(phantom_scene("marschner-lobb", 32, &s), "scene");
-    float *a = malloc(FLOATS * sizeof *a), *b = malloc(FLOATS * sizeof *b);
-    segcast_settings set;
-    segcast_settings_default(&set);
-    set.tolerance = 1.0 / 256;
-    set.threads = 1;
-    segcast_stats first = SEGCAST_STATS_INIT;
-    CHECK_STATUS(render(&s, &set, a, &first), SEGCAST_OK);
-    static const uint32_t threads[3] = {1, 2, 3}, tiles[3] = {0, 7, 16};
-    for (int i = 0; i < 3; i++) {
-        set.threads = threads[i];
-        set.tile_size = tiles[i];
-        segcast_stats st = SEGCAST_STATS_INIT;
-        CHECK_STATUS(render(&s, &set, b, &st), SEGCAST_OK);
-        CHECK(memcmp(a, b, FLOATS * sizeof *a) == 0, "image differs at %u threads, tile %u",
-              threads[i], tiles[i]);
-        CHECK(st.samples == first.samples && st.brick_segments == first.brick_segments &&
-                  st.coarse_segments == first.coarse_segments &&
-                  st.skipped_samples == first.skipped_samples &&
-                  st.estimated_error == first.estimated_error && st.step == first.step,
-              "chosen work differs at %u threads, tile %u", threads[i], tiles[i]);
-    }
-    free(a);
-    free(b);
-    scene_free(&s);
-}
-
 static void test_bad_tolerances_are_refused(void)
 {
     scene s;
@@ -351,6 +297,10 @@ static void test_bad_tolerances_are_refused(void)
 static const segcast_isa simd_isas[3] = {SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2,
                                          SEGCAST_ISA_AVX512};
 static const char *const simd_names[3] = {"sse2", "avx2", "avx512"};
+/* The degenerate tolerances and the determinism hold on both renderers. */
+static const segcast_isa all_isas[4] = {SEGCAST_ISA_SCALAR, SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2,
+                                        SEGCAST_ISA_AVX512};
+static const char *const all_names[4] = {"scalar", "sse2", "avx2", "avx512"};
 
 /* The stated bound of the scalar mode holds on every SIMD ISA this CPU
  * runs, against the same scalar fine-step reference, and the stats name
@@ -424,22 +374,22 @@ static void test_8bit_tolerance_on_every_isa(void)
     free(img);
 }
 
-/* Tolerance 0 is TRC bit for bit on every SIMD ISA too; huge tolerances
- * give valid images there, and the stats name the ISA. */
-static void test_simd_degenerate_tolerances(void)
+/* On the scalar renderer and every SIMD ISA: tolerance 0 is TRC bit for
+ * bit, huge tolerances give valid images, and the stats name the ISA. */
+static void test_degenerate_tolerances(void)
 {
     scene s;
     CHECK(phantom_scene("noise", 32, &s), "scene");
     float *a = malloc(FLOATS * sizeof *a), *b = malloc(FLOATS * sizeof *b);
     static const double huge[3] = {0.9, 1e3, 1e300};
-    for (int i = 0; i < 3; i++) {
-        if (!segcast_isa_supported(simd_isas[i])) continue;
+    for (int i = 0; i < 4; i++) {
+        if (!segcast_isa_supported(all_isas[i])) continue;
         segcast_settings trc, set;
         segcast_settings_default(&trc);
         trc.method = SEGCAST_TRC;
         trc.step = 0.6;
         trc.early_stop = 1.0;
-        trc.isa = simd_isas[i];
+        trc.isa = all_isas[i];
         set = trc;
         set.method = SEGCAST_SRC;
         set.tolerance = 0.0;
@@ -447,23 +397,23 @@ static void test_simd_degenerate_tolerances(void)
         CHECK_STATUS(render(&s, &trc, a, NULL), SEGCAST_OK);
         CHECK_STATUS(render(&s, &set, b, &st), SEGCAST_OK);
         CHECK(memcmp(a, b, FLOATS * sizeof *a) == 0, "%s: tolerance 0 differs from TRC",
-              simd_names[i]);
-        CHECK(st.isa == simd_isas[i], "%s: tolerance 0 ran on isa %d", simd_names[i],
+              all_names[i]);
+        CHECK(st.isa == all_isas[i], "%s: tolerance 0 ran on isa %d", all_names[i],
               (int)st.isa);
         for (int h = 0; h < 3; h++) {
             segcast_settings_default(&set);
             set.tolerance = huge[h];
-            set.isa = simd_isas[i];
+            set.isa = all_isas[i];
             set.background[0] = set.background[3] = 0.5f;
             st = (segcast_stats)SEGCAST_STATS_INIT;
             CHECK_STATUS(render(&s, &set, b, &st), SEGCAST_OK);
-            CHECK(st.isa == simd_isas[i], "%s: tolerance %g ran on isa %d", simd_names[i],
+            CHECK(st.isa == all_isas[i], "%s: tolerance %g ran on isa %d", all_names[i],
                   huge[h], (int)st.isa);
             int bad = 0;
             for (size_t p = 0; p < (size_t)W * H; p++)
                 for (int c = 0; c < 4; c++)
                     if (!(b[4 * p + c] >= 0.0f && b[4 * p + c] <= 1.0f + 1e-6f)) bad++;
-            CHECK(bad == 0, "%s: tolerance %g: %d channels outside [0, 1]", simd_names[i],
+            CHECK(bad == 0, "%s: tolerance %g: %d channels outside [0, 1]", all_names[i],
                   huge[h], bad);
         }
     }
@@ -472,23 +422,24 @@ static void test_simd_degenerate_tolerances(void)
     scene_free(&s);
 }
 
-/* Per ISA, the chosen work and the image do not depend on threads or
- * tiles (each lane's plan depends only on its ray). */
-static void test_simd_chosen_work_is_deterministic(void)
+/* Per ISA, the scalar renderer's included, the chosen work and the image
+ * do not depend on threads or tiles (each ray's plan depends only on the
+ * ray). */
+static void test_chosen_work_is_deterministic(void)
 {
     scene s;
     CHECK(phantom_scene("marschner-lobb", 32, &s), "scene");
     float *a = malloc(FLOATS * sizeof *a), *b = malloc(FLOATS * sizeof *b);
-    for (int i = 0; i < 3; i++) {
-        if (!segcast_isa_supported(simd_isas[i])) continue;
+    for (int i = 0; i < 4; i++) {
+        if (!segcast_isa_supported(all_isas[i])) continue;
         segcast_settings set;
         segcast_settings_default(&set);
         set.tolerance = 1.0 / 256;
         set.threads = 1;
-        set.isa = simd_isas[i];
+        set.isa = all_isas[i];
         segcast_stats first = SEGCAST_STATS_INIT;
         CHECK_STATUS(render(&s, &set, a, &first), SEGCAST_OK);
-        CHECK(first.isa == simd_isas[i], "%s: ran on isa %d", simd_names[i], (int)first.isa);
+        CHECK(first.isa == all_isas[i], "%s: ran on isa %d", all_names[i], (int)first.isa);
         static const uint32_t threads[3] = {2, 3, 1}, tiles[3] = {0, 7, 16};
         for (int t = 0; t < 3; t++) {
             set.threads = threads[t];
@@ -496,13 +447,13 @@ static void test_simd_chosen_work_is_deterministic(void)
             segcast_stats st = SEGCAST_STATS_INIT;
             CHECK_STATUS(render(&s, &set, b, &st), SEGCAST_OK);
             CHECK(memcmp(a, b, FLOATS * sizeof *a) == 0, "%s: image differs at %u threads, "
-                  "tile %u", simd_names[i], threads[t], tiles[t]);
+                  "tile %u", all_names[i], threads[t], tiles[t]);
             CHECK(st.samples == first.samples && st.brick_segments == first.brick_segments &&
                       st.coarse_segments == first.coarse_segments &&
                       st.skipped_samples == first.skipped_samples &&
                       st.terminated_rays == first.terminated_rays &&
                       st.estimated_error == first.estimated_error && st.step == first.step,
-                  "%s: chosen work differs at %u threads, tile %u", simd_names[i], threads[t],
+                  "%s: chosen work differs at %u threads, tile %u", all_names[i], threads[t],
                   tiles[t]);
         }
     }
@@ -518,13 +469,11 @@ int main(void)
     RUN(test_error_near_tolerance_on_standard_scenes);
     RUN(test_constant_bricks_become_segments);
     RUN(test_adversarial_scenes_measured);
-    RUN(test_huge_tolerance_gives_a_valid_image);
-    RUN(test_chosen_work_is_deterministic);
     RUN(test_bad_tolerances_are_refused);
     RUN(test_simd_error_near_tolerance);
     RUN(test_8bit_tolerance_on_every_isa);
-    RUN(test_simd_degenerate_tolerances);
-    RUN(test_simd_chosen_work_is_deterministic);
+    RUN(test_degenerate_tolerances);
+    RUN(test_chosen_work_is_deterministic);
     segcast_context_destroy(ctx);
     return TEST_SUMMARY();
 }
