@@ -162,6 +162,12 @@ static void test_tolerance_zero_is_exact_trc(void)
 
 /* --- The bound on small scenes ------------------------------------------- */
 
+/* The mode runs on the scalar renderer and on the SIMD lanes
+ * (lib/simd/loop_tolerance.h): the checks below hold on both. */
+static const segcast_isa all_isas[4] = {SEGCAST_ISA_SCALAR, SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2,
+                                        SEGCAST_ISA_AVX512};
+static const char *const all_names[4] = {"scalar", "sse2", "avx2", "avx512"};
+
 /* Renders s at tolerance e; returns the largest channel error against ref
  * and checks what the stats say. */
 static double tolerance_error_on(const scene *s, double e, segcast_isa isa, const float *ref,
@@ -182,13 +188,6 @@ static double tolerance_error_on(const scene *s, double e, segcast_isa isa, cons
     return max_error(img, ref);
 }
 
-/* On the scalar renderer (the SIMD lanes' tests are at the end). */
-static double tolerance_error(const scene *s, double e, const float *ref, float *img,
-                              segcast_stats *st)
-{
-    return tolerance_error_on(s, e, SEGCAST_ISA_SCALAR, ref, img, st);
-}
-
 /* The estimate is calibrated on ch2-anterior; on these small scenes the
  * largest channel error is held to twice the tolerance (docs/report.md,
  * "The tolerance mode", lists the ratios measured on the standard scenes),
@@ -202,16 +201,25 @@ static void test_error_near_tolerance_on_standard_scenes(void)
         scene s;
         CHECK(phantom_scene(names[k], 40, &s), "scene %s", names[k]);
         CHECK(reference(&s, ref), "reference %s", names[k]);
-        for (int t = 0; t < 3; t++) {
-            segcast_stats st;
-            double err = tolerance_error(&s, tolerances[t], ref, img, &st);
-            printf("     %-15s tolerance %.6f: max error %.6f (%.2f x), estimate %.6f, "
-                   "%llu samples, %llu brick / %llu coarse segments\n",
-                   names[k], tolerances[t], err, err / tolerances[t], st.estimated_error,
-                   (unsigned long long)st.samples, (unsigned long long)st.brick_segments,
-                   (unsigned long long)st.coarse_segments);
-            CHECK(err <= 2.0 * tolerances[t], "%s: tolerance %g: max error %g", names[k],
-                  tolerances[t], err);
+        for (int i = 0; i < 4; i++) {
+            if (!segcast_isa_supported(all_isas[i])) continue;
+            for (int t = 0; t < 3; t++) {
+                segcast_stats st;
+                double err = tolerance_error_on(&s, tolerances[t], all_isas[i], ref, img, &st);
+                printf("     %-6s %-15s tolerance %.6f: max error %.6f (%.2f x), estimate "
+                       "%.6f, %llu samples, %llu brick / %llu coarse segments\n",
+                       all_names[i], names[k], tolerances[t], err, err / tolerances[t],
+                       st.estimated_error, (unsigned long long)st.samples,
+                       (unsigned long long)st.brick_segments,
+                       (unsigned long long)st.coarse_segments);
+                CHECK(err <= 2.0 * tolerances[t], "%s %s: tolerance %g: max error %g",
+                      all_names[i], names[k], tolerances[t], err);
+                CHECK(st.samples > 0 && st.coarse_segments > 0 &&
+                          st.estimated_error > 0.0 && st.estimated_error <= 2.0 * tolerances[t],
+                      "%s %s: %llu samples, %llu coarse segments, estimate %g", all_names[i],
+                      names[k], (unsigned long long)st.samples,
+                      (unsigned long long)st.coarse_segments, st.estimated_error);
+            }
         }
         scene_free(&s);
     }
@@ -244,15 +252,18 @@ static void test_adversarial_scenes_measured(void)
         scene s;
         CHECK(adversarial_scene(kind, 32, &s), "scene %d", kind);
         CHECK(reference(&s, ref), "reference %d", kind);
-        for (int t = 0; t < 2; t++) {
-            double e = t == 0 ? 1.0 / 32 : SEGCAST_TOLERANCE_8BIT;
-            segcast_stats st;
-            double err = tolerance_error(&s, e, ref, img, &st);
-            /* Estimates, not bounds: the ratios are printed for the record;
-             * the image must still be an image. */
-            printf("     %-15s tolerance %.6f: max error %.6f (%.2f x), estimate %.6f\n",
-                   s.name, e, err, err / e, st.estimated_error);
-            CHECK(err <= 1.0, "%s: error %g", s.name, err);
+        for (int i = 0; i < 4; i++) {
+            if (!segcast_isa_supported(all_isas[i])) continue;
+            for (int t = 0; t < 2; t++) {
+                double e = t == 0 ? 1.0 / 32 : SEGCAST_TOLERANCE_8BIT;
+                segcast_stats st;
+                double err = tolerance_error_on(&s, e, all_isas[i], ref, img, &st);
+                /* Estimates, not bounds: the ratios are printed for the
+                 * record; the image must still be an image. */
+                printf("     %-6s %-15s tolerance %.6f: max error %.6f (%.2f x), estimate "
+                       "%.6f\n", all_names[i], s.name, e, err, err / e, st.estimated_error);
+                CHECK(err <= 1.0, "%s %s: error %g", all_names[i], s.name, err);
+            }
         }
         scene_free(&s);
     }
@@ -292,54 +303,8 @@ static void test_bad_tolerances_are_refused(void)
     scene_free(&s);
 }
 
-/* --- The SIMD lanes (lib/simd/loop_tolerance.h) ----------------------------- */
+/* --- 8bit, degenerate tolerances, determinism: on every ISA --------------- */
 
-static const segcast_isa simd_isas[3] = {SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2,
-                                         SEGCAST_ISA_AVX512};
-static const char *const simd_names[3] = {"sse2", "avx2", "avx512"};
-/* The degenerate tolerances and the determinism hold on both renderers. */
-static const segcast_isa all_isas[4] = {SEGCAST_ISA_SCALAR, SEGCAST_ISA_SSE2, SEGCAST_ISA_AVX2,
-                                        SEGCAST_ISA_AVX512};
-static const char *const all_names[4] = {"scalar", "sse2", "avx2", "avx512"};
-
-/* The stated bound of the scalar mode holds on every SIMD ISA this CPU
- * runs, against the same scalar fine-step reference, and the stats name
- * the ISA that ran (before the lanes had the mode, it ran on the scalar
- * renderer whatever the ISA asked). */
-static void test_simd_error_near_tolerance(void)
-{
-    static const char *const names[3] = {"shepp-logan", "marschner-lobb", "noise"};
-    static const double tolerances[3] = {1.0 / 32, 1.0 / 128, SEGCAST_TOLERANCE_8BIT};
-    float *ref = malloc(FLOATS * sizeof *ref), *img = malloc(FLOATS * sizeof *img);
-    for (int k = 0; k < 3; k++) {
-        scene s;
-        CHECK(phantom_scene(names[k], 40, &s), "scene %s", names[k]);
-        CHECK(reference(&s, ref), "reference %s", names[k]);
-        for (int i = 0; i < 3; i++) {
-            if (!segcast_isa_supported(simd_isas[i])) continue;
-            for (int t = 0; t < 3; t++) {
-                segcast_stats st;
-                double err = tolerance_error_on(&s, tolerances[t], simd_isas[i], ref, img, &st);
-                printf("     %-6s %-15s tolerance %.6f: max error %.6f (%.2f x), estimate "
-                       "%.6f, %llu samples, %llu brick / %llu coarse segments\n",
-                       simd_names[i], names[k], tolerances[t], err, err / tolerances[t],
-                       st.estimated_error, (unsigned long long)st.samples,
-                       (unsigned long long)st.brick_segments,
-                       (unsigned long long)st.coarse_segments);
-                CHECK(err <= 2.0 * tolerances[t], "%s %s: tolerance %g: max error %g",
-                      simd_names[i], names[k], tolerances[t], err);
-                CHECK(st.samples > 0 && st.coarse_segments > 0 &&
-                          st.estimated_error > 0.0 && st.estimated_error <= 2.0 * tolerances[t],
-                      "%s %s: %llu samples, %llu coarse segments, estimate %g", simd_names[i],
-                      names[k], (unsigned long long)st.samples,
-                      (unsigned long long)st.coarse_segments, st.estimated_error);
-            }
-        }
-        scene_free(&s);
-    }
-    free(ref);
-    free(img);
-}
 
 /* --tolerance 8bit (issue 15): the largest channel error within 1/255 of
  * the reference, and the 8-bit channels (RGB over black, alpha) within one
@@ -470,7 +435,6 @@ int main(void)
     RUN(test_constant_bricks_become_segments);
     RUN(test_adversarial_scenes_measured);
     RUN(test_bad_tolerances_are_refused);
-    RUN(test_simd_error_near_tolerance);
     RUN(test_8bit_tolerance_on_every_isa);
     RUN(test_degenerate_tolerances);
     RUN(test_chosen_work_is_deterministic);
