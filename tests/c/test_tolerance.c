@@ -271,7 +271,7 @@ static void test_adversarial_scenes_measured(void)
     free(img);
 }
 
-/* --- Bad tolerances and combinations the mode refuses ------------------------ */
+/* --- Bad tolerances and refused combinations ---------------------------- */
 
 static void test_bad_tolerances_are_refused(void)
 {
