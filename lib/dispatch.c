@@ -170,10 +170,10 @@ segcast_status sc_dispatch_tile_fn(segcast_context *ctx, const segcast_settings 
     const sc_isa_entry *entry;
     segcast_status st = resolve(ctx, settings->isa, &entry);
     if (st != SEGCAST_OK) return st;
-    /* The SIMD renderers' preconditions: the volume fits their gathers,
-     * and the settings ask for nothing they do not implement yet. */
-    if (entry->isa != SEGCAST_ISA_SCALAR &&
-        (!sc_simd_takes_volume(volume->dims) || sc_settings_need_scalar(settings)))
+    /* The SIMD renderers' one precondition: the volume fits their gathers
+     * (they implement every setting: methods, blend modes, back to front,
+     * shading, clipping and the tolerance mode). */
+    if (entry->isa != SEGCAST_ISA_SCALAR && !sc_simd_takes_volume(volume->dims))
         entry = find_built(SEGCAST_ISA_SCALAR);
     *fn = ctx->sampling_only ? entry->sample : entry->tile;
     *used = entry->isa;

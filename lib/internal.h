@@ -187,11 +187,6 @@ void sc_compose_params_init(sc_compose_params *p, const segcast_settings *s,
  * blend modes that classify a reduced value with the TF's own opacity
  * (segcast.h, "Blend modes"). */
 double sc_table_exponent(const segcast_settings *s, double dt_over_unit);
-/* Whether the settings ask for what only the scalar renderer implements
- * (segcast.h, "Backends"): back to front, or a blend mode other than
- * composite with SRC (shading, clipping and TRC's projections the SIMD
- * renderers take too). */
-int sc_settings_need_scalar(const segcast_settings *s);
 /* Validates public settings (shared by render and composite); the caller
  * name goes into the message. */
 segcast_status sc_settings_check(segcast_context *ctx, const char *caller,

@@ -161,15 +161,6 @@ double sc_table_exponent(const segcast_settings *s, double dt_over_unit)
     return s->blend == SEGCAST_BLEND_COMPOSITE ? dt_over_unit : 1.0;
 }
 
-int sc_settings_need_scalar(const segcast_settings *s)
-{
-    /* The SIMD renderers implement every setting: the projections with every
-     * method (lib/simd/loop_blend.h), back to front (lanes_rays.h) and the
-     * tolerance mode (lib/simd/loop_tolerance.h). */
-    (void)s;
-    return 0;
-}
-
 /* The tolerance (segcast.h, "Tolerance mode"): -1 off, 0 exact TRC, > 0
  * the mode, which composites front to back without lighting on the CPU. */
 static segcast_status tolerance_check(segcast_context *ctx, const char *caller,
