@@ -366,6 +366,21 @@ static int lane_settle(const sc_render_job *job, lanes *L, int l, int empty,
     return on;
 }
 
+/* Pixel (x, y) of the job's image. */
+SC_INLINE float *job_pixel(const sc_render_job *job, uint32_t x, uint32_t y)
+{
+    return job->rgba + 4 * ((size_t)y * job->width + x);
+}
+
+/* The pixel of a queued ray without a sample (sc_ray_output of an empty
+ * ray): the background, or 0 for the sampling benchmark's sums. */
+static void queue_write_empty(const sc_render_job *job, const pixel_queue *q, int i,
+                              int sums_only)
+{
+    float *out = job_pixel(job, q->px[i], q->py[i]);
+    for (int c = 0; c < 4; c++) out[c] = sums_only ? 0.0f : job->params.background[c];
+}
+
 /* sc_ray_output of lane l's composited ray (its doubles are the lane's
  * floats; a reversed lane's first segment goes over them, eq. 10) into
  * out. */
@@ -385,7 +400,7 @@ static void lane_write(const sc_render_job *job, const lanes *L, int l, float *o
 /* Writes lane l's pixel (closing an open segment first). */
 static void lane_output(const sc_render_job *job, lanes *L, int l, sc_counters *cnt)
 {
-    float *out = job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]);
+    float *out = job_pixel(job, L->px[l], L->py[l]);
     if (L->sums_only) { /* the sampling benchmark: the sum in c[0] */
         out[0] = L->c[0][l];
         out[1] = out[2] = out[3] = 0.0f;
@@ -436,9 +451,8 @@ static void lane_refill(const sc_render_job *job, lanes *L, int l, pixel_queue *
         cnt->rays++;
         L->px[l] = q->px[i];
         L->py[l] = q->py[i];
-        if (!q->hit[i]) { /* sc_ray_output of an empty ray */
-            float *out = job->rgba + 4 * ((size_t)q->py[i] * job->width + q->px[i]);
-            for (int c = 0; c < 4; c++) out[c] = L->sums_only ? 0.0f : job->params.background[c];
+        if (!q->hit[i]) {
+            queue_write_empty(job, q, i, L->sums_only);
             continue;
         }
         sc_ray_span ray_span;
@@ -656,9 +670,8 @@ static unsigned lanes_take_group(const sc_render_job *job, lanes *L, const pixel
         cnt->rays++;
         L->px[l] = q->px[i];
         L->py[l] = q->py[i];
-        if (!q->hit[i]) { /* sc_ray_output of an empty ray */
-            float *out = job->rgba + 4 * ((size_t)q->py[i] * job->width + q->px[i]);
-            for (int c = 0; c < 4; c++) out[c] = job->params.background[c];
+        if (!q->hit[i]) {
+            queue_write_empty(job, q, i, 0);
             continue;
         }
         live |= 1u << l;
@@ -701,9 +714,10 @@ static void lanes_group_output(const sc_render_job *job, const lanes *L, unsigne
     for (; rays; rays &= rays - 1) {
         const int l = __builtin_ctz(rays);
         cnt->terminated_rays += L->a[l] >= L->early_stop;
-        lane_write(job, L, l, job->rgba + 4 * ((size_t)L->py[l] * job->width + L->px[l]));
+        lane_write(job, L, l, job_pixel(job, L->px[l], L->py[l]));
     }
 }
+
 /* Composite q (premultiplied, as packet_under leaves it) behind what p
  * holds: C += (1 - A) C_q, A += (1 - A) A_q. */
 SC_INLINE void packet_behind(packet *p, const packet *q)
